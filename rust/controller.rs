@@ -1,0 +1,75 @@
+//! Step-size control, all in one place: a PI controller (Gustafsson; the constants of Hairer's
+//! DOPRI5) with a safety factor and bounded growth and shrink.
+
+use crate::tableau::ERROR_ORDER;
+
+/// Safety factor on the optimal step.
+pub const SAFETY: f64 = 0.9;
+/// Smallest factor by which one step may shrink the next.
+pub const MIN_FACTOR: f64 = 0.2;
+/// Largest factor by which one step may grow the next.
+pub const MAX_FACTOR: f64 = 10.0;
+/// PI exponents: the integral part 1/(q+1) - 0.75 β, the proportional part β.
+pub const BETA: f64 = 0.04;
+pub const ALPHA: f64 = 1.0 / (ERROR_ORDER as f64 + 1.0) - 0.75 * BETA;
+/// Floor on the remembered error, so one very accurate step does not over-boost the next.
+const ERR_FLOOR: f64 = 1e-4;
+
+/// The controller's memory between steps.
+#[derive(Debug, Clone, Copy)]
+pub struct Controller {
+    err_prev: f64,
+    rejected: bool,
+}
+
+impl Default for Controller {
+    fn default() -> Self {
+        Controller { err_prev: ERR_FLOOR, rejected: false }
+    }
+}
+
+impl Controller {
+    /// Given the scaled error norm of a trial step of size `h`, says whether to accept it and
+    /// returns the next step size to try.
+    pub fn accept(&mut self, err: f64, h: f64) -> (bool, f64) {
+        if err <= 1.0 {
+            let factor = if err == 0.0 {
+                MAX_FACTOR
+            } else {
+                (SAFETY * err.powf(-ALPHA) * self.err_prev.powf(BETA)).clamp(MIN_FACTOR, MAX_FACTOR)
+            };
+            // No growth straight after a rejection (Hairer; SciPy does the same).
+            let factor = if self.rejected { factor.min(1.0) } else { factor };
+            self.err_prev = err.max(ERR_FLOOR);
+            self.rejected = false;
+            (true, h * factor)
+        } else {
+            let factor = if err.is_finite() {
+                (SAFETY * err.powf(-ALPHA)).max(MIN_FACTOR)
+            } else {
+                MIN_FACTOR
+            };
+            self.rejected = true;
+            (false, h * factor)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grows_on_small_error_and_shrinks_on_large() {
+        let mut c = Controller::default();
+        let (ok, h) = c.accept(1e-3, 1.0);
+        assert!(ok && h > 1.0 && h <= MAX_FACTOR);
+        let (ok, h) = c.accept(50.0, 1.0);
+        assert!(!ok && h < 1.0 && h >= MIN_FACTOR);
+        // After a rejection the next accepted step may not grow.
+        let (ok, h) = c.accept(1e-6, 1.0);
+        assert!(ok && h <= 1.0);
+        let (ok, _) = c.accept(f64::NAN, 1.0);
+        assert!(!ok);
+    }
+}

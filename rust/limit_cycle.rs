@@ -1,0 +1,342 @@
+//! The limit cycle: the stable periodic solution of θ̇ = C_θ(α(t), θ) for a periodic stroke,
+//! found as the fixed point of the period map θ(0) ↦ θ(2π) by Newton's method on the
+//! variational equation δθ̇ = ∂C_θ/∂θ · δθ (whose value at 2π is the Floquet multiplier), and
+//! the figures of merit of one period on it (MODEL.md, "Limit cycle" and "Figures of merit").
+
+use std::f64::consts::TAU;
+
+use nalgebra::{SVector, Vector2};
+
+use crate::error::{check_positive, Error};
+use crate::model::Swimmer;
+use crate::stepper::{integrate, Options, Stats, System};
+use crate::stroke::Stroke;
+
+/// θ and its variational equation: all the Newton iterations carry.
+pub struct Rotation<'a> {
+    pub swimmer: &'a Swimmer,
+    pub stroke: &'a Stroke,
+}
+
+impl System<2> for Rotation<'_> {
+    #[inline]
+    fn rhs(&self, t: f64, y: &SVector<f64, 2>) -> SVector<f64, 2> {
+        let (alpha, _) = self.stroke.eval(t);
+        let (c, dc) = self.swimmer.rotation(alpha, y[0]);
+        SVector::<f64, 2>::new(c, dc * y[1])
+    }
+}
+
+/// The full system of the final period: θ, δθ, then the quadratures x', y' (Eq. 5), the
+/// hinge x, y (Eq. 3), the dissipated work ∫P dt and the hinge work ∫τ α̇ dt.
+pub struct Period<'a> {
+    pub swimmer: &'a Swimmer,
+    pub stroke: &'a Stroke,
+}
+
+/// Indices into the state of `Period`.
+pub mod ix {
+    pub const THETA: usize = 0;
+    pub const DTHETA: usize = 1;
+    pub const XC: usize = 2;
+    pub const YC: usize = 3;
+    pub const XH: usize = 4;
+    pub const YH: usize = 5;
+    pub const WORK: usize = 6;
+    pub const HINGE_WORK: usize = 7;
+}
+
+impl System<8> for Period<'_> {
+    #[inline]
+    fn rhs(&self, t: f64, y: &SVector<f64, 8>) -> SVector<f64, 8> {
+        let (alpha, alpha_dot) = self.stroke.eval(t);
+        let theta = y[ix::THETA];
+        let r = self.swimmer.rates(alpha, alpha_dot, theta);
+        let (_, dc) = self.swimmer.rotation(alpha, theta);
+        SVector::<f64, 8>::from([
+            r.theta_dot,
+            dc * y[ix::DTHETA],
+            r.centre[0],
+            r.centre[1],
+            r.hinge[0],
+            r.hinge[1],
+            r.power,
+            r.hinge_power,
+        ])
+    }
+}
+
+/// Settings of a limit-cycle computation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleOptions {
+    pub integration: Options,
+    /// Most period integrations (Newton iterations plus the final period).
+    pub max_periods: usize,
+    /// Number of equally spaced samples of the final period, t = 2π i/(N-1), i = 0..N-1.
+    pub samples: usize,
+    /// θ(0) to start from; `None` starts from the linearised cycle (Eq. 7).
+    pub theta_guess: Option<f64>,
+}
+
+impl Default for CycleOptions {
+    fn default() -> Self {
+        CycleOptions { integration: Options::default(), max_periods: 60, samples: 0, theta_guess: None }
+    }
+}
+
+impl CycleOptions {
+    pub fn new(rtol: f64, atol: f64) -> Result<Self, Error> {
+        check_positive("rtol", rtol)?;
+        check_positive("atol", atol)?;
+        if rtol < 1e-14 {
+            return Err(Error::invalid("rtol", "at least 1e-14 (round-off limits what is reachable)", rtol));
+        }
+        Ok(CycleOptions { integration: Options { rtol, atol, ..Options::default() }, ..Default::default() })
+    }
+
+    /// The periodicity tolerance: |θ(2π) - θ(0)| below this is converged.
+    pub fn periodic_tolerance(&self, theta0: f64) -> f64 {
+        10.0 * (self.integration.rtol * theta0.abs().max(1.0) + self.integration.atol)
+    }
+}
+
+/// How a limit-cycle computation ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    Converged = 0,
+    /// The period map did not settle within `max_periods`.
+    NotConverged = 1,
+    /// An integration failed (step size too small, too many steps, non-finite values).
+    IntegrationFailed = 2,
+    /// The only fixed point found is not stable (Floquet multiplier outside (0, 1)).
+    Unstable = 3,
+}
+
+/// Sampled final period (from dense output).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Samples {
+    pub t: Vec<f64>,
+    pub alpha: Vec<f64>,
+    pub theta: Vec<f64>,
+    /// x', y': the centre of rotation (Eq. 5).
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    /// The hinge (Eq. 3).
+    pub hinge_x: Vec<f64>,
+    pub hinge_y: Vec<f64>,
+    /// Dissipated power P(t).
+    pub power: Vec<f64>,
+}
+
+/// One limit cycle and its figures of merit; lengths in L, time in 1/σ, power in η⊥ L³ σ².
+#[derive(Debug, Clone, PartialEq)]
+pub struct LimitCycle {
+    /// θ at t = 0 on the cycle.
+    pub theta0: f64,
+    /// θ(2π) - θ(0) of the final period.
+    pub residual: f64,
+    /// Δx', Δy' per period (Eq. 5).
+    pub dx: f64,
+    pub dy: f64,
+    /// Hinge displacement per period (Eq. 3); equals (Δx', Δy') on a closed cycle.
+    pub hinge_dx: f64,
+    pub hinge_dy: f64,
+    /// Dissipated work per period and the work done at the hinge.
+    pub work: f64,
+    pub hinge_work: f64,
+    /// ŝ = |Δ| / 2π.
+    pub mean_speed: f64,
+    /// ⟨P⟩ = work / 2π.
+    pub mean_power: f64,
+    /// E = P_tow / ⟨P⟩, as a fraction.
+    pub efficiency: f64,
+    /// dθ(2π)/dθ(0) on the cycle.
+    pub floquet: f64,
+    /// Period integrations used.
+    pub periods: usize,
+    pub stats: Stats,
+    pub status: Status,
+    pub message: String,
+    pub samples: Samples,
+}
+
+impl LimitCycle {
+    pub fn converged(&self) -> bool {
+        self.status == Status::Converged
+    }
+}
+
+/// θ(0) of the linearised cycle (paper Eq. 7) for the sinusoid, else half the mean angle.
+pub fn initial_guess(swimmer: &Swimmer, stroke: &Stroke) -> f64 {
+    match stroke {
+        Stroke::Sinusoid { alpha0 } => {
+            let k = 6.0 * swimmer.gamma;
+            alpha0 / 4.0 - alpha0 * k / (4.0 * (1.0 + k * k))
+        }
+        _ => 0.5 * stroke.mean(),
+    }
+}
+
+/// The limit cycle of `swimmer` under `stroke`. Errors only for invalid options; a cycle that
+/// is not found comes back with a status other than `Converged` and a message.
+pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> LimitCycle {
+    let mut o = opts.integration;
+    let mut stats = Stats::default();
+    let mut periods = 0;
+    let mut theta0 = opts.theta_guess.unwrap_or_else(|| initial_guess(swimmer, stroke));
+    let rotation = Rotation { swimmer, stroke };
+    let mut status = Status::NotConverged;
+    let mut message = String::new();
+    let mut kicks = 0;
+
+    // Newton on F(θ0) = θ(2π; θ0) - θ0 with F' = μ - 1; a fixed-point step where Newton
+    // would step badly (μ near or above one, or a step over a radian).
+    while periods + 1 < opts.max_periods {
+        let sol = integrate(&rotation, 0.0, SVector::<f64, 2>::new(theta0, 1.0), TAU, &o, |_| {});
+        periods += 1;
+        stats += sol.stats;
+        if let Some(f) = sol.failure {
+            status = Status::IntegrationFailed;
+            message = format!("integration failed in period {periods}: {f}");
+            break;
+        }
+        if sol.first_step.is_finite() {
+            o.first_step = Some(sol.first_step);
+        }
+        let (f, mu) = (sol.y[0] - theta0, sol.y[1]);
+        let stable = mu > 0.0 && mu < 1.0;
+        let newton = if stable { f / (1.0 - mu) } else { f64::INFINITY };
+        if stable && f.abs() <= opts.periodic_tolerance(theta0) {
+            theta0 += newton;
+            status = Status::Converged;
+            break;
+        }
+        if newton.abs() <= 1.0 {
+            theta0 += newton;
+        } else if !stable && f.abs() < 0.1 && kicks < 3 {
+            // Near an unstable cycle (buoyant arm down): push off it and let the flow carry.
+            theta0 += 0.5;
+            kicks += 1;
+        } else {
+            theta0 = sol.y[0];
+        }
+        // Keep θ0 in (-π, π] about the stroke's equilibrium so it does not wind up.
+        let centre = 0.5 * stroke.mean() * 0.5;
+        theta0 = centre + (theta0 - centre + std::f64::consts::PI).rem_euclid(TAU) - std::f64::consts::PI;
+    }
+    if status == Status::NotConverged {
+        message = format!("the period map did not converge in {} periods", opts.max_periods);
+    }
+
+    // The final period: everything rides along, sampled from dense output.
+    let mut samples = Samples::default();
+    let n = opts.samples;
+    let times: Vec<f64> = (0..n).map(|i| if n == 1 { 0.0 } else { TAU * i as f64 / (n - 1) as f64 }).collect();
+    let mut y0 = SVector::<f64, 8>::zeros();
+    y0[ix::THETA] = theta0;
+    y0[ix::DTHETA] = 1.0;
+    let period = Period { swimmer, stroke };
+    let mut next = 0;
+    let record = |t: f64, y: &SVector<f64, 8>, samples: &mut Samples| {
+        let (alpha, alpha_dot) = stroke.eval(t);
+        samples.t.push(t);
+        samples.alpha.push(alpha);
+        samples.theta.push(y[ix::THETA]);
+        samples.x.push(y[ix::XC]);
+        samples.y.push(y[ix::YC]);
+        samples.hinge_x.push(y[ix::XH]);
+        samples.hinge_y.push(y[ix::YH]);
+        samples.power.push(swimmer.rates(alpha, alpha_dot, y[ix::THETA]).power);
+    };
+    if n > 0 {
+        record(0.0, &y0, &mut samples);
+        next = 1;
+    }
+    let sol = integrate(&period, 0.0, y0, TAU, &o, |step| {
+        while next < n && times[next] <= step.t {
+            let y = if next == n - 1 && times[next] == step.t { *step.y } else { step.dense(times[next]) };
+            record(times[next], &y, &mut samples);
+            next += 1;
+        }
+    });
+    periods += 1;
+    stats += sol.stats;
+    let y = sol.y;
+    if let Some(f) = sol.failure {
+        status = Status::IntegrationFailed;
+        message = format!("integration of the final period failed: {f}");
+    }
+    let residual = y[ix::THETA] - theta0;
+    let floquet = y[ix::DTHETA];
+    if status == Status::Converged {
+        if !(floquet > 0.0 && floquet < 1.0) {
+            status = Status::Unstable;
+            message = format!("the cycle found is not stable (Floquet multiplier {floquet})");
+        } else if residual.abs() > opts.periodic_tolerance(theta0) {
+            status = Status::NotConverged;
+            message = format!("the final period is not closed: θ(2π) - θ(0) = {residual:e}");
+        }
+    }
+    let (dx, dy) = (y[ix::XC], y[ix::YC]);
+    let mean_speed = Vector2::new(dx, dy).norm() / TAU;
+    let mean_power = y[ix::WORK] / TAU;
+    LimitCycle {
+        theta0,
+        residual,
+        dx,
+        dy,
+        hinge_dx: y[ix::XH],
+        hinge_dy: y[ix::YH],
+        work: y[ix::WORK],
+        hinge_work: y[ix::HINGE_WORK],
+        mean_speed,
+        mean_power,
+        efficiency: swimmer.towing_power(mean_speed) / mean_power,
+        floquet,
+        periods,
+        stats,
+        status,
+        message,
+        samples,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cycle(alpha0: f64, gamma: f64, guess: Option<f64>) -> LimitCycle {
+        let sw = Swimmer::new(gamma, 0.5).unwrap();
+        let st = Stroke::sinusoid(alpha0).unwrap();
+        let mut o = CycleOptions::new(1e-10, 1e-12).unwrap();
+        o.theta_guess = guess;
+        limit_cycle(&sw, &st, &o)
+    }
+
+    #[test]
+    fn cycle_is_periodic_stable_and_independent_of_the_guess() {
+        for &(a0, g) in &[(0.5, 0.1), (2.0, 0.3), (3.0, 1.0 / 6.0), (5.5, 2.0), (2.0, 10.0)] {
+            let c = cycle(a0, g, None);
+            assert!(c.converged(), "{a0} {g}: {}", c.message);
+            assert!(c.residual.abs() < 1e-8);
+            assert!(c.floquet > 0.0 && c.floquet < 1.0);
+            for guess in [c.theta0 - 1.2, c.theta0 + 1.0, 0.0] {
+                let d = cycle(a0, g, Some(guess));
+                assert!(d.converged(), "{}", d.message);
+                assert!((d.theta0 - c.theta0).abs() < 1e-8, "{a0} {g} guess {guess}: {} vs {}", d.theta0, c.theta0);
+            }
+        }
+    }
+
+    #[test]
+    fn hinge_and_centre_displacements_agree() {
+        let c = cycle(2.5, 0.4, None);
+        assert!((c.hinge_dx - c.dx).abs() < 1e-8 && (c.hinge_dy - c.dy).abs() < 1e-8);
+    }
+
+    #[test]
+    fn energy_balance() {
+        let c = cycle(4.0, 0.7, None);
+        assert!(((c.work - c.hinge_work) / c.work).abs() < 1e-8, "{} vs {}", c.work, c.hinge_work);
+    }
+}

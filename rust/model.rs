@@ -1,0 +1,297 @@
+//! The buoyant two-link swimmer (MODEL.md; Burton, Hatton, Choset & Hosoi 2010).
+//!
+//! Dimensionless: lengths in L, time in 1/σ, forces per length in η⊥ L σ. The body is
+//! symmetric about its medial line, so in the frame of that line the resistive-force system
+//! decouples: the shape change α̇ drives the hinge along the medial line and turns nothing,
+//! the buoyant couple turns the body about a point on the medial line. That gives closed forms
+//! for any drag ratio ε = η∥/η⊥; at ε = 1/2 they are the paper's Eq. 3-4. The general RFT
+//! solve (Eq. 1-2, nalgebra) is kept beside them as the reference and an alternative path.
+
+use std::ops::AddAssign;
+
+use nalgebra::{Matrix3, Vector2, Vector3};
+
+use crate::error::{check_open, Error};
+
+/// The paper's drag ratio η∥/η⊥.
+pub const PAPER_DRAG_RATIO: f64 = 0.5;
+
+/// e(φ) = (-sin φ, cos φ): the unit vector at angle φ from the vertical.
+#[inline]
+pub fn e(phi: f64) -> Vector2<f64> {
+    let (s, c) = phi.sin_cos();
+    Vector2::new(-s, c)
+}
+
+/// n = ẑ × u, the in-plane normal of a link with direction u.
+#[inline]
+fn normal(u: &Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(-u[1], u[0])
+}
+
+/// a(α), the hinge speed along the medial line per unit α̇ (paper Eq. 3 at ε = 1/2).
+pub fn a(alpha: f64) -> f64 {
+    (alpha / 2.0).sin() / (3.0 - alpha.cos())
+}
+
+/// r(α), the distance along the medial line from the hinge to the centre of buoyant rotation
+/// (paper Eq. 4).
+pub fn r(alpha: f64) -> f64 {
+    2.0 * (alpha / 2.0).cos() / (3.0 + alpha.cos())
+}
+
+/// r'(α), derivative of Eq. 4.
+pub fn dr(alpha: f64) -> f64 {
+    let (s, c) = (alpha / 2.0).sin_cos();
+    let d = 3.0 + alpha.cos();
+    (-s * d + 2.0 * c * alpha.sin()) / (d * d)
+}
+
+/// b(α) = a(α) + r'(α), the translation per unit α̇ of the centre of rotation (paper Eq. 5).
+pub fn b(alpha: f64) -> f64 {
+    a(alpha) + dr(alpha)
+}
+
+/// C_θ(α, θ) = 3γ (3 + cos α)/(3 - cos α) · sin(α/2 - θ), the buoyant rotation rate (Eq. 3).
+pub fn c_theta(alpha: f64, theta: f64, gamma: f64) -> f64 {
+    3.0 * gamma * (3.0 + alpha.cos()) / (3.0 - alpha.cos()) * (alpha / 2.0 - theta).sin()
+}
+
+/// The shape-dependent coefficients of the equations of motion at one hinge angle α:
+/// hinge velocity a·α̇ along the medial line, centre of rotation at r, its speed b = a + r',
+/// and rotation rate θ̇ = γ k sin(α/2 - θ).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Coefficients {
+    pub a: f64,
+    pub r: f64,
+    pub dr: f64,
+    pub b: f64,
+    pub k: f64,
+}
+
+/// Coefficients for drag ratio ε in closed form (the paper's Eq. 3-5 generalised to any ε).
+///
+/// With s = sin(α/2), c = cos(α/2), q = c² + ε s², p = s² + ε c²:
+/// a = s / (4p), r = c / (2q), r' = s (2c²(1 - ε) - q) / (4q²), k = 6q / (4q - 3c²).
+#[inline]
+pub fn closed_form(alpha: f64, ratio: f64) -> Coefficients {
+    let (s, c) = (0.5 * alpha).sin_cos();
+    let (s2, c2) = (s * s, c * c);
+    let q = c2 + ratio * s2;
+    let p = s2 + ratio * c2;
+    let a = s / (4.0 * p);
+    let r = c / (2.0 * q);
+    let dr = s * (2.0 * c2 * (1.0 - ratio) - q) / (4.0 * q * q);
+    let k = 6.0 * q / (4.0 * q - 3.0 * c2);
+    Coefficients { a, r, dr, b: a + dr, k }
+}
+
+/// Resistive-force rows of both links summed into the 3×3 system K·(ẋ, ẏ, θ̇) = f (Eq. 1-2).
+///
+/// Link direction u, normal n, angular velocity ω = θ̇ ± α̇/2: force
+/// -(v·n + ω/2) n - ε (v·u) u and hinge moment -(v·n)/2 - ω/3 per unit η⊥, with the hinge
+/// velocity v. Zero net force and zero net moment with the buoyant couple γ sin(α/2 - θ).
+pub fn rft_system(alpha: f64, theta: f64, alpha_dot: f64, couple: f64, ratio: f64) -> (Matrix3<f64>, Vector3<f64>) {
+    let mut k = Matrix3::zeros();
+    let mut f = Vector3::new(0.0, 0.0, couple);
+    // Buoyant arm (ω = θ̇ - α̇/2) and drag arm (ω = θ̇ + α̇/2).
+    for (sign, phi) in [(-1.0, theta - alpha / 2.0), (1.0, theta + alpha / 2.0)] {
+        let u = e(phi);
+        let n = normal(&u);
+        let kvv = n * n.transpose() + u * u.transpose() * ratio;
+        k.fixed_view_mut::<2, 2>(0, 0).add_assign(&kvv);
+        k[(0, 2)] += n[0] / 2.0;
+        k[(1, 2)] += n[1] / 2.0;
+        k[(2, 0)] += n[0] / 2.0;
+        k[(2, 1)] += n[1] / 2.0;
+        k[(2, 2)] += 1.0 / 3.0;
+        f[0] -= sign * alpha_dot * n[0] / 4.0;
+        f[1] -= sign * alpha_dot * n[1] / 4.0;
+        f[2] -= sign * alpha_dot / 6.0;
+    }
+    (k, f)
+}
+
+/// (ẋ, ẏ, θ̇) of the hinge from the general RFT solve (Eq. 1-2), any drag ratio.
+pub fn rft_velocity(alpha: f64, theta: f64, alpha_dot: f64, gamma: f64, ratio: f64) -> Vector3<f64> {
+    let couple = gamma * (alpha / 2.0 - theta).sin();
+    let (k, f) = rft_system(alpha, theta, alpha_dot, couple, ratio);
+    // K is a resistance matrix: symmetric positive definite.
+    k.cholesky().expect("the resistance matrix is positive definite").solve(&f)
+}
+
+/// Coefficients from the general RFT solve in the body frame (θ = 0), r' by a 5-point
+/// central difference; the reference for `closed_form`.
+pub fn rft_coefficients(alpha: f64, ratio: f64) -> Coefficients {
+    let solve = |al: f64, alpha_dot: f64, couple: f64| {
+        let (k, f) = rft_system(al, 0.0, alpha_dot, couple, ratio);
+        k.cholesky().expect("the resistance matrix is positive definite").solve(&f)
+    };
+    // A unit couple and no shape change: rotation k about a centre r up the medial line,
+    // which moves the hinge sideways at r θ̇. In the body frame "sideways" is x, "up" is y.
+    let centre = |al: f64| {
+        let v = solve(al, 0.0, 1.0);
+        (v[0] / v[2], v[2])
+    };
+    let (r, k) = centre(alpha);
+    let a = solve(alpha, 1.0, 0.0)[1];
+    let h = 1e-3;
+    let dr = (centre(alpha - 2.0 * h).0 - 8.0 * centre(alpha - h).0 + 8.0 * centre(alpha + h).0
+        - centre(alpha + 2.0 * h).0)
+        / (12.0 * h);
+    Coefficients { a, r, dr, b: a + dr, k }
+}
+
+/// Power dissipated by both links, Σ ∫0..1 [(v·n)² + ε (v·u)²] ds, and the power the hinge
+/// puts in, τ α̇ with τ = -(drag moment on the drag arm about the hinge), given the hinge
+/// velocity `v` in the body frame (side, axis) and the body's rotation rate.
+#[inline]
+pub fn power(alpha: f64, alpha_dot: f64, v: Vector2<f64>, theta_dot: f64, ratio: f64) -> (f64, f64) {
+    let (s, c) = (0.5 * alpha).sin_cos();
+    // Body frame (θ = 0): buoyant arm u = (s, c), n = (-c, s); drag arm u = (-s, c), n = (-c, -s).
+    let (vn_b, vu_b) = (-c * v[0] + s * v[1], s * v[0] + c * v[1]);
+    let (vn_d, vu_d) = (-c * v[0] - s * v[1], -s * v[0] + c * v[1]);
+    let (w_b, w_d) = (theta_dot - 0.5 * alpha_dot, theta_dot + 0.5 * alpha_dot);
+    let link = |vn: f64, vu: f64, w: f64| vn * vn + vn * w + w * w / 3.0 + ratio * vu * vu;
+    let dissipated = link(vn_b, vu_b, w_b) + link(vn_d, vu_d, w_d);
+    let torque = 0.5 * vn_d + w_d / 3.0;
+    (dissipated, torque * alpha_dot)
+}
+
+/// How the equations of motion are evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kinematics {
+    /// The closed forms (fast; exact for every drag ratio).
+    ClosedForm,
+    /// The general 3×3 RFT solve at every evaluation (the reference path).
+    RftSolve,
+}
+
+/// The swimmer's physical parameters: γ = m g l / (η⊥ L³ σ) and the drag ratio η∥/η⊥.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Swimmer {
+    pub gamma: f64,
+    pub drag_ratio: f64,
+    pub kinematics: Kinematics,
+}
+
+/// Everything the full system needs at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rates {
+    /// θ̇ = C_θ (Eq. 3).
+    pub theta_dot: f64,
+    /// (ẋ', ẏ'), the centre of rotation (Eq. 5).
+    pub centre: Vector2<f64>,
+    /// (ẋ, ẏ), the hinge (Eq. 3).
+    pub hinge: Vector2<f64>,
+    /// Dissipated power P(t).
+    pub power: f64,
+    /// Mechanical power at the hinge, τ α̇.
+    pub hinge_power: f64,
+}
+
+impl Swimmer {
+    /// Checks γ finite and > 0 and the drag ratio in (0, 1].
+    pub fn new(gamma: f64, drag_ratio: f64) -> Result<Self, Error> {
+        check_open("gamma", gamma, 0.0, f64::INFINITY, "finite and > 0")?;
+        if !(drag_ratio.is_finite() && drag_ratio > 0.0 && drag_ratio <= 1.0) {
+            return Err(Error::invalid("drag_ratio", "in (0, 1]", drag_ratio));
+        }
+        Ok(Swimmer { gamma, drag_ratio, kinematics: Kinematics::ClosedForm })
+    }
+
+    pub fn with_kinematics(mut self, kinematics: Kinematics) -> Self {
+        self.kinematics = kinematics;
+        self
+    }
+
+    #[inline]
+    pub fn coefficients(&self, alpha: f64) -> Coefficients {
+        match self.kinematics {
+            Kinematics::ClosedForm => closed_form(alpha, self.drag_ratio),
+            Kinematics::RftSolve => rft_coefficients(alpha, self.drag_ratio),
+        }
+    }
+
+    /// C_θ(α, θ) and ∂C_θ/∂θ (the variational equation's coefficient).
+    #[inline]
+    pub fn rotation(&self, alpha: f64, theta: f64) -> (f64, f64) {
+        let k = match self.kinematics {
+            Kinematics::ClosedForm => closed_form(alpha, self.drag_ratio).k,
+            Kinematics::RftSolve => rft_coefficients(alpha, self.drag_ratio).k,
+        };
+        let (s, c) = (0.5 * alpha - theta).sin_cos();
+        let g = self.gamma * k;
+        (g * s, -g * c)
+    }
+
+    /// All rates at (α, α̇, θ): Eq. 3 for the hinge, Eq. 5 for the centre of rotation, and the
+    /// dissipated and hinge powers.
+    #[inline]
+    pub fn rates(&self, alpha: f64, alpha_dot: f64, theta: f64) -> Rates {
+        let co = self.coefficients(alpha);
+        let (sth, cth) = theta.sin_cos();
+        let axis = Vector2::new(-sth, cth); // e(θ)
+        let side = Vector2::new(cth, sth); // across the medial line
+        let (theta_dot, v_body) = match self.kinematics {
+            Kinematics::ClosedForm => {
+                let td = self.gamma * co.k * (0.5 * alpha - theta).sin();
+                (td, Vector2::new(co.r * td, co.a * alpha_dot))
+            }
+            Kinematics::RftSolve => {
+                let v = rft_velocity(alpha, theta, alpha_dot, self.gamma, self.drag_ratio);
+                let h = Vector2::new(v[0], v[1]);
+                (v[2], Vector2::new(h.dot(&side), h.dot(&axis)))
+            }
+        };
+        let hinge = side * v_body[0] + axis * v_body[1];
+        let centre = axis * (co.b * alpha_dot);
+        let (power, hinge_power) = power(alpha, alpha_dot, v_body, theta_dot, self.drag_ratio);
+        Rates { theta_dot, centre, hinge, power, hinge_power }
+    }
+
+    /// Power to tow the straightened swimmer (length 2L) along its axis at speed `speed`.
+    pub fn towing_power(&self, speed: f64) -> f64 {
+        self.drag_ratio * 2.0 * speed * speed
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn closed_form_is_the_papers_eq_3_at_one_half() {
+        let mut s = 7;
+        for _ in 0..200 {
+            let al = 6.2 * lcg(&mut s) + 0.01;
+            let c = closed_form(al, 0.5);
+            assert!((c.a - a(al)).abs() < 1e-14);
+            assert!((c.r - r(al)).abs() < 1e-14);
+            assert!((c.dr - dr(al)).abs() < 1e-14);
+            let th = lcg(&mut s) * 4.0 - 2.0;
+            let g = 0.1 + 10.0 * lcg(&mut s);
+            assert!((g * c.k * (al / 2.0 - th).sin() - c_theta(al, th, g)).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn dr_is_the_derivative_of_r() {
+        for i in 1..60 {
+            let al = 0.1 * i as f64;
+            let h = 1e-5;
+            let fd = (r(al + h) - r(al - h)) / (2.0 * h);
+            assert!((fd - dr(al)).abs() < 1e-9);
+            for ratio in [0.2, 0.5, 0.9, 1.0] {
+                let f = |x| closed_form(x, ratio).r;
+                let fd = (f(al + h) - f(al - h)) / (2.0 * h);
+                assert!((fd - closed_form(al, ratio).dr).abs() < 1e-9, "ratio {ratio} α {al}");
+            }
+        }
+    }
+}
