@@ -15,3 +15,15 @@ pub use limit_cycle::{limit_cycle, CycleOptions, LimitCycle, Status};
 pub use model::{Kinematics, Swimmer};
 pub use stepper::{integrate, Options, Stats, System};
 pub use stroke::Stroke;
+pub mod sweep;
+pub mod fields;
+
+#[cfg(feature = "python")]
+mod bindings;
+
+/// The compiled module `twolink._core`.
+#[cfg(feature = "python")]
+#[pyo3::pymodule]
+fn _core(m: &pyo3::Bound<'_, pyo3::types::PyModule>) -> pyo3::PyResult<()> {
+    bindings::register(m)
+}

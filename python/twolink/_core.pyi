@@ -1,0 +1,62 @@
+"""Typed stub of the compiled core `twolink._core` (rust/bindings.rs)."""
+
+from typing import Any, Callable
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+_F = npt.NDArray[np.float64]
+
+def limit_cycle(
+    stroke_kind: str,
+    stroke_coeffs: list[float],
+    gamma: float,
+    *,
+    drag_ratio: float,
+    kinematics_name: str,
+    rtol: float,
+    atol: float,
+    samples: int,
+    theta_guess: float | None,
+    max_periods: int,
+) -> dict[str, Any]: ...
+def map_points(
+    alpha0: _F,
+    gamma: _F,
+    family_kind: str,
+    family_coeffs: list[float],
+    *,
+    drag_ratio: float,
+    kinematics_name: str,
+    rtol: float,
+    atol: float,
+    max_periods: int,
+    threads: int | None = None,
+    chunk: int = 16,
+    on_chunk: Callable[[int, dict[str, Any]], object] | None = None,
+    on_progress: Callable[[int], object] | None = None,
+) -> dict[str, Any]: ...
+def trajectory(
+    stroke_kind: str,
+    stroke_coeffs: list[float],
+    gamma: float,
+    theta0: float,
+    times: _F,
+    *,
+    drag_ratio: float,
+    kinematics_name: str,
+    rtol: float,
+    atol: float,
+) -> dict[str, _F]: ...
+def connection(alpha: _F, theta: _F, frame: str, drag_ratio: float) -> tuple[_F, _F]: ...
+def curl(alpha: _F, theta: _F, drag_ratio: float) -> tuple[_F, _F]: ...
+def buoyant_rotation(alpha: _F, theta: _F, gamma: float, drag_ratio: float) -> _F: ...
+def coefficients(alpha: _F, drag_ratio: float, kinematics_name: str) -> dict[str, _F]: ...
+def velocities(
+    alpha: _F, theta: _F, alpha_dot: _F, gamma: float, drag_ratio: float, kinematics_name: str
+) -> dict[str, _F]: ...
+def rft_velocity(alpha: float, theta: float, alpha_dot: float, gamma: float, drag_ratio: float) -> tuple[float, float, float]: ...
+def stroke_eval(stroke_kind: str, stroke_coeffs: list[float], t: _F) -> tuple[_F, _F]: ...
+def stroke_range(stroke_kind: str, stroke_coeffs: list[float]) -> tuple[float, float]: ...

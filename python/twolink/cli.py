@@ -1,0 +1,214 @@
+"""The command line: `twolink SUBCOMMAND ...` (also `python -m twolink`).
+
+One small function per subcommand; the work is done by the library. A bad option value is
+one line of error and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+DEFAULT_ALPHA0 = "0.05:6:120"
+DEFAULT_GAMMA = "0.1:10:120:log"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit status 2
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _float(text: str) -> float:
+    try:
+        if "/" in text:
+            num, den = text.split("/", 1)
+            return float(num) / float(den)
+        return float(text)
+    except (ValueError, ZeroDivisionError):
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+
+
+def _positive(text: str) -> float:
+    x = _float(text)
+    if not (math.isfinite(x) and x > 0):
+        raise argparse.ArgumentTypeError(f"must be finite and > 0, got {text!r}")
+    return x
+
+
+def _threads(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return n
+
+
+def _count(text: str) -> int:
+    return _threads(text)
+
+
+def grid(text: str, *, allow_log: bool = True):
+    """START:STOP:N[:log] as a numpy array (N points, linear or log-spaced)."""
+    import numpy as np
+
+    parts = text.split(":")
+    log = len(parts) == 4 and parts[3] == "log"
+    if len(parts) not in (3, 4) or (len(parts) == 4 and not (log and allow_log)):
+        form = "START:STOP:N[:log]" if allow_log else "START:STOP:N"
+        raise argparse.ArgumentTypeError(f"expected {form}, got {text!r}")
+    start, stop = _float(parts[0]), _float(parts[1])
+    try:
+        n = int(parts[2])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"N must be an integer >= 1, got {parts[2]!r}") from None
+    if n < 1 or not (math.isfinite(start) and math.isfinite(stop)):
+        raise argparse.ArgumentTypeError(f"expected finite START, STOP and N >= 1, got {text!r}")
+    if log:
+        if start <= 0 or stop <= 0:
+            raise argparse.ArgumentTypeError(f"a log grid needs START, STOP > 0, got {text!r}")
+        return np.geomspace(start, stop, n)
+    return np.linspace(start, stop, n)
+
+
+def _alpha_grid(text: str):
+    return grid(text, allow_log=False)
+
+
+def _list(text: str):
+    return [_float(t) for t in text.split(",") if t.strip()]
+
+
+def _common_tolerances(p):
+    p.add_argument("--drag-ratio", type=_positive, default=0.5, help="drag ratio η∥/η⊥ in (0, 1] (default 0.5)")
+    p.add_argument("--rtol", type=_positive, default=1e-8, help="relative tolerance (default 1e-8)")
+    p.add_argument("--atol", type=_positive, default=1e-10, help="absolute tolerance (default 1e-10)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="twolink", description="The buoyant two-link swimmer at low Reynolds number "
+                "(Burton, Hatton, Choset & Hosoi, Phys. Fluids 22, 091703, 2010).")
+    from . import __version__
+
+    p.add_argument("--version", action="version", version=f"twolink {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="SUBCOMMAND", parser_class=_Parser)
+
+    m = sub.add_parser("map", help="efficiency and speed map over (α0, γ), like the paper's Fig. 4",
+                       description="Compute the efficiency map over (α0, γ) in parallel, write the figure "
+                       "and the data, and print a summary.")
+    m.add_argument("--alpha0", type=_alpha_grid, default=DEFAULT_ALPHA0, metavar="START:STOP:N",
+                   help=f"stroke amplitudes α0 in (0, 2π) (default {DEFAULT_ALPHA0})")
+    m.add_argument("--gamma", type=grid, default=DEFAULT_GAMMA, metavar="START:STOP:N[:log]",
+                   help=f"buoyancy ratios γ > 0 (default {DEFAULT_GAMMA})")
+    _common_tolerances(m)
+    m.add_argument("--threads", type=_threads, default=None, help="worker threads (default: every core)")
+    m.add_argument("--out", type=Path, default=Path("twolink-map.png"), metavar="FIG",
+                   help="figure file, .png, .pdf or .svg (default twolink-map.png)")
+    m.add_argument("--data", type=Path, default=Path("twolink-map.npz"), metavar="FILE",
+                   help="data file, .npz (default twolink-map.npz)")
+    m.add_argument("--resume", action="store_true",
+                   help="keep finished tiles in a checkpoint beside FILE and resume from it")
+    m.add_argument("--no-progress", action="store_true", help="no progress bar")
+    m.set_defaults(func=cmd_map)
+
+    f2 = sub.add_parser("fig2", help="the paper's Fig. 2: connection fields, curls, C_θ",
+                        description="Draw the connection vector fields of x' and y' over their curls, and the "
+                        "contours of C_θ with the equilibrium line.")
+    f2.add_argument("--gamma", type=_positive, default=1.0, help="γ (default 1)")
+    f2.add_argument("--out", type=Path, default=Path("fig2.png"), metavar="FIG", help="figure file (default fig2.png)")
+    f2.set_defaults(func=cmd_fig2)
+
+    f3 = sub.add_parser("fig3", help="the paper's Fig. 3: exact limit cycles against linearised ellipses",
+                        description="Draw exact limit cycles (solid) and the linearised ellipses (dashed).")
+    f3.add_argument("--gamma", type=_positive, default=1 / 6, help="γ (default 1/6)")
+    f3.add_argument("--alpha0", type=_list, default=None, metavar="A,B,...",
+                    help="stroke amplitudes (default 1.2 to 3.1)")
+    f3.add_argument("--out", type=Path, default=Path("fig3.png"), metavar="FIG", help="figure file (default fig3.png)")
+    f3.set_defaults(func=cmd_fig3)
+
+    for name, helptext in (("swimmer", "the swimmer drawn at n instants along its path"),
+                           ("animate", "a GIF of the swimmer over one or more periods")):
+        s = sub.add_parser(name, help=helptext, description=helptext[0].upper() + helptext[1:] + ".")
+        s.add_argument("--alpha0", type=_positive, default=3.0, help="stroke amplitude α0 (default 3)")
+        s.add_argument("--gamma", type=_positive, default=0.3, help="γ (default 0.3)")
+        s.add_argument("--drag-ratio", type=_positive, default=0.5, help="drag ratio (default 0.5)")
+        if name == "swimmer":
+            s.add_argument("--n", type=_count, default=8, help="instants drawn (default 8)")
+            s.add_argument("--out", type=Path, default=Path("swimmer.png"), metavar="FIG")
+            s.set_defaults(func=cmd_swimmer)
+        else:
+            s.add_argument("--periods", type=_count, default=2, help="periods shown (default 2)")
+            s.add_argument("--fps", type=_count, default=20, help="frames per second (default 20)")
+            s.add_argument("--out", type=Path, default=Path("swimmer.gif"), metavar="GIF")
+            s.set_defaults(func=cmd_animate)
+
+    fa = sub.add_parser("figures", help="write all figures into DIR",
+                        description="Write Fig. 2, Fig. 3, Fig. 4 (on a small grid) and the swimmer into DIR.")
+    fa.add_argument("dir", type=Path, metavar="DIR")
+    fa.add_argument("--threads", type=_threads, default=None)
+    fa.set_defaults(func=cmd_figures)
+
+    op = sub.add_parser("optimize", help="the Fourier stroke of best efficiency or speed at one γ",
+                        description="Optimise a Fourier stroke at one γ, starting from the best sinusoid.")
+    op.add_argument("--gamma", type=_positive, default=0.3, help="γ (default 0.3)")
+    op.add_argument("--objective", choices=("efficiency", "speed"), default="efficiency")
+    op.add_argument("--harmonics", type=_count, default=3, help="Fourier harmonics K (default 3)")
+    op.add_argument("--drag-ratio", type=_positive, default=0.5, help="drag ratio (default 0.5)")
+    op.add_argument("--out", type=Path, default=None, metavar="FIG", help="also draw the gait here")
+    op.set_defaults(func=cmd_optimize)
+    return p
+
+
+def _save(fig, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=150, bbox_inches="tight")
+    print(f"wrote {path}")
+
+
+def cmd_map(args) -> int:
+    raise NotImplementedError("twolink map: see issue 3")
+
+
+def cmd_fig2(args) -> int:
+    raise NotImplementedError("twolink fig2: see issue 4")
+
+
+def cmd_fig3(args) -> int:
+    raise NotImplementedError("twolink fig3: see issue 4")
+
+
+def cmd_swimmer(args) -> int:
+    raise NotImplementedError("twolink swimmer: see issue 4")
+
+
+def cmd_animate(args) -> int:
+    raise NotImplementedError("twolink animate: see issue 4")
+
+
+def cmd_figures(args) -> int:
+    raise NotImplementedError("twolink figures: see issue 4")
+
+
+def cmd_optimize(args) -> int:
+    raise NotImplementedError("twolink optimize: see issue 6")
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    if getattr(args, "drag_ratio", 0.5) > 1:
+        parser.exit(2, f"twolink {args.command}: error: argument --drag-ratio: must be in (0, 1], got {args.drag_ratio}\n")
+    try:
+        return args.func(args) or 0
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, TypeError) as e:
+        print(f"twolink {args.command}: error: {e}", file=sys.stderr)
+        return 2

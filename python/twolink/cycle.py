@@ -1,0 +1,126 @@
+"""One limit cycle of the buoyant two-link swimmer and its figures of merit (MODEL.md)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _core
+from ._validate import drag_ratio as _check_ratio, integer, kinematics as _check_kinematics, positive, real, tolerances
+from .strokes import Sinusoid, Stroke, as_stroke
+
+#: Status codes of a limit cycle (as in the Rust core).
+STATUS = {0: "converged", 1: "not converged", 2: "integration failed", 3: "unstable"}
+
+
+@dataclass(frozen=True, eq=False)
+class LimitCycle:
+    """The stable periodic solution of θ̇ = C_θ(α(t), θ) and one period on it.
+
+    Lengths in L, time in 1/σ, power in η⊥ L³ σ² (dimensionless; see `twolink.physical`).
+    ``dx``, ``dy`` are Δx', Δy' per period of the centre of rotation (paper Eq. 5); the hinge
+    moves by the same amount (``hinge_dx``, ``hinge_dy``) since r(α) returns to its start.
+    """
+
+    stroke: Stroke
+    gamma: float
+    drag_ratio: float
+    rtol: float
+    atol: float
+    kinematics: str
+    theta0: float
+    residual: float
+    dx: float
+    dy: float
+    hinge_dx: float
+    hinge_dy: float
+    work: float
+    hinge_work: float
+    mean_speed: float
+    mean_power: float
+    efficiency: float
+    floquet: float
+    periods: int
+    nfev: int
+    accepted: int
+    rejected: int
+    status: int
+    message: str
+    t: np.ndarray = field(repr=False)
+    alpha: np.ndarray = field(repr=False)
+    theta: np.ndarray = field(repr=False)
+    x: np.ndarray = field(repr=False)
+    y: np.ndarray = field(repr=False)
+    hinge_x: np.ndarray = field(repr=False)
+    hinge_y: np.ndarray = field(repr=False)
+    power: np.ndarray = field(repr=False)
+
+    @property
+    def converged(self) -> bool:
+        return self.status == 0
+
+    @property
+    def success(self) -> bool:
+        """Alias of `converged`, as SciPy's results."""
+        return self.converged
+
+    @property
+    def alpha0(self) -> float:
+        """The stroke's largest hinge angle (α0 of the paper's sinusoid)."""
+        if isinstance(self.stroke, Sinusoid):
+            return self.stroke.alpha0
+        return self.stroke.amplitude
+
+    @property
+    def displacement(self) -> tuple[float, float]:
+        return (self.dx, self.dy)
+
+    def trajectory(self, t) -> dict[str, np.ndarray]:
+        """The state over one period at the times t (sorted, in [0, 2π]) from dense output:
+        theta, x, y (x', y'), hinge_x, hinge_y, work, hinge_work."""
+        t = np.ascontiguousarray(np.asarray(t, dtype=float).ravel())
+        return _core.trajectory(self.stroke.kind, self.stroke.coefficients(), self.gamma, self.theta0, t,
+                                drag_ratio=self.drag_ratio, kinematics_name=self.kinematics,
+                                rtol=self.rtol, atol=self.atol)
+
+    def __repr__(self) -> str:
+        return (f"LimitCycle({self.stroke!r}, gamma={self.gamma:g}, theta0={self.theta0:.6g}, "
+                f"dx={self.dx:.6g}, dy={self.dy:.6g}, mean_speed={self.mean_speed:.4g}, "
+                f"efficiency={self.efficiency:.4g}, floquet={self.floquet:.3g}, "
+                f"status={STATUS.get(self.status, self.status)!r}"
+                + (f", message={self.message!r}" if self.message else "") + ")")
+
+
+def limit_cycle(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, atol: float = 1e-10,
+                samples: int = 0, theta_guess: float | None = None, max_periods: int = 60,
+                kinematics: str = "closed_form") -> LimitCycle:
+    """The limit cycle of the swimmer for the stroke ``alpha0`` at buoyancy ratio ``gamma``.
+
+    alpha0: the paper's stroke amplitude, α(t) = α0/2 (1 + sin t), finite in (0, 2π); or any
+        `twolink.Stroke` (e.g. `twolink.Fourier`).
+    gamma: γ = m g l / (η L³ σ), finite and > 0.
+    drag_ratio: η∥/η⊥ in (0, 1]; 1/2 is the paper's.
+    rtol, atol: integration tolerances (error scale atol + rtol·|y|), finite and > 0.
+    samples: if N > 0, also sample the final period at N equally spaced times in [0, 2π]
+        (t, alpha, theta, x, y, hinge_x, hinge_y, power arrays).
+    theta_guess: θ(0) to start Newton's method from (default: the linearised cycle, Eq. 7).
+    kinematics: "closed_form" (fast) or "rft" (the general 3×3 RFT solve at every step).
+
+    A cycle that is not found comes back with ``converged == False``, a ``status`` and a
+    ``message``; bad input raises ValueError or TypeError naming the argument.
+    """
+    stroke = as_stroke(alpha0)
+    g = positive("gamma", gamma)
+    ratio = _check_ratio(drag_ratio)
+    r, a = tolerances(rtol, atol)
+    n = integer("samples", samples, lo=0, hi=10_000_000)
+    mp = integer("max_periods", max_periods, lo=2, hi=100_000)
+    guess = None if theta_guess is None else real("theta_guess", theta_guess)
+    kin = _check_kinematics(kinematics)
+    d = _core.limit_cycle(stroke.kind, stroke.coefficients(), g, drag_ratio=ratio, kinematics_name=kin,
+                          rtol=r, atol=a, samples=n, theta_guess=guess, max_periods=mp)
+    return LimitCycle(stroke=stroke, gamma=g, drag_ratio=ratio, rtol=r, atol=a, kinematics=kin, **d)
+
+

@@ -1,0 +1,89 @@
+"""Strokes: periodic hinge angles α(t) with period 2π (time in units of 1/σ)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _core
+from ._validate import TWO_PI, real
+
+
+class Stroke:
+    """A periodic stroke α(t). Subclasses give the core's description (kind, coefficients)."""
+
+    kind: str
+
+    def coefficients(self) -> list[float]:
+        raise NotImplementedError
+
+    def __call__(self, t):
+        """α(t) and α̇(t) at the times t (array-like)."""
+        t = np.asarray(t, dtype=float)
+        a, ad = _core.stroke_eval(self.kind, self.coefficients(), np.ascontiguousarray(t.ravel()))
+        return a.reshape(t.shape), ad.reshape(t.shape)
+
+    def range(self) -> tuple[float, float]:
+        """The smallest and largest hinge angle over a period."""
+        return _core.stroke_range(self.kind, self.coefficients())
+
+    @property
+    def amplitude(self) -> float:
+        """The largest hinge angle (α0 for the paper's sinusoid)."""
+        return self.range()[1]
+
+
+@dataclass(frozen=True)
+class Sinusoid(Stroke):
+    """The paper's stroke α(t) = α0/2 · (1 + sin t), sweeping [0, α0] once per period."""
+
+    alpha0: float
+    kind: str = field(default="sinusoid", init=False, repr=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "alpha0", real("alpha0", self.alpha0, lo=0.0, hi=TWO_PI))
+
+    def coefficients(self) -> list[float]:
+        return [self.alpha0]
+
+    def as_fourier(self) -> "Fourier":
+        return Fourier(self.alpha0 / 2, [0.0], [self.alpha0 / 2])
+
+
+@dataclass(frozen=True)
+class Fourier(Stroke):
+    """α(t) = c0 + Σ_k (a_k cos kt + b_k sin kt), k = 1..K. α must stay within [0, 2π)."""
+
+    c0: float
+    a: tuple = ()
+    b: tuple = ()
+    kind: str = field(default="fourier", init=False, repr=False)
+
+    def __post_init__(self):
+        a = tuple(float(v) for v in np.atleast_1d(np.asarray(self.a, dtype=float)))
+        b = tuple(float(v) for v in np.atleast_1d(np.asarray(self.b, dtype=float)))
+        if len(a) != len(b):
+            raise ValueError(f"stroke: a and b must have the same length, got {len(a)} and {len(b)}")
+        object.__setattr__(self, "c0", real("c0", self.c0))
+        object.__setattr__(self, "a", a)
+        object.__setattr__(self, "b", b)
+        self.range()  # validates: α within [0, 2π) at all times
+
+    @property
+    def harmonics(self) -> int:
+        return len(self.a)
+
+    def coefficients(self) -> list[float]:
+        return [self.c0, *self.a, *self.b]
+
+    def scaled(self, factor: float) -> "Fourier":
+        f = real("factor", factor, lo=0.0)
+        return Fourier(self.c0 * f, [v * f for v in self.a], [v * f for v in self.b])
+
+
+def as_stroke(value, name: str = "alpha0") -> Stroke:
+    """A Stroke from a Stroke or a number α0 (the paper's sinusoid)."""
+    if isinstance(value, Stroke):
+        return value
+    return Sinusoid(real(name, value, lo=0.0, hi=TWO_PI))

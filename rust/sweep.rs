@@ -1,0 +1,157 @@
+//! Sweeps of limit cycles over (stroke amplitude α0, γ) in parallel with rayon: the
+//! efficiency map of the paper's Fig. 4. Points are independent and each is computed by the
+//! same code whatever the thread count, so results are bit-for-bit reproducible.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use rayon::prelude::*;
+
+use crate::error::Error;
+use crate::limit_cycle::{limit_cycle, CycleOptions, LimitCycle};
+use crate::model::{Kinematics, Swimmer};
+use crate::stroke::Stroke;
+
+/// A family of strokes over one amplitude α0.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StrokeFamily {
+    /// The paper's α(t) = α0/2 · (1 + sin t).
+    Sinusoid,
+    /// α(t) = α0 · g(t) / max g for a Fourier shape g ≥ 0 (c0, a, b): the stroke's largest
+    /// hinge angle is α0, as for the sinusoid.
+    FourierShape { c0: f64, a: Vec<f64>, b: Vec<f64> },
+}
+
+impl StrokeFamily {
+    pub fn member(&self, alpha0: f64) -> Result<Stroke, Error> {
+        match self {
+            StrokeFamily::Sinusoid => Stroke::sinusoid(alpha0),
+            StrokeFamily::FourierShape { c0, a, b } => {
+                crate::error::check_open("alpha0", alpha0, 0.0, std::f64::consts::TAU, "finite in (0, 2π)")?;
+                let shape = Stroke::fourier(*c0, a.clone(), b.clone())?;
+                let (_, hi) = shape.range();
+                if !(hi > 0.0) {
+                    return Err(Error::invalid("stroke", "a shape with a positive largest angle", hi));
+                }
+                let s = alpha0 / hi;
+                Stroke::fourier(c0 * s, a.iter().map(|v| v * s).collect(), b.iter().map(|v| v * s).collect())
+            }
+        }
+    }
+}
+
+/// Everything a sweep needs besides its points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepSettings {
+    pub family: StrokeFamily,
+    pub drag_ratio: f64,
+    pub kinematics: Kinematics,
+    pub cycle: CycleOptions,
+}
+
+/// One point's limit cycle, or why it could not be set up.
+pub fn point(settings: &SweepSettings, alpha0: f64, gamma: f64) -> Result<LimitCycle, Error> {
+    let swimmer = Swimmer::new(gamma, settings.drag_ratio)?.with_kinematics(settings.kinematics);
+    let stroke = settings.family.member(alpha0)?;
+    Ok(limit_cycle(&swimmer, &stroke, &settings.cycle))
+}
+
+/// Progress and cancellation shared between the workers and whoever watches them.
+#[derive(Debug, Default)]
+pub struct Progress {
+    pub done: AtomicUsize,
+    pub cancel: AtomicBool,
+}
+
+/// Computes the points (α0_i, γ_i) in chunks of `chunk` on the current rayon pool; calls
+/// `on_chunk(start, results)` from the worker as each chunk finishes. Stops early (returning
+/// `Error::Interrupted`) once `progress.cancel` is set; chunks handed out so far are kept.
+pub fn sweep<F>(
+    settings: &SweepSettings,
+    points: &[(f64, f64)],
+    chunk: usize,
+    progress: &Progress,
+    on_chunk: F,
+) -> Result<Vec<LimitCycle>, Error>
+where
+    F: Fn(usize, &[LimitCycle]) + Sync,
+{
+    // Validate everything before any work starts: bad input raises, it is not a point status.
+    for &(a0, g) in points {
+        Swimmer::new(g, settings.drag_ratio)?;
+        settings.family.member(a0)?;
+    }
+    let chunk = chunk.max(1);
+    let results: Vec<Option<Vec<LimitCycle>>> = points
+        .par_chunks(chunk)
+        .enumerate()
+        .map(|(ci, pts)| {
+            let mut out = Vec::with_capacity(pts.len());
+            for &(a0, g) in pts {
+                if progress.cancel.load(Ordering::Relaxed) {
+                    return None;
+                }
+                out.push(point(settings, a0, g).expect("validated above"));
+            }
+            progress.done.fetch_add(pts.len(), Ordering::Relaxed);
+            on_chunk(ci * chunk, &out);
+            Some(out)
+        })
+        .collect();
+    if progress.cancel.load(Ordering::Relaxed) {
+        return Err(Error::Interrupted);
+    }
+    Ok(results.into_iter().flatten().flatten().collect())
+}
+
+/// Runs `f` on a rayon pool of exactly `threads` threads (`None`: every core).
+pub fn with_threads<R: Send>(threads: Option<usize>, f: impl FnOnce() -> R + Send) -> Result<R, Error> {
+    match threads {
+        None => Ok(f()),
+        Some(0) => Err(Error::invalid("threads", "None or an integer >= 1", 0)),
+        Some(n) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| Error::invalid("threads", "a number of threads the system can start", e))?;
+            Ok(pool.install(f))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thread_count_does_not_change_results() {
+        let s = SweepSettings {
+            family: StrokeFamily::Sinusoid,
+            drag_ratio: 0.5,
+            kinematics: Kinematics::ClosedForm,
+            cycle: CycleOptions::default(),
+        };
+        let pts: Vec<(f64, f64)> = (0..24).map(|i| (0.3 + 0.24 * i as f64, 0.1 * 1.2f64.powi(i))).collect();
+        let p = Progress::default();
+        let one = with_threads(Some(1), || sweep(&s, &pts, 5, &p, |_, _| {})).unwrap().unwrap();
+        let two = with_threads(Some(2), || sweep(&s, &pts, 3, &Progress::default(), |_, _| {})).unwrap().unwrap();
+        assert_eq!(p.done.load(Ordering::Relaxed), 24);
+        assert_eq!(one, two);
+        for (c, &(a0, g)) in one.iter().zip(&pts) {
+            assert_eq!(*c, point(&s, a0, g).unwrap());
+        }
+    }
+
+    #[test]
+    fn cancel_stops_the_sweep() {
+        let s = SweepSettings {
+            family: StrokeFamily::Sinusoid,
+            drag_ratio: 0.5,
+            kinematics: Kinematics::ClosedForm,
+            cycle: CycleOptions::default(),
+        };
+        let pts = vec![(2.0, 1.0); 50];
+        let p = Progress::default();
+        p.cancel.store(true, Ordering::Relaxed);
+        assert_eq!(sweep(&s, &pts, 4, &p, |_, _| {}), Err(Error::Interrupted));
+    }
+}
