@@ -3,18 +3,41 @@
 Burton, Hatton, Choset & Hosoi, "Two-link swimming using buoyant orientation", Physics of
 Fluids 22, 091703 (2010). The model and its convention: MODEL.md. The numerical core
 (model, Dormand-Prince integrator, limit cycles, parallel sweeps) is Rust (`twolink._core`).
+
+Public API (submodules are imported on first use, so `import twolink` stays light):
+limit_cycle, LimitCycle, Stroke, Sinusoid, Fourier, efficiency_map, EfficiencyMap,
+connection, curl, buoyant_rotation, linearized, physical, optimize_stroke, plot.
 """
+
+from importlib import import_module
 
 from ._core import __version__
 from .cycle import STATUS, LimitCycle, limit_cycle
 from .strokes import Fourier, Sinusoid, Stroke
 
-__all__ = [
-    "__version__",
-    "STATUS",
-    "LimitCycle",
-    "limit_cycle",
-    "Stroke",
-    "Sinusoid",
-    "Fourier",
-]
+_LAZY = {
+    "efficiency_map": ("maps", "efficiency_map"),
+    "EfficiencyMap": ("maps", "EfficiencyMap"),
+    "connection": ("fields", "connection"),
+    "curl": ("fields", "curl"),
+    "buoyant_rotation": ("fields", "buoyant_rotation"),
+    "physical": ("physical", "physical"),
+    "Physical": ("physical", "Physical"),
+    "optimize_stroke": ("optimize", "optimize_stroke"),
+    "linearized": ("linearized", None),
+    "plot": ("plot", None),
+}
+
+__all__ = ["__version__", "STATUS", "LimitCycle", "limit_cycle", "Stroke", "Sinusoid", "Fourier", *_LAZY]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        module, attr = _LAZY[name]
+        m = import_module(f"{__name__}.{module}")
+        return m if attr is None else getattr(m, attr)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return __all__
