@@ -168,28 +168,147 @@ def _save(fig, path: Path) -> None:
     print(f"wrote {path}")
 
 
+_FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+
+
 def cmd_map(args) -> int:
-    raise NotImplementedError("twolink map: see issue 3")
+    """`twolink map`: the efficiency map (Fig. 4), its figure, its data and a summary."""
+    if args.out.suffix.lower() not in _FIGURE_SUFFIXES:
+        raise ValueError(f"--out must end in .png, .pdf or .svg, got {str(args.out)!r}")
+    if args.data.suffix.lower() != ".npz":
+        raise ValueError(f"--data must end in .npz, got {str(args.data)!r}")
+    from .maps import efficiency_map
+
+    partial = args.data.with_name(args.data.name + ".partial")
+    try:
+        m = efficiency_map(args.alpha0, args.gamma, drag_ratio=args.drag_ratio, rtol=args.rtol, atol=args.atol,
+                           threads=args.threads, progress=not args.no_progress,
+                           checkpoint=partial if args.resume else None)
+    except KeyboardInterrupt:
+        if args.resume:
+            print(f"finished points are kept in {partial}; run the same command again to resume", file=sys.stderr)
+        raise
+    m.save(args.data)
+    print(f"wrote {args.data}")
+    if args.resume:  # the data file now holds everything the checkpoint did
+        import shutil
+
+        shutil.rmtree(partial, ignore_errors=True)
+
+    import matplotlib
+
+    if "matplotlib.pyplot" not in sys.modules:  # files only: no GUI backend needed
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .plot.fig4 import efficiency_map as draw
+
+    fig = draw(m)
+    _save(fig, args.out)
+    plt.close(fig)
+
+    e, ea, eg = m.best("efficiency")
+    s, sa, sg = m.best("mean_speed")
+    bad = int((~m.converged).sum())
+    print(f"best efficiency E = {100 * e:.4g} % at α0 = {ea:.4g}, γ = {eg:.4g}")
+    print(f"best mean speed ŝ = {s:.4g} L σ at α0 = {sa:.4g}, γ = {sg:.4g}")
+    print(f"points not converged: {bad} of {m.converged.size}")
+    return 0
 
 
 def cmd_fig2(args) -> int:
-    raise NotImplementedError("twolink fig2: see issue 4")
+    """`twolink fig2`: the connection fields over their curls, and C_θ (the paper's Fig. 2)."""
+    from .plot.geometry import connection
+
+    _save(connection(gamma=args.gamma), args.out)
+    return 0
 
 
 def cmd_fig3(args) -> int:
-    raise NotImplementedError("twolink fig3: see issue 4")
+    """`twolink fig3`: exact limit cycles against the linearised ellipses (the paper's Fig. 3)."""
+    from .plot.geometry import FIG3_ALPHA0, limit_cycles
+
+    alpha0 = FIG3_ALPHA0 if args.alpha0 is None else args.alpha0
+    _save(limit_cycles(gamma=args.gamma, alpha0=alpha0), args.out)
+    return 0
+
+
+def _swimming_cycle(args):
+    """The limit cycle the swimmer subcommands draw; None (after one line on stderr) if the
+    cycle is not found."""
+    from .cycle import limit_cycle
+
+    c = limit_cycle(args.alpha0, args.gamma, drag_ratio=args.drag_ratio)
+    if not c.converged:
+        print(f"twolink {args.command}: error: no limit cycle at alpha0={args.alpha0:g}, gamma={args.gamma:g}: "
+              f"{c.message}", file=sys.stderr)
+        return None
+    return c
 
 
 def cmd_swimmer(args) -> int:
-    raise NotImplementedError("twolink swimmer: see issue 4")
+    """`twolink swimmer`: the two links at n instants of one period along the path."""
+    from .plot.drawing import swimmer
+
+    c = _swimming_cycle(args)
+    if c is None:
+        return 1
+    _save(swimmer(c, n=args.n), args.out)
+    return 0
 
 
 def cmd_animate(args) -> int:
-    raise NotImplementedError("twolink animate: see issue 4")
+    """`twolink animate`: a GIF of the swimmer over one or more periods."""
+    from .plot.drawing import animate
+
+    if args.out.suffix.lower() != ".gif":
+        raise ValueError(f"--out must end in .gif, got {str(args.out)!r}")
+    c = _swimming_cycle(args)
+    if c is None:
+        return 1
+    animate(c, args.out, periods=args.periods, fps=args.fps)
+    print(f"wrote {args.out}")
+    return 0
+
+
+#: The small default grid of `twolink figures` for Fig. 4 (24 × 24 points at rtol 1e-6).
+FIGURES_ALPHA0 = "0.05:6:24"
+FIGURES_GAMMA = "0.1:10:24:log"
+#: The swimmer of `twolink figures`, and its GIF's periods and frames per second.
+FIGURES_SWIMMER = {"alpha0": 3.0, "gamma": 0.3}
+FIGURES_GIF = {"periods": 2, "fps": 20}
 
 
 def cmd_figures(args) -> int:
-    raise NotImplementedError("twolink figures: see issue 4")
+    """`twolink figures DIR`: Fig. 2, Fig. 3, the swimmer (PNG and GIF) and Fig. 4 on a small
+    grid, written into DIR."""
+    import matplotlib
+
+    if "matplotlib.pyplot" not in sys.modules:  # files only: no GUI backend needed
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .cycle import limit_cycle
+    from .maps import efficiency_map
+    from .plot.fig4 import efficiency_map as draw_map
+    from .plot.geometry import connection, limit_cycles
+    from .plot.drawing import animate, swimmer
+
+    out = args.dir
+    _save(connection(), out / "fig2.png")
+    _save(limit_cycles(), out / "fig3.png")
+    c = limit_cycle(FIGURES_SWIMMER["alpha0"], FIGURES_SWIMMER["gamma"])
+    if not c.converged:
+        raise ValueError(f"no limit cycle for the swimmer figures: {c.message}")
+    _save(swimmer(c), out / "swimmer.png")
+    animate(c, out / "swimmer.gif", **FIGURES_GIF)
+    print(f"wrote {out / 'swimmer.gif'}")
+    m = efficiency_map(grid(FIGURES_ALPHA0, allow_log=False), grid(FIGURES_GAMMA), rtol=1e-6,
+                       threads=args.threads, progress=False)
+    fig = draw_map(m)
+    _save(fig, out / "fig4.png")
+    plt.close(fig)
+    return 0
 
 
 def cmd_optimize(args) -> int:

@@ -85,6 +85,18 @@ class LimitCycle:
                                 drag_ratio=self.drag_ratio, kinematics_name=self.kinematics,
                                 rtol=self.rtol, atol=self.atol)
 
+    @property
+    def enclosed_area(self) -> float:
+        """Signed area of the (α, θ) loop, rad² (counter-clockwise positive; `twolink.geometry`)."""
+        from .geometry import enclosed_area
+        return enclosed_area(self)
+
+    def stokes_displacement(self, nodes: int = 64) -> tuple[float, float]:
+        """(Δx', Δy') as the area integrals of the curls over the enclosed region (Stokes's
+        theorem, 2-D Gauss-Legendre with `nodes` per direction; `twolink.geometry`)."""
+        from .geometry import stokes_displacement
+        return stokes_displacement(self, nodes=nodes)
+
     def __repr__(self) -> str:
         return (f"LimitCycle({self.stroke!r}, gamma={self.gamma:g}, theta0={self.theta0:.6g}, "
                 f"dx={self.dx:.6g}, dy={self.dy:.6g}, mean_speed={self.mean_speed:.4g}, "

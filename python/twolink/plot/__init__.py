@@ -13,8 +13,8 @@ _WHERE = {
     "efficiency_map": "fig4",
     "connection": "geometry",
     "limit_cycles": "geometry",
-    "swimmer": "swimmer",
-    "animate": "swimmer",
+    "swimmer": "drawing",
+    "animate": "drawing",
     "gait": "gait",
 }
 

@@ -1,0 +1,108 @@
+"""The paper's Fig. 4: efficiency contours over the mean-speed colour map of an EfficiencyMap."""
+
+from __future__ import annotations
+
+import numpy as np
+import matplotlib.pyplot as plt
+from matplotlib import patheffects
+from matplotlib.ticker import MaxNLocator
+
+
+def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True, figsize=(8.5, 7.0),
+                   title: str | None = None):
+    """Fig. 4 of the paper for the map ``m`` (a `twolink.EfficiencyMap`); returns the Figure.
+
+    Main panel: E = P_tow/⟨P⟩ in percent as labelled contours over a colour gradient of the
+    mean speed ŝ (L σ), γ on a log x-axis, α0 vertical; local maxima of E marked. Top panel: E
+    and ŝ against γ at the α0 of the best efficiency, with the linearised enclosed area
+    π α0² k / (8 (1 + k²)), k = 6γ (the paper's Eq. 7; scaled to the E curve). Side panel: E
+    and ŝ against α0 at the γ of the best efficiency. Non-converged points are masked (blank).
+
+    levels: contour levels of E in percent (default: about 8 chosen by matplotlib).
+    """
+    a, g = np.asarray(m.alpha0), np.asarray(m.gamma)
+    ok = m.converged
+    e = np.ma.masked_where(~ok | ~np.isfinite(m.efficiency), 100.0 * m.efficiency)
+    s = np.ma.masked_where(~ok | ~np.isfinite(m.mean_speed), m.mean_speed)
+
+    fig = plt.figure(figsize=figsize)
+    gs = fig.add_gridspec(2, 3, width_ratios=(4.0, 1.3, 0.15), height_ratios=(1.3, 4.0),
+                          wspace=0.08, hspace=0.08)
+    ax = fig.add_subplot(gs[1, 0])
+    top = fig.add_subplot(gs[0, 0], sharex=ax)
+    side = fig.add_subplot(gs[1, 1], sharey=ax)
+    cax = fig.add_subplot(gs[1, 2])
+
+    mesh = ax.pcolormesh(_edges(g, log=True), _edges(a, log=False), s, cmap=cmap, shading="flat")
+    ax.set_xscale("log")
+    if a.size >= 2 and g.size >= 2 and e.count() >= 4 and np.ptp(e.compressed()) > 0:
+        cs = ax.contour(g, a, e, levels=levels if levels is not None else MaxNLocator(8).tick_values(0, e.max()),
+                        colors="white", linewidths=0.8)
+        ax.clabel(cs, fmt=_percent, fontsize=7, inline=True)
+    ax.set_xlabel("γ")
+    ax.set_ylabel("α0 (rad)")
+    cb = fig.colorbar(mesh, cax=cax)
+    cb.set_label("mean speed ŝ (L σ)")
+
+    best_e, best_a, best_g = m.best("efficiency")
+    if np.isfinite(best_e):
+        i, j = int(np.searchsorted(a, best_a)), int(np.searchsorted(g, best_g))
+        ax.axhline(best_a, color="0.85", lw=0.6, ls=":")
+        ax.axvline(best_g, color="0.85", lw=0.6, ls=":")
+        if peaks:
+            pk = m.peaks()
+            ax.plot([p.gamma for p in pk], [p.alpha0 for p in pk], "r*", ms=11, mec="k", mew=0.6,
+                    label="peaks of E", zorder=5)
+            for n, p in enumerate(pk, 1):
+                ax.annotate(str(n), (p.gamma, p.alpha0), xytext=(5, -9), textcoords="offset points",
+                            fontsize=8, color="w", fontweight="bold", path_effects=[patheffects.withStroke(linewidth=1.5, foreground="k")])
+            if pk:
+                ax.legend(loc="lower right", fontsize=7, framealpha=0.6)
+        _top_panel(top, g, e[i], s[i], best_a)
+        _side_panel(side, a, e[:, j], s[:, j], best_g)
+    top.tick_params(labelbottom=False)
+    side.tick_params(labelleft=False)
+    head = title if title is not None else (
+        f"Efficiency E (%, contours) and mean speed ŝ (colour), drag ratio {m.settings.get('drag_ratio', 0.5):g}")
+    fig.suptitle(head, fontsize=10)
+    return fig
+
+
+def _top_panel(ax, g, e, s, alpha0):
+    """E and ŝ against γ at one α0, with the linearised enclosed area (Eq. 7) scaled to E."""
+    ax.plot(g, e, "C3-", lw=1.4, label="E (%)")
+    k = 6.0 * g
+    area = np.pi * alpha0**2 * k / (8.0 * (1.0 + k**2))
+    if e.count() and e.max() > 0:
+        ax.plot(g, area / area.max() * e.max(), "k--", lw=1.0, label="linearised area (scaled)")
+    ax.set_ylabel("E (%)", color="C3")
+    tw = ax.twinx()
+    tw.plot(g, s, "C0-", lw=1.2, label="ŝ")
+    tw.set_ylabel("ŝ", color="C0")
+    ax.set_title(f"at α0 = {alpha0:.3g} (best E)", fontsize=8, loc="left")
+    lines = ax.get_lines() + tw.get_lines()
+    ax.legend(lines, [ln.get_label() for ln in lines], fontsize=7, loc="upper right", framealpha=0.6)
+
+
+def _side_panel(ax, a, e, s, gamma):
+    """E and ŝ against α0 at one γ."""
+    ax.plot(e, a, "C3-", lw=1.4, label="E (%)")
+    ax.set_xlabel("E (%)", color="C3")
+    tw = ax.twiny()
+    tw.plot(s, a, "C0-", lw=1.2, label="ŝ")
+    tw.set_xlabel("ŝ", color="C0")
+    ax.text(0.97, 0.02, f"at γ = {gamma:.3g}", transform=ax.transAxes, fontsize=8, ha="right", va="bottom")
+
+
+def _edges(x: np.ndarray, *, log: bool) -> np.ndarray:
+    """Cell edges around the centres x (geometric midpoints on a log axis)."""
+    if x.size == 1:
+        return np.array([x[0] / 1.2, x[0] * 1.2]) if log else np.array([x[0] - 0.05, x[0] + 0.05])
+    y = np.log(x) if log else x
+    mid = 0.5 * (y[1:] + y[:-1])
+    ed = np.concatenate([[y[0] - (mid[0] - y[0])], mid, [y[-1] + (y[-1] - mid[-1])]])
+    return np.exp(ed) if log else ed
+
+
+def _percent(v: float) -> str:
+    return f"{v:.2g}%"

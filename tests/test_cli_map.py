@@ -1,0 +1,118 @@
+"""`twolink map` end to end: figure, data, summary, resume, and one-line errors."""
+
+import subprocess
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np
+import pytest
+
+import twolink
+from twolink.cli import main
+
+SMALL = ["--alpha0", "0.5:6:6", "--gamma", "0.1:10:5:log"]
+
+
+def run(argv, capsys):
+    """(exit status, stdout, stderr) of `twolink ARGV` run in this process."""
+    try:
+        rc = main(argv)
+    except SystemExit as e:
+        rc = e.code
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_map_end_to_end(tmp_path, capsys):
+    fig, data = tmp_path / "fig" / "map.png", tmp_path / "map.npz"
+    rc, out, err = run(["map", *SMALL, "--out", str(fig), "--data", str(data), "--no-progress"], capsys)
+    assert rc == 0, err
+    assert err == ""
+    assert fig.stat().st_size > 1000 and fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    m = twolink.EfficiencyMap.load(data)
+    ref = twolink.efficiency_map(np.linspace(0.5, 6, 6), np.geomspace(0.1, 10, 5), progress=False)
+    assert m.shape == (6, 5)
+    assert np.array_equal(m.efficiency, ref.efficiency) and np.array_equal(m.status, ref.status)
+    e, ea, eg = ref.best("efficiency")
+    s, sa, sg = ref.best("mean_speed")
+    assert f"best efficiency E = {100 * e:.4g} % at α0 = {ea:.4g}, γ = {eg:.4g}" in out
+    assert f"best mean speed ŝ = {s:.4g} L σ at α0 = {sa:.4g}, γ = {sg:.4g}" in out
+    assert "points not converged: 0 of 30" in out
+
+
+@pytest.mark.parametrize("suffix, magic", [(".pdf", b"%PDF"), (".svg", b"<?xml")])
+def test_map_other_figure_formats(tmp_path, capsys, suffix, magic):
+    fig = tmp_path / f"map{suffix}"
+    rc, _, err = run(["map", "--alpha0", "1:3:3", "--gamma", "0.2:1:3:log", "--out", str(fig),
+                      "--data", str(tmp_path / "d.npz"), "--no-progress"], capsys)
+    assert rc == 0, err
+    assert fig.read_bytes()[: len(magic)] == magic
+
+
+def test_map_progress_bar_and_resume(tmp_path, capsys):
+    data = tmp_path / "map.npz"
+    argv = ["map", *SMALL, "--out", str(tmp_path / "map.png"), "--data", str(data), "--resume",
+            "--threads", "1", "--rtol", "1e-6"]
+    rc, out, err = run(argv, capsys)
+    assert rc == 0, err
+    assert "30/30" in err  # the bar
+    assert not (tmp_path / "map.npz.partial").exists()  # the data file holds everything now
+    m = twolink.EfficiencyMap.load(data)
+    assert m.settings["rtol"] == 1e-6
+
+
+def test_resume_refuses_a_checkpoint_from_other_arguments(tmp_path, capsys):
+    data = tmp_path / "map.npz"
+    twolink.efficiency_map([1.0, 2.0], [0.5], progress=False, checkpoint=tmp_path / "map.npz.partial")
+    rc, out, err = run(["map", *SMALL, "--out", str(tmp_path / "m.png"), "--data", str(data), "--resume",
+                        "--no-progress"], capsys)
+    assert rc == 2
+    assert err.count("\n") == 1 and err.startswith("twolink map: error: checkpoint")
+    assert "other arguments" in err and not data.exists()
+
+
+@pytest.mark.parametrize("bad, says", [
+    (["--alpha0", "1:2"], "expected START:STOP:N"),
+    (["--alpha0", "0.5:3:4:log"], "expected START:STOP:N"),
+    (["--gamma", "0:1:4:log"], "log grid needs START, STOP > 0"),
+    (["--gamma", "0.1:1:x"], "N must be an integer"),
+    (["--alpha0", "0:3:4"], "alpha0 must be finite in (0, 2π)"),
+    (["--alpha0", "3:1:4"], "alpha0 must be strictly increasing"),
+    (["--gamma=-1:1:3"], "gamma must be finite and > 0"),
+    (["--threads", "0"], "--threads"),
+    (["--rtol=-1"], "--rtol"),
+    (["--drag-ratio", "2"], "--drag-ratio"),
+    (["--out", "map.jpg"], "--out must end in .png, .pdf or .svg"),
+    (["--data", "map.csv"], "--data must end in .npz"),
+    (["--bogus"], "unrecognized arguments"),
+])
+def test_bad_option_is_one_line_and_exit_2(tmp_path, capsys, bad, says):
+    argv = ["map", "--alpha0", "1:2:2", "--gamma", "0.5:1:2", "--out", str(tmp_path / "f.png"),
+            "--data", str(tmp_path / "d.npz"), "--no-progress", *bad]
+    rc, out, err = run(argv, capsys)
+    assert rc == 2
+    assert err.count("\n") == 1 and err.startswith("twolink"), err
+    assert says in err
+    assert not (tmp_path / "f.png").exists() and not (tmp_path / "d.npz").exists()
+
+
+def test_help(capsys):
+    rc, out, _ = run(["map", "--help"], capsys)
+    assert rc == 0
+    for opt in ("--alpha0", "--gamma", "--drag-ratio", "--rtol", "--atol", "--threads", "--out", "--data",
+                "--resume", "--no-progress"):
+        assert opt in out
+    rc, out, _ = run(["--help"], capsys)
+    assert rc == 0 and "map" in out
+
+
+def test_python_dash_m(tmp_path):
+    fig, data = tmp_path / "map.png", tmp_path / "map.npz"
+    r = subprocess.run([sys.executable, "-m", "twolink", "map", "--alpha0", "1:3:3", "--gamma", "0.2:1:3:log",
+                        "--out", str(fig), "--data", str(data)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert fig.stat().st_size > 0 and twolink.EfficiencyMap.load(data).shape == (3, 3)
+    assert "best efficiency" in r.stdout and "9/9" in r.stderr

@@ -1,0 +1,460 @@
+"""Efficiency maps (issue 3): values against the per-point API, coordinates, threads,
+checkpoints (interrupt and resume), executors (Dask), saving, and the Fig. 4 features."""
+
+import concurrent.futures as cf
+import multiprocessing
+import dataclasses
+import os
+import re
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np
+import pytest
+
+import twolink
+from twolink import maps
+
+A0 = np.linspace(0.5, 6.0, 6)
+G = np.geomspace(0.1, 10.0, 5)
+MAP_POINTS = twolink._core.map_points  # the real one, before any monkeypatching
+FIELDS = ("efficiency", "mean_speed", "dx", "dy", "theta0", "mean_power", "floquet", "residual",
+          "periods", "nfev", "status", "message")
+
+
+def assert_same(m1, m2):
+    """Bit-for-bit equality of two maps (NaN equal to NaN)."""
+    assert np.array_equal(m1.alpha0, m2.alpha0) and np.array_equal(m1.gamma, m2.gamma)
+    for k in FIELDS:
+        x, y = getattr(m1, k), getattr(m2, k)
+        assert x.shape == y.shape == m1.shape, k
+        assert x.dtype == y.dtype, k
+        if x.dtype.kind == "f":
+            assert np.array_equal(x.view(np.int64), y.view(np.int64)), k
+        else:
+            assert (x == y).all(), k
+    assert m1.settings == m2.settings
+
+
+@pytest.fixture(scope="module")
+def small():
+    return twolink.efficiency_map(A0, G, progress=False)
+
+
+class Counting:
+    """Wraps `_core.map_points` to count the points actually computed; can raise
+    KeyboardInterrupt (as Ctrl-C does) after some chunks were handed back."""
+
+    def __init__(self, interrupt_after=None):
+        self.real = MAP_POINTS
+        self.points = 0
+        self.interrupt_after = interrupt_after
+
+    def __call__(self, alpha0, gamma, *args, on_chunk=None, **kw):
+        self.points += alpha0.size
+        if self.interrupt_after is None or on_chunk is None:
+            return self.real(alpha0, gamma, *args, on_chunk=on_chunk, **kw)
+        seen = [0]
+
+        def chunk(start, cols):
+            on_chunk(start, cols)
+            seen[0] += 1
+            if seen[0] == self.interrupt_after:
+                raise KeyboardInterrupt
+        return self.real(alpha0, gamma, *args, on_chunk=chunk, **kw)
+
+
+# --------------------------------------------------------------------------------------------
+# Values
+
+
+def test_values_equal_limit_cycle(small):
+    m = small
+    assert m.shape == (6, 5)
+    for i, a in enumerate(A0):
+        for j, g in enumerate(G):
+            c = twolink.limit_cycle(a, g)
+            for k in FIELDS:
+                assert getattr(m, k)[i, j] == getattr(c, k), (k, a, g)
+            assert m.converged[i, j] == c.converged
+
+
+def test_points_that_do_not_converge_are_kept():
+    # Whether a point converges is the core's business; the map keeps every point with the
+    # status and message that limit_cycle gives, converged or not.
+    a, g = np.array([1.0, 3.0]), np.array([0.3, 100.0])
+    m = twolink.efficiency_map(a, g, progress=False)
+    assert m.shape == (2, 2) and m.message.dtype == object
+    for i in range(2):
+        for j in range(2):
+            c = twolink.limit_cycle(a[i], g[j])
+            assert (m.status[i, j], m.message[i, j], m.converged[i, j]) == (c.status, c.message, c.converged)
+            assert m.efficiency[i, j] == c.efficiency or (np.isnan(m.efficiency[i, j]) and np.isnan(c.efficiency))
+
+
+def test_fourier_shape_is_scaled_to_alpha0():
+    shape = twolink.Fourier(1.0, [0.2, 0.0], [0.8, 0.1])
+    a, g = np.array([1.0, 2.5]), np.array([0.2, 1.0])
+    m = twolink.efficiency_map(a, g, stroke=shape, progress=False)
+    hi = shape.range()[1]
+    for i in range(2):
+        for j in range(2):
+            c = twolink.limit_cycle(shape.scaled(a[i] / hi), g[j])
+            assert m.efficiency[i, j] == c.efficiency and m.theta0[i, j] == c.theta0
+    assert m.settings["stroke"] == {"kind": "fourier", "c0": 1.0, "a": [0.2, 0.0], "b": [0.8, 0.1]}
+    # the sinusoid as a shape is the paper's family
+    assert_same(twolink.efficiency_map(a, g, stroke=twolink.Sinusoid(1.0), progress=False),
+                twolink.efficiency_map(a, g, progress=False))
+
+
+def test_threads_and_chunks_do_not_change_results(small):
+    one = twolink.efficiency_map(A0, G, threads=1, tile=1, progress=False)
+    two = twolink.efficiency_map(A0, G, threads=2, tile=7, progress=False)
+    assert_same(one, two)
+    assert_same(one, small)
+
+
+def test_other_settings_are_passed_on():
+    m = twolink.efficiency_map([2.0], [0.5], drag_ratio=0.7, rtol=1e-6, atol=1e-9, progress=False)
+    c = twolink.limit_cycle(2.0, 0.5, drag_ratio=0.7, rtol=1e-6, atol=1e-9)
+    assert m.efficiency[0, 0] == c.efficiency and m.nfev[0, 0] == c.nfev
+    assert {k: m.settings[k] for k in ("drag_ratio", "rtol", "atol")} == {"drag_ratio": 0.7, "rtol": 1e-6, "atol": 1e-9}
+    assert m.settings["version"] == twolink.__version__
+
+
+# --------------------------------------------------------------------------------------------
+# Coordinates and arguments
+
+
+def test_coordinates_lists_and_single_points():
+    m = twolink.efficiency_map([1, 2, 3], (0.5,), progress=False)
+    assert m.shape == (3, 1) and m.efficiency.shape == (3, 1) and m.alpha0.dtype == np.float64
+    assert m.gamma.tolist() == [0.5]
+
+
+@pytest.mark.parametrize("alpha0, gamma, exc, match", [
+    ([], [0.5], ValueError, "alpha0 must not be empty"),
+    ([1.0], np.array([]), ValueError, "gamma must not be empty"),
+    ([[1.0, 2.0]], [0.5], ValueError, r"alpha0 must be 1-D, got shape \(1, 2\)"),
+    (1.0, [0.5], ValueError, r"alpha0 must be 1-D.*\[value\]"),
+    ([2.0, 1.0], [0.5], ValueError, "alpha0 must be strictly increasing"),
+    ([1.0], [0.5, 0.2, 0.3], ValueError, "gamma must be strictly increasing"),
+    ([1.0, 1.0], [0.5], ValueError, "alpha0 has a duplicate value 1.0 at indices 0 and 1"),
+    ([1.0], [0.5, 0.5], ValueError, "gamma has a duplicate value"),
+    ([0.0, 1.0], [0.5], ValueError, r"alpha0 must be finite in \(0, 2π\), got 0.0 at index 0"),
+    ([1.0, 2 * np.pi], [0.5], ValueError, r"alpha0 must be finite in \(0, 2π\)"),
+    ([1.0, np.nan], [0.5], ValueError, "alpha0 must be finite"),
+    ([1.0], [0.0], ValueError, "gamma must be finite and > 0"),
+    ([1.0], [0.1, np.inf], ValueError, "gamma must be finite and > 0, got inf at index 1"),
+    (["a"], [0.5], TypeError, "alpha0 must be a 1-D array of real numbers"),
+    ([1.0], [True], TypeError, "gamma must be a 1-D array of real numbers"),
+    ([1.0], [1j], TypeError, "gamma must be a 1-D array of real numbers"),
+])
+def test_bad_coordinates_are_refused(alpha0, gamma, exc, match):
+    with pytest.raises(exc, match=match):
+        twolink.efficiency_map(alpha0, gamma, progress=False)
+
+
+@pytest.mark.parametrize("kw, exc, match", [
+    (dict(threads=0), ValueError, "threads"),
+    (dict(threads=1.5), TypeError, "threads"),
+    (dict(drag_ratio=1.5), ValueError, "drag_ratio"),
+    (dict(rtol=0.0), ValueError, "rtol"),
+    (dict(atol=-1.0), ValueError, "atol"),
+    (dict(tile=0), ValueError, "tile"),
+    (dict(stroke="sine"), TypeError, "stroke"),
+    (dict(executor=object()), TypeError, "executor"),
+    (dict(checkpoint=3.5), TypeError, "checkpoint"),
+])
+def test_bad_arguments_are_refused(kw, exc, match):
+    with pytest.raises(exc, match=match):
+        twolink.efficiency_map([1.0], [0.5], progress=False, **kw)
+
+
+def test_progress_bar(capsys):
+    twolink.efficiency_map([1.0, 2.0], [0.5], progress=True)
+    assert "2/2" in capsys.readouterr().err
+    twolink.efficiency_map([1.0, 2.0], [0.5], progress=False)
+    assert capsys.readouterr().err == ""
+
+
+# --------------------------------------------------------------------------------------------
+# Saving
+
+
+def test_save_load_round_trip(small, tmp_path):
+    path = small.save(tmp_path / "m.npz")
+    back = twolink.EfficiencyMap.load(path)
+    assert_same(small, back)
+    assert back.message.dtype == object and isinstance(back.message[0, 0], str)
+    assert np.array_equal(back.converged, small.converged)
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_load_refuses_other_files(small, tmp_path):
+    data = (small.save(tmp_path / "m.npz")).read_bytes()
+    (tmp_path / "cut.npz").write_bytes(data[: len(data) // 2])
+    with pytest.raises(ValueError, match="cut.npz is truncated or corrupt"):
+        twolink.EfficiencyMap.load(tmp_path / "cut.npz")
+    np.savez(tmp_path / "other.npz", x=np.arange(3))
+    with pytest.raises(ValueError, match="other.npz is not a twolink efficiency map"):
+        twolink.EfficiencyMap.load(tmp_path / "other.npz")
+
+
+def test_to_xarray(small):
+    pytest.importorskip("xarray")
+    ds = small.to_xarray()
+    assert ds["efficiency"].dims == ("alpha0", "gamma")
+    assert np.array_equal(ds["efficiency"].values, small.efficiency)
+    assert np.array_equal(ds["converged"].values, small.converged)
+    assert np.array_equal(ds["gamma"].values, G)
+    assert ds.attrs["rtol"] == 1e-8 and '"sinusoid"' in ds.attrs["stroke"]
+
+
+def test_to_xarray_without_xarray(small, monkeypatch):
+    monkeypatch.setitem(sys.modules, "xarray", None)
+    with pytest.raises(ImportError, match=r"pip install 'twolink\[xarray\]'"):
+        small.to_xarray()
+
+
+# --------------------------------------------------------------------------------------------
+# Checkpoints
+
+
+@pytest.mark.parametrize("name", ["run.npz", "run"])
+def test_checkpoint_then_resume_computes_nothing(small, tmp_path, monkeypatch, name):
+    ck = tmp_path / name
+    m = twolink.efficiency_map(A0, G, progress=False, checkpoint=ck)
+    assert_same(m, small)
+    assert ck.is_file() == name.endswith(".npz")
+    assert maps.checkpoint_status(ck) == (30, 30)
+    count = Counting()
+    monkeypatch.setattr(maps._core, "map_points", count)
+    assert_same(twolink.efficiency_map(A0, G, progress=False, checkpoint=ck), small)
+    assert count.points == 0
+
+
+@pytest.mark.parametrize("name", ["run.npz", "run"])
+def test_interrupted_checkpoint_resumes_the_missing_points(small, tmp_path, monkeypatch, name):
+    ck = tmp_path / name
+    monkeypatch.setattr(maps._core, "map_points", Counting(interrupt_after=1))
+    with pytest.raises(KeyboardInterrupt):
+        twolink.efficiency_map(A0, G, progress=False, checkpoint=ck, tile=4, threads=1)
+    done, total = maps.checkpoint_status(ck)
+    assert total == 30 and 4 <= done < 30
+    count = Counting()
+    monkeypatch.setattr(maps._core, "map_points", count)
+    assert_same(twolink.efficiency_map(A0, G, progress=False, checkpoint=ck), small)
+    assert count.points == total - done
+
+
+@pytest.mark.parametrize("name", ["run.npz", "run"])
+@pytest.mark.parametrize("change, match", [
+    (dict(alpha0=A0[:-1]), "alpha0: 6 points 0.5..6 there, 5 points"),
+    (dict(gamma=G * 1.01), "gamma"),
+    (dict(rtol=1e-7), "rtol: 1e-08 there, 1e-07 here"),
+    (dict(atol=1e-9), "atol"),
+    (dict(drag_ratio=0.6), "drag_ratio"),
+    (dict(stroke=twolink.Fourier(1.0, [0.0], [1.0])), "stroke"),
+])
+def test_checkpoint_from_other_arguments_is_refused(tmp_path, name, change, match):
+    ck = tmp_path / name
+    base = dict(alpha0=A0, gamma=G)
+    twolink.efficiency_map(**base, progress=False, checkpoint=ck)
+    args = {**base, **change}
+    with pytest.raises(ValueError, match="was made with other arguments") as e:
+        twolink.efficiency_map(args.pop("alpha0"), args.pop("gamma"), progress=False, checkpoint=ck, **args)
+    assert name in str(e.value)
+    assert re.search(match, str(e.value))
+
+
+def test_truncated_checkpoint_file_is_detected(tmp_path):
+    ck = tmp_path / "run.npz"
+    twolink.efficiency_map(A0, G, progress=False, checkpoint=ck)
+    data = ck.read_bytes()
+    ck.write_bytes(data[: len(data) // 3])
+    with pytest.raises(ValueError, match=r"run.npz is truncated or corrupt"):
+        twolink.efficiency_map(A0, G, progress=False, checkpoint=ck)
+    ck.write_bytes(b"")
+    with pytest.raises(ValueError, match=r"run.npz is truncated or corrupt"):
+        twolink.efficiency_map(A0, G, progress=False, checkpoint=ck)
+
+
+def test_truncated_checkpoint_part_is_detected(tmp_path):
+    ck = tmp_path / "run"
+    twolink.efficiency_map(A0, G, progress=False, checkpoint=ck)
+    part = sorted(ck.glob("part-*.npz"))[0]
+    part.write_bytes(part.read_bytes()[:100])
+    with pytest.raises(ValueError, match=f"checkpoint part .*{part.name} is truncated or corrupt"):
+        twolink.efficiency_map(A0, G, progress=False, checkpoint=ck)
+
+
+def test_checkpoint_refuses_foreign_files(tmp_path):
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "a.txt").write_text("mine")
+    with pytest.raises(ValueError, match="not a twolink checkpoint"):
+        twolink.efficiency_map([1.0], [0.5], progress=False, checkpoint=tmp_path / "notes")
+    np.savez(tmp_path / "x.npz", x=np.arange(2))
+    with pytest.raises(ValueError, match="not a twolink checkpoint"):
+        twolink.efficiency_map([1.0], [0.5], progress=False, checkpoint=tmp_path / "x.npz")
+    assert (tmp_path / "notes" / "a.txt").read_text() == "mine"
+
+
+SIGINT_SCRIPT = textwrap.dedent("""
+    import sys
+    import numpy as np
+    import twolink
+    a, g = np.linspace(0.2, 6.0, {n}), np.geomspace(0.1, 10.0, {n})
+    twolink.efficiency_map(a, g, rtol={rtol}, threads=1, progress=False, checkpoint=sys.argv[1])
+    print("finished")
+""")
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a child process")
+def test_sigint_then_resume_equals_uninterrupted(tmp_path, monkeypatch):
+    n, rtol = 56, 1e-10
+    ck = tmp_path / "run.npz"
+    script = tmp_path / "run_map.py"
+    script.write_text(SIGINT_SCRIPT.format(n=n, rtol=rtol))
+    proc = subprocess.Popen([sys.executable, str(script), str(ck)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30
+        done = 0
+        while time.monotonic() < deadline and proc.poll() is None:
+            try:
+                done = maps.checkpoint_status(ck)[0] if ck.exists() else 0
+            except ValueError:  # never expected: writes are atomic
+                raise
+            if done > 0:
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None, "the map finished before it could be interrupted"
+        assert done > 0
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=10)
+        elapsed = time.monotonic() - sent
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert "KeyboardInterrupt" in err and "finished" not in out
+    assert proc.returncode != 0
+    assert elapsed < 3.0, f"took {elapsed:.2f} s to stop"
+    done, total = maps.checkpoint_status(ck)
+    assert total == n * n and 0 < done < total
+    assert not list(tmp_path.glob(".twolink-*.tmp"))
+
+    a, g = np.linspace(0.2, 6.0, n), np.geomspace(0.1, 10.0, n)
+    count = Counting()
+    monkeypatch.setattr(maps._core, "map_points", count)
+    resumed = twolink.efficiency_map(a, g, rtol=rtol, threads=2, progress=False, checkpoint=ck)
+    assert count.points == total - done
+    monkeypatch.undo()
+    assert_same(resumed, twolink.efficiency_map(a, g, rtol=rtol, threads=2, progress=False))
+
+
+# --------------------------------------------------------------------------------------------
+# Executors
+
+
+def test_thread_pool_executor(small, tmp_path):
+    with cf.ThreadPoolExecutor(2) as ex:
+        assert_same(twolink.efficiency_map(A0, G, progress=False, executor=ex, tile=4, threads=1), small)
+        ck = tmp_path / "run"
+        assert_same(twolink.efficiency_map(A0, G, progress=False, executor=ex, tile=7, checkpoint=ck), small)
+    assert maps.checkpoint_status(ck) == (30, 30)
+    assert_same(twolink.efficiency_map(A0, G, progress=False, checkpoint=ck), small)
+
+
+def test_process_pool_executor(small):
+    # "spawn": a forked child inherits a dead copy of the parent's Rust thread pool
+    ctx = multiprocessing.get_context("spawn")
+    with cf.ProcessPoolExecutor(2, mp_context=ctx) as ex:
+        assert_same(twolink.efficiency_map(A0, G, progress=False, executor=ex, tile=8), small)
+
+
+def test_dask_executor(small):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        m = twolink.efficiency_map(A0, G, progress=False, executor=client.get_executor(), tile=5)
+    assert_same(m, small)
+
+
+# --------------------------------------------------------------------------------------------
+# The paper's Fig. 4
+
+
+@pytest.fixture(scope="module")
+def fig4_map():
+    return twolink.efficiency_map(np.linspace(0.25, 6.0, 24), np.geomspace(0.1, 10.0, 24), rtol=1e-6,
+                                  progress=False)
+
+
+def test_fig4_features(fig4_map):
+    m = fig4_map
+    assert m.converged.all()
+    peaks = m.peaks()
+    # three efficiency peaks, all for γ between 0.1 and 1 (the paper's Fig. 4)
+    assert len(peaks) == 3, peaks
+    assert all(0.1 < p.gamma < 1.0 for p in peaks)
+    first, *_, last = peaks
+    # the first, at small strokes (α0 < π), is the most efficient ...
+    assert first.alpha0 < np.pi
+    assert first.efficiency == m.best("efficiency")[0]
+    # ... and near the γ maximising the linearised enclosed area π α0² k/(8(1+k²)), k = 6γ,
+    # i.e. γ = 1/6: on this grid the peak is at γ ≈ 0.27 (the peak drifts up with α0)
+    assert 0.5 < first.gamma / (1 / 6) < 2.0
+    # where the linearisation holds (small α0), E peaks at γ ≈ 1/6 itself
+    for i in np.flatnonzero((m.alpha0 >= 0.5) & (m.alpha0 <= 1.25)):
+        g_best = m.gamma[np.argmax(m.efficiency[i])]
+        assert 0.8 < g_best / (1 / 6) < 1.25, (m.alpha0[i], g_best)
+    # the third, at the largest strokes, has the greatest mean speed of the peaks
+    assert last.alpha0 > np.pi
+    assert last.mean_speed == max(p.mean_speed for p in peaks)
+
+
+def test_fig4_plot(fig4_map):
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import QuadMesh
+    from matplotlib.figure import Figure
+
+    fig = twolink.plot.efficiency_map(fig4_map)
+    try:
+        assert isinstance(fig, Figure)
+        main = fig.axes[0]
+        assert main.get_xscale() == "log" and main.get_xlabel() == "γ" and main.get_ylabel().startswith("α0")
+        assert any(isinstance(c, QuadMesh) for c in main.collections)          # colour gradient of ŝ
+        assert main.texts and all(t.get_text().endswith("%") for t in main.texts if "%" in t.get_text())
+        stars = [ln for ln in main.get_lines() if ln.get_marker() == "*"]
+        assert len(stars) == 1 and len(stars[0].get_xdata()) == 3              # the peaks
+        labels = [ln.get_label() for ax in fig.axes for ln in ax.get_lines()]
+        assert "linearised area (scaled)" in labels and "E (%)" in labels and "ŝ" in labels
+        assert any(ax.get_ylabel().startswith("mean speed") for ax in fig.axes)  # the colour bar
+        fig.savefig(os.devnull, format="png")
+    finally:
+        plt.close(fig)
+
+
+def test_fig4_plot_masks_non_converged(small):
+    import matplotlib.pyplot as plt
+
+    status = small.status.copy()
+    status[2, 1] = 1
+    m = dataclasses.replace(small, status=status)
+    fig = twolink.plot.efficiency_map(m)
+    try:
+        mesh = next(c for c in fig.axes[0].collections if hasattr(c, "get_array"))
+        arr = mesh.get_array()
+        assert np.ma.is_masked(arr) and np.ma.getmaskarray(arr).reshape(m.shape)[2, 1]
+    finally:
+        plt.close(fig)

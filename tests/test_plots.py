@@ -1,0 +1,185 @@
+"""The figures of issue 4 (Fig. 2, Fig. 3, the swimmer and its animation) under the Agg
+backend, and the CLI subcommands that write them."""
+
+from __future__ import annotations
+
+import io
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from matplotlib.colors import to_hex  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from PIL import Image  # noqa: E402
+
+import twolink  # noqa: E402
+from twolink import cli  # noqa: E402
+from twolink.plot.geometry import connection, limit_cycles  # noqa: E402
+from twolink.plot.drawing import animate, swimmer  # noqa: E402
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _draw(fig: Figure) -> None:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=40)
+    assert buf.getvalue().startswith(PNG)
+
+
+def _axes(fig: Figure) -> dict:
+    return {ax.get_label(): ax for ax in fig.axes if ax.get_label()}
+
+
+@pytest.fixture(scope="module")
+def cycle():
+    c = twolink.limit_cycle(3.0, 0.3)
+    assert c.converged
+    return c
+
+
+def test_fig2_connection_curls_and_rotation():
+    fig = connection(gamma=1.0, resolution=40, arrows=6)
+    assert isinstance(fig, Figure)
+    axes = _axes(fig)
+    assert {"x'", "y'", "C_theta"} <= set(axes)
+    for name in ("x'", "y'"):
+        ax = axes[name]
+        assert ax.collections, "no curl colour map"
+        quivers = [c for c in ax.collections if type(c).__name__ == "Quiver"]
+        assert len(quivers) == 1 and quivers[0].N == 36
+        # The connection is a one-form in α: horizontal arrows.
+        assert np.all(quivers[0].V == 0) and np.any(quivers[0].U != 0)
+    dashed = [ln for ln in axes["C_theta"].get_lines() if ln.get_linestyle() == "--"]
+    assert len(dashed) == 1
+    x, y = dashed[0].get_data()
+    np.testing.assert_allclose(y, np.asarray(x) / 2)  # the equilibrium θ = α/2
+    assert len(fig.axes) == 6  # three panels and their colour bars
+    _draw(fig)
+
+
+def test_fig3_exact_cycles_and_ellipses():
+    amps = [1.2, 2.0, 3.1]
+    fig = limit_cycles(gamma=1 / 6, alpha0=amps, samples=120)
+    assert isinstance(fig, Figure)
+    ax = _axes(fig)["cycles"]
+    solid = [ln for ln in ax.get_lines() if ln.get_linestyle() == "-"]
+    dashed = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]
+    assert len(solid) == len(dashed) == len(amps)
+    for a0, s, d in zip(amps, solid, dashed):
+        assert to_hex(s.get_color()) == to_hex(d.get_color())
+        # Each exact cycle sweeps α over [0, α0], like its ellipse.
+        assert np.max(s.get_xdata()) == pytest.approx(a0, rel=1e-3)
+        assert np.max(d.get_xdata()) == pytest.approx(a0, rel=1e-3)
+    _draw(fig)
+
+
+def test_default_fig3_amplitudes_are_the_papers():
+    from twolink.plot.geometry import FIG3_ALPHA0
+
+    assert FIG3_ALPHA0[0] == pytest.approx(1.2) and FIG3_ALPHA0[-1] == pytest.approx(3.1)
+
+
+def test_swimmer_draws_unit_links_along_the_hinge_path(cycle):
+    n = 5
+    fig = swimmer(cycle, n=n, samples=100)
+    assert isinstance(fig, Figure)
+    ax = _axes(fig)["swimmer"]
+    links = [ln for ln in ax.get_lines() if len(ln.get_xdata()) == 2]
+    assert len(links) == 2 * n  # a buoyant and a drag arm at each instant
+    colours = {to_hex(ln.get_color()) for ln in links}
+    assert len(colours) == 2  # the two arms are told apart
+    for ln in links:
+        x, y = ln.get_data()
+        assert math.hypot(x[1] - x[0], y[1] - y[0]) == pytest.approx(1.0, abs=1e-12)
+    # At t = 0 the hinge is at the origin and the buoyant arm along e(θ0 - α(0)/2).
+    t0 = links[0]
+    phi = cycle.theta0 - cycle.stroke(0.0)[0] / 2
+    np.testing.assert_allclose(t0.get_xydata(), [[0, 0], [-math.sin(phi), math.cos(phi)]], atol=1e-12)
+    # The hinge path ends displaced by the net displacement per period.
+    path = max(ax.get_lines(), key=lambda ln: len(ln.get_xdata()))
+    x, y = path.get_data()
+    assert (x[-1] - x[0], y[-1] - y[0]) == pytest.approx((cycle.hinge_dx, cycle.hinge_dy), abs=1e-9)
+    # Gravity: an arrow pointing down (to -y).
+    arrows = [t for t in ax.texts if getattr(t, "arrow_patch", None) is not None and t.xycoords == "axes fraction"]
+    assert len(arrows) == 1 and arrows[0].xy[1] < arrows[0].xyann[1] and arrows[0].xy[0] == arrows[0].xyann[0]
+    assert ax.get_aspect() == 1.0
+    _draw(fig)
+
+
+def test_swimmer_over_several_periods(cycle):
+    fig = swimmer(cycle, n=7, periods=3, samples=60)
+    path = max(_axes(fig)["swimmer"].get_lines(), key=lambda ln: len(ln.get_xdata()))
+    x, y = path.get_data()
+    assert (x[-1] - x[0], y[-1] - y[0]) == pytest.approx((3 * cycle.hinge_dx, 3 * cycle.hinge_dy), abs=1e-9)
+    _draw(fig)
+
+
+def test_animate_writes_a_gif(cycle, tmp_path):
+    out = tmp_path / "sub" / "swim.gif"
+    fig = animate(cycle, out, periods=1, fps=4, seconds_per_period=1.0, dpi=40)
+    assert isinstance(fig, Figure) and "swimmer" in _axes(fig)
+    assert out.stat().st_size > 0
+    with Image.open(out) as im:
+        assert im.format == "GIF"
+        assert im.n_frames == 5  # 4 frames per period and the last instant
+        assert im.info["duration"] == 250
+
+
+def test_plot_functions_reject_bad_input(cycle, tmp_path):
+    with pytest.raises(ValueError, match="gamma"):
+        connection(gamma=-1.0)
+    with pytest.raises(ValueError, match="alpha0"):
+        limit_cycles(alpha0=[7.0])
+    with pytest.raises(TypeError, match="cycle"):
+        swimmer("not a cycle")
+    with pytest.raises(ValueError, match="n must be"):
+        swimmer(cycle, n=0)
+    with pytest.raises(ValueError, match=".gif"):
+        animate(cycle, tmp_path / "swim.mp4")
+    stuck = twolink.limit_cycle(3.0, 0.3, max_periods=2, theta_guess=3.0, rtol=1e-12)
+    with pytest.raises(ValueError, match="did not converge"):
+        swimmer(stuck)
+
+
+def test_plot_namespace_gives_the_functions():
+    import twolink.plot.drawing  # noqa: F401  (the submodule is imported, as by any user)
+
+    for name in ("efficiency_map", "connection", "limit_cycles", "swimmer", "animate"):
+        assert callable(getattr(twolink.plot, name)), name
+
+
+def _nonempty(path, magic=None):
+    assert path.is_file() and path.stat().st_size > 0
+    if magic:
+        assert path.read_bytes().startswith(magic)
+
+
+def test_cli_writes_the_figures(tmp_path, capsys):
+    assert cli.main(["fig2", "--out", str(tmp_path / "f2.png")]) == 0
+    _nonempty(tmp_path / "f2.png", PNG)
+    assert cli.main(["fig3", "--alpha0", "1.2,2.5", "--out", str(tmp_path / "f3.png")]) == 0
+    _nonempty(tmp_path / "f3.png", PNG)
+    assert cli.main(["swimmer", "--n", "4", "--out", str(tmp_path / "s.png")]) == 0
+    _nonempty(tmp_path / "s.png", PNG)
+    assert cli.main(["animate", "--periods", "1", "--fps", "3", "--out", str(tmp_path / "a.gif")]) == 0
+    _nonempty(tmp_path / "a.gif", b"GIF8")
+    assert "wrote" in capsys.readouterr().out
+    assert cli.main(["animate", "--out", str(tmp_path / "a.png")]) == 2
+    assert ".gif" in capsys.readouterr().err
+
+
+def test_cli_figures_writes_every_figure(tmp_path, monkeypatch):
+    pytest.importorskip("twolink.maps")
+    pytest.importorskip("twolink.plot.fig4")
+    # A tiny Fig. 4 grid and a short GIF keep the test short (the defaults: 24 × 24, 2 periods).
+    monkeypatch.setattr(cli, "FIGURES_ALPHA0", "0.5:3:3")
+    monkeypatch.setattr(cli, "FIGURES_GAMMA", "0.1:10:3:log")
+    monkeypatch.setattr(cli, "FIGURES_GIF", {"periods": 1, "fps": 3})
+    assert cli.main(["figures", str(tmp_path / "all")]) == 0
+    for name in ("fig2.png", "fig3.png", "swimmer.png", "fig4.png"):
+        _nonempty(tmp_path / "all" / name, PNG)
+    _nonempty(tmp_path / "all" / "swimmer.gif", b"GIF8")
