@@ -13,7 +13,7 @@ use pyo3::types::PyDict;
 
 use crate::error::Error;
 use crate::fields::{self, Frame};
-use crate::limit_cycle::{limit_cycle as core_limit_cycle, CycleOptions, LimitCycle};
+use crate::limit_cycle::{limit_cycle as core_limit_cycle, CycleOptions, Integrator, LimitCycle};
 use crate::model::{closed_form, rft_coefficients, rft_velocity as core_rft_velocity, Kinematics, Swimmer};
 use crate::stepper::integrate;
 use crate::stroke::Stroke;
@@ -106,8 +106,26 @@ fn family(kind: &str, coeffs: &[f64]) -> PyResult<StrokeFamily> {
     }
 }
 
-fn cycle_options(rtol: f64, atol: f64, max_periods: usize) -> PyResult<CycleOptions> {
+fn integrator(name: &str) -> PyResult<Integrator> {
+    match name {
+        "auto" => Ok(Integrator::Auto),
+        "dopri5" => Ok(Integrator::Dopri5),
+        "collocation" => Ok(Integrator::Collocation),
+        other => Err(PyValueError::new_err(format!("integrator must be 'auto', 'dopri5' or 'collocation', got {other:?}"))),
+    }
+}
+
+fn integrator_name(m: Integrator) -> &'static str {
+    match m {
+        Integrator::Auto => "auto",
+        Integrator::Dopri5 => "dopri5",
+        Integrator::Collocation => "collocation",
+    }
+}
+
+fn cycle_options(rtol: f64, atol: f64, max_periods: usize, method: &str) -> PyResult<CycleOptions> {
     let mut o = CycleOptions::new(rtol, atol)?;
+    o.integrator = integrator(method)?;
     if max_periods < 2 {
         return Err(PyValueError::new_err(format!("max_periods must be an integer >= 2, got {max_periods}")));
     }
@@ -139,6 +157,7 @@ fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle) -> PyResult<Bound<'py, PyDic
     d.set_item("rejected", c.stats.rejected)?;
     d.set_item("status", c.status as i32)?;
     d.set_item("message", &c.message)?;
+    d.set_item("integrator", integrator_name(c.integrator))?;
     let s = &c.samples;
     for (k, v) in [
         ("t", &s.t),
@@ -171,12 +190,13 @@ fn columns<'py>(py: Python<'py>, cs: &[LimitCycle]) -> PyResult<Bound<'py, PyDic
     d.set_item("nfev", cs.iter().map(|c| c.stats.nfev as i64).collect::<Vec<_>>().into_pyarray(py))?;
     d.set_item("status", cs.iter().map(|c| c.status as i8).collect::<Vec<_>>().into_pyarray(py))?;
     d.set_item("message", cs.iter().map(|c| c.message.clone()).collect::<Vec<_>>())?;
+    d.set_item("collocation", cs.iter().map(|c| c.integrator == Integrator::Collocation).collect::<Vec<_>>().into_pyarray(py))?;
     Ok(d)
 }
 
 /// One limit cycle of the paper's model (see `twolink.limit_cycle`).
 #[pyfunction]
-#[pyo3(signature = (stroke_kind, stroke_coeffs, gamma, *, drag_ratio, kinematics_name, rtol, atol, samples, theta_guess, max_periods))]
+#[pyo3(signature = (stroke_kind, stroke_coeffs, gamma, *, drag_ratio, kinematics_name, rtol, atol, samples, theta_guess, max_periods, integrator_name="auto"))]
 #[allow(clippy::too_many_arguments)]
 fn limit_cycle<'py>(
     py: Python<'py>,
@@ -190,10 +210,11 @@ fn limit_cycle<'py>(
     samples: usize,
     theta_guess: Option<f64>,
     max_periods: usize,
+    integrator_name: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let st = stroke(stroke_kind, &stroke_coeffs)?;
     let sw = Swimmer::new(gamma, drag_ratio)?.with_kinematics(kinematics(kinematics_name)?);
-    let mut o = cycle_options(rtol, atol, max_periods)?;
+    let mut o = cycle_options(rtol, atol, max_periods, integrator_name)?;
     o.samples = samples;
     if let Some(g) = theta_guess {
         if !g.is_finite() {
@@ -209,7 +230,7 @@ fn limit_cycle<'py>(
 /// `efficiency_map` (module level, plain arrays: picklable for any executor). `on_chunk(start,
 /// columns)` is called from this thread as chunks finish, `on_progress(done)` every poll.
 #[pyfunction]
-#[pyo3(signature = (alpha0, gamma, family_kind, family_coeffs, *, drag_ratio, kinematics_name, rtol, atol, max_periods, threads=None, chunk=16, on_chunk=None, on_progress=None))]
+#[pyo3(signature = (alpha0, gamma, family_kind, family_coeffs, *, drag_ratio, kinematics_name, rtol, atol, max_periods, threads=None, chunk=16, on_chunk=None, on_progress=None, integrator_name="auto"))]
 #[allow(clippy::too_many_arguments)]
 fn map_points<'py>(
     py: Python<'py>,
@@ -226,6 +247,7 @@ fn map_points<'py>(
     chunk: usize,
     on_chunk: Option<Bound<'py, PyAny>>,
     on_progress: Option<Bound<'py, PyAny>>,
+    integrator_name: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (a0, g) = (slice("alpha0", &alpha0)?, slice("gamma", &gamma)?);
     if a0.len() != g.len() {
@@ -236,7 +258,7 @@ fn map_points<'py>(
         family: family(family_kind, &family_coeffs)?,
         drag_ratio,
         kinematics: kinematics(kinematics_name)?,
-        cycle: cycle_options(rtol, atol, max_periods)?,
+        cycle: cycle_options(rtol, atol, max_periods, integrator_name)?,
     };
     let progress = Progress::default();
     let finished: Mutex<Vec<(usize, Vec<LimitCycle>)>> = Mutex::new(Vec::new());
@@ -263,7 +285,19 @@ fn map_points<'py>(
         Ok(())
     };
     let mut deliver = deliver;
-    let out = run_watched(py, &progress, work, &mut deliver)?;
+    let out = match run_watched(py, &progress, work, &mut deliver) {
+        Ok(out) => out,
+        Err(e) => {
+            // Interrupted: hand over the chunks that finished in the last moments too.
+            if let Some(cb) = &on_chunk {
+                let ready: Vec<_> = std::mem::take(&mut *finished.lock().unwrap());
+                for (start, res) in ready {
+                    cb.call1((start, columns(py, &res)?))?;
+                }
+            }
+            return Err(e);
+        }
+    };
     let results = out??;
     deliver(py)?;
     columns(py, &results)
@@ -289,7 +323,7 @@ fn trajectory<'py>(
     use crate::limit_cycle::{ix, Period};
     let st = stroke(stroke_kind, &stroke_coeffs)?;
     let sw = Swimmer::new(gamma, drag_ratio)?.with_kinematics(kinematics(kinematics_name)?);
-    let o = cycle_options(rtol, atol, 2)?.integration;
+    let o = cycle_options(rtol, atol, 2, "dopri5")?.integration;
     let ts = slice("times", &times)?.to_vec();
     if ts.windows(2).any(|w| w[1] < w[0]) || ts.iter().any(|t| !(t.is_finite() && *t >= 0.0 && *t <= std::f64::consts::TAU)) {
         return Err(PyValueError::new_err("times must be sorted and within [0, 2π]"));

@@ -11,6 +11,7 @@ pub const MIN_FACTOR: f64 = 0.2;
 pub const MAX_FACTOR: f64 = 10.0;
 /// PI exponents: the integral part 1/(q+1) - 0.75 β, the proportional part β.
 pub const BETA: f64 = 0.04;
+/// The integral exponent for the Dormand-Prince estimate (order 4).
 pub const ALPHA: f64 = 1.0 / (ERROR_ORDER as f64 + 1.0) - 0.75 * BETA;
 /// Floor on the remembered error, so one very accurate step does not over-boost the next.
 const ERR_FLOOR: f64 = 1e-4;
@@ -20,15 +21,23 @@ const ERR_FLOOR: f64 = 1e-4;
 pub struct Controller {
     err_prev: f64,
     rejected: bool,
+    alpha: f64,
+    beta: f64,
 }
 
 impl Default for Controller {
     fn default() -> Self {
-        Controller { err_prev: ERR_FLOOR, rejected: false }
+        Controller::new(ERROR_ORDER)
     }
 }
 
 impl Controller {
+    /// A controller for an error estimate of order `q` (the step ratio goes as err^(-1/(q+1))).
+    pub fn new(q: i32) -> Self {
+        let scale = (ERROR_ORDER as f64 + 1.0) / (q as f64 + 1.0);
+        Controller { err_prev: ERR_FLOOR, rejected: false, alpha: ALPHA * scale, beta: BETA * scale }
+    }
+
     /// Given the scaled error norm of a trial step of size `h`, says whether to accept it and
     /// returns the next step size to try.
     pub fn accept(&mut self, err: f64, h: f64) -> (bool, f64) {
@@ -36,7 +45,7 @@ impl Controller {
             let factor = if err == 0.0 {
                 MAX_FACTOR
             } else {
-                (SAFETY * err.powf(-ALPHA) * self.err_prev.powf(BETA)).clamp(MIN_FACTOR, MAX_FACTOR)
+                (SAFETY * err.powf(-self.alpha) * self.err_prev.powf(self.beta)).clamp(MIN_FACTOR, MAX_FACTOR)
             };
             // No growth straight after a rejection (Hairer; SciPy does the same).
             let factor = if self.rejected { factor.min(1.0) } else { factor };
@@ -45,7 +54,7 @@ impl Controller {
             (true, h * factor)
         } else {
             let factor = if err.is_finite() {
-                (SAFETY * err.powf(-ALPHA)).max(MIN_FACTOR)
+                (SAFETY * err.powf(-self.alpha)).max(MIN_FACTOR)
             } else {
                 MIN_FACTOR
             };

@@ -6,6 +6,7 @@ pub mod controller;
 pub mod error;
 pub mod limit_cycle;
 pub mod model;
+pub mod collocation;
 pub mod stepper;
 pub mod stroke;
 pub mod tableau;

@@ -8,8 +8,9 @@ use std::f64::consts::TAU;
 use nalgebra::{SVector, Vector2};
 
 use crate::error::{check_positive, Error};
-use crate::model::Swimmer;
-use crate::stepper::{integrate, Options, Stats, System};
+use crate::model::{Kinematics, Swimmer};
+use crate::collocation;
+use crate::stepper::{integrate, Failure, Options, Stats, System};
 use crate::stroke::Stroke;
 
 /// θ and its variational equation: all the Newton iterations carry.
@@ -66,6 +67,21 @@ impl System<8> for Period<'_> {
     }
 }
 
+/// Which integrator carries θ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Integrator {
+    /// Dormand-Prince where θ's equation is mild, collocation where it is stiff (large γ).
+    Auto,
+    /// The explicit Dormand-Prince 5(4) (`stepper`).
+    Dopri5,
+    /// Fourier collocation of the periodic problem, solved by Newton (`collocation`).
+    Collocation,
+}
+
+/// Above this stiffness, λ = γ · max k(α) over the stroke (the largest |∂C_θ/∂θ|),
+/// collocation is cheaper than Dormand-Prince (measured with `examples/crossover.rs`).
+pub const STIFF_THRESHOLD: f64 = 3.0;
+
 /// Settings of a limit-cycle computation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CycleOptions {
@@ -76,11 +92,12 @@ pub struct CycleOptions {
     pub samples: usize,
     /// θ(0) to start from; `None` starts from the linearised cycle (Eq. 7).
     pub theta_guess: Option<f64>,
+    pub integrator: Integrator,
 }
 
 impl Default for CycleOptions {
     fn default() -> Self {
-        CycleOptions { integration: Options::default(), max_periods: 60, samples: 0, theta_guess: None }
+        CycleOptions { integration: Options::default(), max_periods: 60, samples: 0, theta_guess: None, integrator: Integrator::Auto }
     }
 }
 
@@ -92,6 +109,25 @@ impl CycleOptions {
             return Err(Error::invalid("rtol", "at least 1e-14 (round-off limits what is reachable)", rtol));
         }
         Ok(CycleOptions { integration: Options { rtol, atol, ..Options::default() }, ..Default::default() })
+    }
+
+    /// The integrator used for this swimmer and stroke (resolving `Auto`).
+    pub fn method(&self, swimmer: &Swimmer, stroke: &Stroke) -> Integrator {
+        match self.integrator {
+            Integrator::Auto => {
+                if swimmer.kinematics != Kinematics::ClosedForm {
+                    return Integrator::Dopri5;
+                }
+                let (lo, hi) = stroke.range();
+                let k = swimmer.coefficients(lo).k.max(swimmer.coefficients(hi).k);
+                if swimmer.gamma * k > STIFF_THRESHOLD {
+                    Integrator::Collocation
+                } else {
+                    Integrator::Dopri5
+                }
+            }
+            m => m,
+        }
     }
 
     /// The periodicity tolerance: |θ(2π) - θ(0)| below this is converged.
@@ -158,6 +194,8 @@ pub struct LimitCycle {
     pub status: Status,
     pub message: String,
     pub samples: Samples,
+    /// The integrator that carried θ.
+    pub integrator: Integrator,
 }
 
 impl LimitCycle {
@@ -177,34 +215,105 @@ pub fn initial_guess(swimmer: &Swimmer, stroke: &Stroke) -> f64 {
     }
 }
 
-/// The limit cycle of `swimmer` under `stroke`. Errors only for invalid options; a cycle that
-/// is not found comes back with a status other than `Converged` and a message.
+/// One period of θ from θ0 (Newton's inner work): θ(2π) and the multiplier μ = dθ(2π)/dθ(0).
+struct PeriodMap {
+    theta: f64,
+    mu: f64,
+    stats: Stats,
+    first_step: f64,
+    failure: Option<Failure>,
+}
+
+fn period_map(swimmer: &Swimmer, stroke: &Stroke, theta0: f64, o: &Options) -> PeriodMap {
+    let sys = Rotation { swimmer, stroke };
+    let sol = integrate(&sys, 0.0, SVector::<f64, 2>::new(theta0, 1.0), TAU, o, |_| {});
+    PeriodMap { theta: sol.y[0], mu: sol.y[1], stats: sol.stats, first_step: sol.first_step, failure: sol.failure }
+}
+
+/// The final period with everything riding along, in the layout of `ix` (δθ holds μ), and
+/// the samples at `times` from dense output.
+fn final_period(
+    swimmer: &Swimmer,
+    stroke: &Stroke,
+    theta0: f64,
+    o: &Options,
+    times: &[f64],
+    samples: &mut Samples,
+) -> (SVector<f64, 8>, Stats, Option<Failure>) {
+    let mut record = |t: f64, y: &SVector<f64, 8>| {
+        let (alpha, alpha_dot) = stroke.eval(t);
+        samples.t.push(t);
+        samples.alpha.push(alpha);
+        samples.theta.push(y[ix::THETA]);
+        samples.x.push(y[ix::XC]);
+        samples.y.push(y[ix::YC]);
+        samples.hinge_x.push(y[ix::XH]);
+        samples.hinge_y.push(y[ix::YH]);
+        samples.power.push(swimmer.rates(alpha, alpha_dot, y[ix::THETA]).power);
+    };
+    let mut y0 = SVector::<f64, 8>::zeros();
+    y0[ix::THETA] = theta0;
+    y0[ix::DTHETA] = 1.0;
+    let n = times.len();
+    let mut next = 0;
+    while next < n && times[next] <= 0.0 {
+        record(times[next], &y0);
+        next += 1;
+    }
+    let sys = Period { swimmer, stroke };
+    let sol = integrate(&sys, 0.0, y0, TAU, o, |step| {
+        while next < n && times[next] <= step.t {
+            let y = if times[next] == step.t { *step.y } else { step.dense(times[next]) };
+            record(times[next], &y);
+            next += 1;
+        }
+    });
+    (sol.y, sol.stats, sol.failure)
+}
+
+/// The limit cycle of `swimmer` under `stroke`. A cycle that is not found comes back with a
+/// status other than `Converged` and a message (invalid input is refused earlier, when the
+/// swimmer, stroke and options are built).
 pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> LimitCycle {
+    let mut note = String::new();
+    if opts.method(swimmer, stroke) == Integrator::Collocation {
+        match collocation::limit_cycle(swimmer, stroke, opts) {
+            Ok(c) => return c,
+            // Not resolved or not stable: the time integration decides, and says why it ran.
+            Err(why) => note = format!("collocation gave way to time integration: {why}; "),
+        }
+    }
+    let method = Integrator::Dopri5;
     let mut o = opts.integration;
     let mut stats = Stats::default();
     let mut periods = 0;
     let mut theta0 = opts.theta_guess.unwrap_or_else(|| initial_guess(swimmer, stroke));
-    let rotation = Rotation { swimmer, stroke };
     let mut status = Status::NotConverged;
     let mut message = String::new();
     let mut kicks = 0;
+    let pi = std::f64::consts::PI;
+    // θ0 is kept within half a turn of the stroke's equilibrium, so it does not wind up.
+    let centre = 0.5 * stroke.mean();
 
     // Newton on F(θ0) = θ(2π; θ0) - θ0 with F' = μ - 1; a fixed-point step where Newton
     // would step badly (μ near or above one, or a step over a radian).
     while periods + 1 < opts.max_periods {
-        let sol = integrate(&rotation, 0.0, SVector::<f64, 2>::new(theta0, 1.0), TAU, &o, |_| {});
+        let map = period_map(swimmer, stroke, theta0, &o);
         periods += 1;
-        stats += sol.stats;
-        if let Some(f) = sol.failure {
+        stats += map.stats;
+        if let Some(f) = map.failure {
             status = Status::IntegrationFailed;
             message = format!("integration failed in period {periods}: {f}");
             break;
         }
-        if sol.first_step.is_finite() {
-            o.first_step = Some(sol.first_step);
+        if map.first_step.is_finite() {
+            o.first_step = Some(map.first_step);
         }
-        let (f, mu) = (sol.y[0] - theta0, sol.y[1]);
-        let stable = mu > 0.0 && mu < 1.0;
+        // δθ underflows at large γ (ln μ ≈ -∫ 6γ dt), where round-off may even flip its sign.
+        let mu = if map.mu.abs() < 1e-200 { 0.0 } else { map.mu };
+        let f = map.theta - theta0;
+        // μ may underflow to zero at large γ (ln μ ≈ -∫ 6γ dt): still a stable cycle.
+        let stable = (0.0..1.0).contains(&mu);
         let newton = if stable { f / (1.0 - mu) } else { f64::INFINITY };
         if stable && f.abs() <= opts.periodic_tolerance(theta0) {
             theta0 += newton;
@@ -218,11 +327,9 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> L
             theta0 += 0.5;
             kicks += 1;
         } else {
-            theta0 = sol.y[0];
+            theta0 = map.theta;
         }
-        // Keep θ0 in (-π, π] about the stroke's equilibrium so it does not wind up.
-        let centre = 0.5 * stroke.mean() * 0.5;
-        theta0 = centre + (theta0 - centre + std::f64::consts::PI).rem_euclid(TAU) - std::f64::consts::PI;
+        theta0 = centre + (theta0 - centre + pi).rem_euclid(TAU) - pi;
     }
     if status == Status::NotConverged {
         message = format!("the period map did not converge in {} periods", opts.max_periods);
@@ -232,50 +339,26 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> L
     let mut samples = Samples::default();
     let n = opts.samples;
     let times: Vec<f64> = (0..n).map(|i| if n == 1 { 0.0 } else { TAU * i as f64 / (n - 1) as f64 }).collect();
-    let mut y0 = SVector::<f64, 8>::zeros();
-    y0[ix::THETA] = theta0;
-    y0[ix::DTHETA] = 1.0;
-    let period = Period { swimmer, stroke };
-    let mut next = 0;
-    let record = |t: f64, y: &SVector<f64, 8>, samples: &mut Samples| {
-        let (alpha, alpha_dot) = stroke.eval(t);
-        samples.t.push(t);
-        samples.alpha.push(alpha);
-        samples.theta.push(y[ix::THETA]);
-        samples.x.push(y[ix::XC]);
-        samples.y.push(y[ix::YC]);
-        samples.hinge_x.push(y[ix::XH]);
-        samples.hinge_y.push(y[ix::YH]);
-        samples.power.push(swimmer.rates(alpha, alpha_dot, y[ix::THETA]).power);
-    };
-    if n > 0 {
-        record(0.0, &y0, &mut samples);
-        next = 1;
-    }
-    let sol = integrate(&period, 0.0, y0, TAU, &o, |step| {
-        while next < n && times[next] <= step.t {
-            let y = if next == n - 1 && times[next] == step.t { *step.y } else { step.dense(times[next]) };
-            record(times[next], &y, &mut samples);
-            next += 1;
-        }
-    });
+    let (y, final_stats, failure) = final_period(swimmer, stroke, theta0, &o, &times, &mut samples);
     periods += 1;
-    stats += sol.stats;
-    let y = sol.y;
-    if let Some(f) = sol.failure {
+    stats += final_stats;
+    if let Some(f) = failure {
         status = Status::IntegrationFailed;
         message = format!("integration of the final period failed: {f}");
     }
     let residual = y[ix::THETA] - theta0;
-    let floquet = y[ix::DTHETA];
+    let floquet = if y[ix::DTHETA].abs() < 1e-200 { 0.0 } else { y[ix::DTHETA] };
     if status == Status::Converged {
-        if !(floquet > 0.0 && floquet < 1.0) {
+        if !(0.0..1.0).contains(&floquet) {
             status = Status::Unstable;
             message = format!("the cycle found is not stable (Floquet multiplier {floquet})");
         } else if residual.abs() > opts.periodic_tolerance(theta0) {
             status = Status::NotConverged;
             message = format!("the final period is not closed: θ(2π) - θ(0) = {residual:e}");
         }
+    }
+    if !message.is_empty() || status != Status::Converged {
+        message = note + &message;
     }
     let (dx, dy) = (y[ix::XC], y[ix::YC]);
     let mean_speed = Vector2::new(dx, dy).norm() / TAU;
@@ -298,6 +381,7 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> L
         status,
         message,
         samples,
+        integrator: method,
     }
 }
 
@@ -305,12 +389,33 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> L
 mod tests {
     use super::*;
 
-    fn cycle(alpha0: f64, gamma: f64, guess: Option<f64>) -> LimitCycle {
+    fn cycle_with(alpha0: f64, gamma: f64, guess: Option<f64>, integrator: Integrator) -> LimitCycle {
         let sw = Swimmer::new(gamma, 0.5).unwrap();
         let st = Stroke::sinusoid(alpha0).unwrap();
         let mut o = CycleOptions::new(1e-10, 1e-12).unwrap();
         o.theta_guess = guess;
+        o.integrator = integrator;
         limit_cycle(&sw, &st, &o)
+    }
+
+    fn cycle(alpha0: f64, gamma: f64, guess: Option<f64>) -> LimitCycle {
+        cycle_with(alpha0, gamma, guess, Integrator::Auto)
+    }
+
+    #[test]
+    fn both_integrators_find_the_same_cycle() {
+        for &(a0, g) in &[(0.5, 0.1), (2.0, 0.3), (3.0, 1.0), (5.5, 2.0), (2.0, 10.0), (4.0, 10.0)] {
+            let e = cycle_with(a0, g, None, Integrator::Dopri5);
+            let r = cycle_with(a0, g, None, Integrator::Collocation);
+            assert_eq!(r.integrator, Integrator::Collocation);
+            assert!(e.converged() && r.converged(), "{} / {}", e.message, r.message);
+            let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1e-300);
+            assert!((e.theta0 - r.theta0).abs() < 1e-8, "{a0} {g}: θ0 {} vs {}", e.theta0, r.theta0);
+            assert!(rel(r.dx, e.dx) < 1e-7 && rel(r.dy, e.dy) < 1e-7, "{a0} {g}: Δ {} {} vs {} {}", r.dx, r.dy, e.dx, e.dy);
+            assert!(rel(r.efficiency, e.efficiency) < 1e-7, "{a0} {g}");
+            // μ spans hundreds of decades at large γ: compare ln μ.
+            assert!(rel(r.floquet.ln(), e.floquet.ln()) < 1e-6, "{a0} {g}: μ {} vs {}", r.floquet, e.floquet);
+        }
     }
 
     #[test]

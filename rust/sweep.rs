@@ -103,8 +103,11 @@ where
     Ok(results.into_iter().flatten().flatten().collect())
 }
 
-/// Runs `f` on a rayon pool of exactly `threads` threads (`None`: every core).
+/// Runs `f` on a rayon pool of exactly `threads` threads (`None`: every core). The pool is
+/// built for the call, never rayon's global one, so a process forked after a sweep (e.g. a
+/// `ProcessPoolExecutor` worker) does not inherit a pool whose threads it lacks.
 pub fn with_threads<R: Send>(threads: Option<usize>, f: impl FnOnce() -> R + Send) -> Result<R, Error> {
+    let threads = threads.or_else(|| std::thread::available_parallelism().ok().map(|n| n.get())).or(Some(1));
     match threads {
         None => Ok(f()),
         Some(0) => Err(Error::invalid("threads", "None or an integer >= 1", 0)),

@@ -21,6 +21,7 @@ def limit_cycle(
     samples: int,
     theta_guess: float | None,
     max_periods: int,
+    integrator_name: str = "auto",
 ) -> dict[str, Any]: ...
 def map_points(
     alpha0: _F,
@@ -37,6 +38,7 @@ def map_points(
     chunk: int = 16,
     on_chunk: Callable[[int, dict[str, Any]], object] | None = None,
     on_progress: Callable[[int], object] | None = None,
+    integrator_name: str = "auto",
 ) -> dict[str, Any]: ...
 def trajectory(
     stroke_kind: str,

@@ -48,6 +48,7 @@ class LimitCycle:
     rejected: int
     status: int
     message: str
+    integrator: str
     t: np.ndarray = field(repr=False)
     alpha: np.ndarray = field(repr=False)
     theta: np.ndarray = field(repr=False)
@@ -107,7 +108,7 @@ class LimitCycle:
 
 def limit_cycle(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, atol: float = 1e-10,
                 samples: int = 0, theta_guess: float | None = None, max_periods: int = 60,
-                kinematics: str = "closed_form") -> LimitCycle:
+                kinematics: str = "closed_form", integrator: str = "auto") -> LimitCycle:
     """The limit cycle of the swimmer for the stroke ``alpha0`` at buoyancy ratio ``gamma``.
 
     alpha0: the paper's stroke amplitude, α(t) = α0/2 (1 + sin t), finite in (0, 2π); or any
@@ -119,6 +120,12 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, a
         (t, alpha, theta, x, y, hinge_x, hinge_y, power arrays).
     theta_guess: θ(0) to start Newton's method from (default: the linearised cycle, Eq. 7).
     kinematics: "closed_form" (fast) or "rft" (the general 3×3 RFT solve at every step).
+    integrator: "dopri5" (Newton on the period map, Dormand-Prince 5(4) time integration),
+        "collocation" (Fourier collocation of the periodic problem, for the stiff regime of
+        large γ), or "auto" (collocation where γ·max k(α) > 3, i.e. γ > 1/2 at the paper's
+        drag ratio; Dormand-Prince otherwise and wherever collocation does not resolve the
+        cycle). With collocation, ``periods`` counts Newton iterations and ``residual`` is the
+        spectral truncation estimate of θ.
 
     A cycle that is not found comes back with ``converged == False``, a ``status`` and a
     ``message``; bad input raises ValueError or TypeError naming the argument.
@@ -131,8 +138,11 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, a
     mp = integer("max_periods", max_periods, lo=2, hi=100_000)
     guess = None if theta_guess is None else real("theta_guess", theta_guess)
     kin = _check_kinematics(kinematics)
+    if integrator not in ("auto", "dopri5", "collocation"):
+        raise ValueError(f"integrator must be 'auto', 'dopri5' or 'collocation', got {integrator!r}")
     d = _core.limit_cycle(stroke.kind, stroke.coefficients(), g, drag_ratio=ratio, kinematics_name=kin,
-                          rtol=r, atol=a, samples=n, theta_guess=guess, max_periods=mp)
+                          rtol=r, atol=a, samples=n, theta_guess=guess, max_periods=mp,
+                          integrator_name=integrator)
     return LimitCycle(stroke=stroke, gamma=g, drag_ratio=ratio, rtol=r, atol=a, kinematics=kin, **d)
 
 

@@ -204,7 +204,8 @@ def _column(m: EfficiencyMap, name: str) -> np.ndarray:
 
 def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, atol: float = 1e-10,
                    threads: int | None = None, progress: bool = True, executor: cf.Executor | None = None,
-                   checkpoint=None, stroke=None, tile: int | None = None) -> EfficiencyMap:
+                   checkpoint=None, stroke=None, tile: int | None = None,
+                   integrator: str = "auto") -> EfficiencyMap:
     """The limit cycles over the grid alpha0 × gamma (the paper's Fig. 4), in parallel.
 
     alpha0: 1-D, strictly increasing stroke amplitudes, finite in (0, 2π).
@@ -227,6 +228,7 @@ def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8
         shape, scaled at each point so that its largest angle is alpha0.
     tile: points per unit of work: per chunk of the Rust sweep (default 16) or, with an
         executor, per submitted task (default 256).
+    integrator: "auto", "dopri5" or "collocation", as `limit_cycle`.
 
     Ctrl-C raises KeyboardInterrupt within a fraction of a second; with a checkpoint,
     everything finished so far is in it.
@@ -240,8 +242,11 @@ def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8
         raise TypeError(f"executor must be a concurrent.futures.Executor or None, got {type(executor).__name__}")
     size = integer("tile", tile, lo=1) if tile is not None else (_TILE if executor is not None else _CHUNK)
     kind, coeffs, described = _family(stroke)
+    if integrator not in ("auto", "dopri5", "collocation"):
+        raise ValueError(f"integrator must be 'auto', 'dopri5' or 'collocation', got {integrator!r}")
     settings = {"drag_ratio": ratio, "rtol": r, "atol": at, "kinematics": _KINEMATICS,
-                "max_periods": _MAX_PERIODS, "stroke": described, "version": _core.__version__}
+                "max_periods": _MAX_PERIODS, "stroke": described, "version": _core.__version__,
+                "integrator": integrator}
 
     n = a.size * g.size
     state = _State(n)
@@ -251,7 +256,7 @@ def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8
         A = np.repeat(a, g.size)[missing]
         G = np.tile(g, a.size)[missing]
         kw = dict(drag_ratio=ratio, kinematics_name=_KINEMATICS, rtol=r, atol=at, max_periods=_MAX_PERIODS,
-                  threads=nthreads)
+                  threads=nthreads, integrator_name=integrator)
         bar = _bar(progress, n, n - missing.size)
         try:
             if executor is None:
