@@ -78,9 +78,16 @@ pub enum Integrator {
     Collocation,
 }
 
-/// Above this stiffness, λ = γ · max k(α) over the stroke (the largest |∂C_θ/∂θ|),
-/// collocation is cheaper than Dormand-Prince (measured with `examples/crossover.rs`).
-pub const STIFF_THRESHOLD: f64 = 3.0;
+/// Where collocation beats Dormand-Prince (measured with `examples/crossover.rs` at rtol
+/// 1e-6..1e-10): with λ = γ · max k(α) over the stroke (the largest |∂C_θ/∂θ|, the
+/// stiffness) and A the stroke's range of α, collocation wins for small strokes at any γ
+/// (A ≤ SMALL_STROKE), for mid-sized ones once the equation stiffens (λ > STIFF,
+/// A ≤ LARGE_STROKE) and for all once it is stiff (λ > VERY_STIFF): large strokes need
+/// more collocation points, whose dense Newton solve costs O(N³).
+pub const SMALL_STROKE: f64 = 2.5;
+pub const LARGE_STROKE: f64 = 5.0;
+pub const STIFF: f64 = 3.0;
+pub const VERY_STIFF: f64 = 12.0;
 
 /// Settings of a limit-cycle computation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -119,8 +126,9 @@ impl CycleOptions {
                     return Integrator::Dopri5;
                 }
                 let (lo, hi) = stroke.range();
-                let k = swimmer.coefficients(lo).k.max(swimmer.coefficients(hi).k);
-                if swimmer.gamma * k > STIFF_THRESHOLD {
+                let lambda = swimmer.gamma * swimmer.coefficients(lo).k.max(swimmer.coefficients(hi).k);
+                let range = hi - lo;
+                if range <= SMALL_STROKE || (lambda > STIFF && range <= LARGE_STROKE) || lambda > VERY_STIFF {
                     Integrator::Collocation
                 } else {
                     Integrator::Dopri5
@@ -132,7 +140,7 @@ impl CycleOptions {
 
     /// The periodicity tolerance: |θ(2π) - θ(0)| below this is converged.
     pub fn periodic_tolerance(&self, theta0: f64) -> f64 {
-        10.0 * (self.integration.rtol * theta0.abs().max(1.0) + self.integration.atol)
+        self.integration.rtol * theta0.abs().max(1.0) + self.integration.atol
     }
 }
 
@@ -296,56 +304,97 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> L
     let centre = 0.5 * stroke.mean();
 
     // Newton on F(θ0) = θ(2π; θ0) - θ0 with F' = μ - 1; a fixed-point step where Newton
-    // would step badly (μ near or above one, or a step over a radian).
-    while periods + 1 < opts.max_periods {
-        let map = period_map(swimmer, stroke, theta0, &o);
+    // would step badly (μ near or above one, or a step over a radian). The θ-only system
+    // carries the iterations until θ0 is expected to close the cycle (Newton converges
+    // quadratically, |F_next| ≈ c s² for a step s, with c learnt on the way); then the full
+    // system runs that period, which is both the last check and the result.
+    let n = opts.samples;
+    let times: Vec<f64> = (0..n).map(|i| if n == 1 { 0.0 } else { TAU * i as f64 / (n - 1) as f64 }).collect();
+    let mut samples = Samples::default();
+    let mut full: Option<SVector<f64, 8>> = None;
+    let mut start = theta0;
+    let mut go_final = false;
+    let mut curvature: f64 = 10.0;
+    let mut last_newton: Option<f64> = None;
+    while periods < opts.max_periods {
+        start = theta0;
+        let last_chance = periods + 1 == opts.max_periods;
+        let (theta1, mu, failure) = if go_final || last_chance {
+            samples = Samples::default();
+            let (y, st, failure) = final_period(swimmer, stroke, theta0, &o, &times, &mut samples);
+            stats += st;
+            full = Some(y);
+            (y[ix::THETA], y[ix::DTHETA], failure)
+        } else {
+            let map = period_map(swimmer, stroke, theta0, &o);
+            stats += map.stats;
+            full = None;
+            if map.first_step.is_finite() {
+                o.first_step = Some(map.first_step);
+            }
+            (map.theta, map.mu, map.failure)
+        };
         periods += 1;
-        stats += map.stats;
-        if let Some(f) = map.failure {
+        if let Some(f) = failure {
             status = Status::IntegrationFailed;
             message = format!("integration failed in period {periods}: {f}");
             break;
         }
-        if map.first_step.is_finite() {
-            o.first_step = Some(map.first_step);
-        }
-        // δθ underflows at large γ (ln μ ≈ -∫ 6γ dt), where round-off may even flip its sign.
-        let mu = if map.mu.abs() < 1e-200 { 0.0 } else { map.mu };
-        let f = map.theta - theta0;
-        // μ may underflow to zero at large γ (ln μ ≈ -∫ 6γ dt): still a stable cycle.
+        // δθ underflows at large γ (ln μ ≈ -∫ 6γ dt), where round-off may even flip its
+        // sign: still a stable cycle.
+        let mu = if mu.abs() < 1e-200 { 0.0 } else { mu };
+        let f = theta1 - theta0;
         let stable = (0.0..1.0).contains(&mu);
         let newton = if stable { f / (1.0 - mu) } else { f64::INFINITY };
-        if stable && f.abs() <= opts.periodic_tolerance(theta0) {
-            theta0 += newton;
-            status = Status::Converged;
-            break;
+        if let Some(s) = last_newton.filter(|s| *s != 0.0) {
+            curvature = (f.abs() / (s * s)).clamp(1e-3, 1e3);
         }
+        let tol = opts.periodic_tolerance(theta0);
+        if stable && f.abs() <= tol {
+            if full.is_some() {
+                status = Status::Converged;
+                break;
+            }
+            theta0 += newton;
+            go_final = true;
+            last_newton = None;
+            continue;
+        }
+        go_final = false;
+        last_newton = None;
         if newton.abs() <= 1.0 {
             theta0 += newton;
+            last_newton = Some(newton);
+            go_final = curvature * newton * newton <= 0.01 * tol;
         } else if !stable && f.abs() < 0.1 && kicks < 3 {
             // Near an unstable cycle (buoyant arm down): push off it and let the flow carry.
             theta0 += 0.5;
             kicks += 1;
         } else {
-            theta0 = map.theta;
+            theta0 = theta1;
         }
         theta0 = centre + (theta0 - centre + pi).rem_euclid(TAU) - pi;
     }
     if status == Status::NotConverged {
         message = format!("the period map did not converge in {} periods", opts.max_periods);
     }
-
-    // The final period: everything rides along, sampled from dense output.
-    let mut samples = Samples::default();
-    let n = opts.samples;
-    let times: Vec<f64> = (0..n).map(|i| if n == 1 { 0.0 } else { TAU * i as f64 / (n - 1) as f64 }).collect();
-    let (y, final_stats, failure) = final_period(swimmer, stroke, theta0, &o, &times, &mut samples);
-    periods += 1;
-    stats += final_stats;
-    if let Some(f) = failure {
-        status = Status::IntegrationFailed;
-        message = format!("integration of the final period failed: {f}");
-    }
+    // Values to report even when not converged: the full period from the last θ0 tried.
+    let y = match full {
+        Some(y) => y,
+        None => {
+            start = theta0;
+            samples = Samples::default();
+            let (y, st, failure) = final_period(swimmer, stroke, theta0, &o, &times, &mut samples);
+            stats += st;
+            periods += 1;
+            if let (Some(f), Status::NotConverged) = (failure, status) {
+                status = Status::IntegrationFailed;
+                message = format!("integration of the final period failed: {f}");
+            }
+            y
+        }
+    };
+    let theta0 = start;
     let residual = y[ix::THETA] - theta0;
     let floquet = if y[ix::DTHETA].abs() < 1e-200 { 0.0 } else { y[ix::DTHETA] };
     if status == Status::Converged {

@@ -6,7 +6,8 @@ Fluids 22, 091703 (2010). The model and its convention: MODEL.md. The numerical 
 
 Public API (submodules are imported on first use, so `import twolink` stays light):
 limit_cycle, LimitCycle, Stroke, Sinusoid, Fourier, efficiency_map, EfficiencyMap,
-connection, curl, buoyant_rotation, linearized, physical, optimize_stroke, plot.
+connection, curl, buoyant_rotation, linearized, geometry, physical, Physical, optimize_stroke,
+plot (figures), units (the module of physical).
 """
 
 from importlib import import_module
@@ -21,10 +22,11 @@ _LAZY = {
     "connection": ("fields", "connection"),
     "curl": ("fields", "curl"),
     "buoyant_rotation": ("fields", "buoyant_rotation"),
-    "physical": ("physical", "physical"),
-    "Physical": ("physical", "Physical"),
+    "physical": ("units", "physical"),
+    "Physical": ("units", "Physical"),
     "optimize_stroke": ("optimize", "optimize_stroke"),
     "linearized": ("linearized", None),
+    "geometry": ("geometry", None),
     "plot": ("plot", None),
 }
 

@@ -158,6 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--harmonics", type=_count, default=3, help="Fourier harmonics K (default 3)")
     op.add_argument("--drag-ratio", type=_positive, default=0.5, help="drag ratio (default 0.5)")
     op.add_argument("--out", type=Path, default=None, metavar="FIG", help="also draw the gait here")
+    op.add_argument("--maxiter", type=_count, default=None, help="Nelder-Mead iterations per local search (default 400·K + 400)")
     op.set_defaults(func=cmd_optimize)
     return p
 
@@ -312,7 +313,40 @@ def cmd_figures(args) -> int:
 
 
 def cmd_optimize(args) -> int:
-    raise NotImplementedError("twolink optimize: see issue 6")
+    """`twolink optimize`: the best Fourier stroke at one γ against the best sinusoid (its
+    start): coefficients, E (percent) and ŝ of both, and the gait drawn to --out."""
+    import time
+
+    if args.out is not None and args.out.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise ValueError(f"--out must end in .png, .pdf or .svg, got {str(args.out)!r}")
+    from .optimize import optimize_stroke
+
+    began = time.perf_counter()
+    r = optimize_stroke(args.gamma, objective=args.objective, harmonics=args.harmonics,
+                        drag_ratio=args.drag_ratio, maxiter=args.maxiter)
+    elapsed = time.perf_counter() - began
+
+    def coefficients(s) -> str:
+        return (f"c0 = {s.c0:.6g}, a = [{', '.join(f'{v:.6g}' for v in s.a)}], "
+                f"b = [{', '.join(f'{v:.6g}' for v in s.b)}]")
+
+    def merit(c) -> str:
+        return f"E = {100 * c.efficiency:.4g} %, ŝ = {c.mean_speed:.4g} L σ, (Δx', Δy') = ({c.dx:.4g}, {c.dy:.4g}) L"
+
+    print(f"γ = {r.gamma:g}, drag ratio {r.drag_ratio:g}, objective: {r.objective}, K = {r.harmonics}")
+    print(f"start, the best sinusoid α0 = {2 * r.start_stroke.c0:.6g}: {merit(r.start_cycle)}")
+    print(f"  {coefficients(r.start_stroke)}")
+    lo, hi = r.stroke.range()
+    print(f"optimised stroke: {merit(r.cycle)}; {r.objective} {100 * r.improvement:+.4g} % over the start")
+    print(f"  {coefficients(r.stroke)}; α in [{lo:.4g}, {hi:.4g}]")
+    scale, unit = (100.0, "E in %") if r.objective == "efficiency" else (1.0, "ŝ in L σ")
+    print(f"local searches ({unit}): " + ", ".join(f"{label} {scale * v:.4g}" for label, v in r.starts))
+    print(f"{r.message}; {r.nit} iterations, {r.nfev} limit cycles, {elapsed:.1f} s")
+    if args.out is not None:
+        from .plot.gaits import gait
+
+        _save(gait(r.cycle), args.out)
+    return 0
 
 
 def main(argv=None) -> int:

@@ -19,7 +19,7 @@ STATUS = {0: "converged", 1: "not converged", 2: "integration failed", 3: "unsta
 class LimitCycle:
     """The stable periodic solution of θ̇ = C_θ(α(t), θ) and one period on it.
 
-    Lengths in L, time in 1/σ, power in η⊥ L³ σ² (dimensionless; see `twolink.physical`).
+    Lengths in L, time in 1/σ, power in η⊥ L³ σ² (dimensionless; see `twolink.physical`, in twolink/units.py).
     ``dx``, ``dy`` are Δx', Δy' per period of the centre of rotation (paper Eq. 5); the hinge
     moves by the same amount (``hinge_dx``, ``hinge_dy``) since r(α) returns to its start.
     """
@@ -122,9 +122,10 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, a
     kinematics: "closed_form" (fast) or "rft" (the general 3×3 RFT solve at every step).
     integrator: "dopri5" (Newton on the period map, Dormand-Prince 5(4) time integration),
         "collocation" (Fourier collocation of the periodic problem, for the stiff regime of
-        large γ), or "auto" (collocation where γ·max k(α) > 3, i.e. γ > 1/2 at the paper's
-        drag ratio; Dormand-Prince otherwise and wherever collocation does not resolve the
-        cycle). With collocation, ``periods`` counts Newton iterations and ``residual`` is the
+        large γ), or "auto" (collocation where it is measured faster: strokes spanning at
+        most 2.5 rad, or stiff equations, γ·max k(α) > 3, i.e. γ > 1/2 at the paper's drag
+        ratio, for strokes up to 5 rad, and γ·max k(α) > 12 for all; Dormand-Prince
+        otherwise and wherever collocation does not resolve the cycle). With collocation, ``periods`` counts Newton iterations and ``residual`` is the
         spectral truncation estimate of θ.
 
     A cycle that is not found comes back with ``converged == False``, a ``status`` and a

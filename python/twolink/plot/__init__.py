@@ -15,7 +15,7 @@ _WHERE = {
     "limit_cycles": "geometry",
     "swimmer": "drawing",
     "animate": "drawing",
-    "gait": "gait",
+    "gait": "gaits",
 }
 
 __all__ = sorted(_WHERE)
