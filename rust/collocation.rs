@@ -178,12 +178,22 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> R
         let dy = sum(&|j| rates[j].centre[1]);
         let work = sum(&|j| rates[j].power);
         let hinge_work = sum(&|j| rates[j].hinge_power);
+        // The cycle is defined up to whole turns: report the one within half a turn of the
+        // stroke's equilibrium, as the time integration does.
+        let centre = 0.5 * stroke.mean();
+        let turns = ((theta[0] - centre) / TAU).round();
+        if turns != 0.0 {
+            for v in theta.iter_mut() {
+                *v -= turns * TAU;
+            }
+        }
         let log_mu = sum(&|j| swimmer.rotation(strokes[j].0, theta[j]).1);
         let floquet = log_mu.exp();
         if !(0.0..1.0).contains(&floquet) {
             return Err(format!("the periodic solution found is not stable (Floquet multiplier {floquet})"));
         }
-        let samples = sample(swimmer, stroke, &theta, &rates, opts.samples);
+        let totals = [dx, dy, sum(&|j| rates[j].hinge[0]), sum(&|j| rates[j].hinge[1])];
+        let samples = sample(swimmer, stroke, &theta, &rates, &totals, opts.samples);
         let mean_speed = Vector2::new(dx, dy).norm() / TAU;
         let mean_power = work / TAU;
         return Ok(LimitCycle {
@@ -210,7 +220,8 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> R
 }
 
 /// Samples at t = 2π i/(m-1) from the trigonometric interpolants of θ and of the rates.
-fn sample(swimmer: &Swimmer, stroke: &Stroke, theta: &[f64], rates: &[Rates], m: usize) -> Samples {
+/// At t = 0 and 2π the samples are the collocation values and the period's totals exactly.
+fn sample(swimmer: &Swimmer, stroke: &Stroke, theta: &[f64], rates: &[Rates], totals: &[f64; 4], m: usize) -> Samples {
     let mut s = Samples::default();
     if m == 0 {
         return s;
@@ -221,14 +232,20 @@ fn sample(swimmer: &Swimmer, stroke: &Stroke, theta: &[f64], rates: &[Rates], m:
     for i in 0..m {
         let t = if m == 1 { 0.0 } else { TAU * i as f64 / (m - 1) as f64 };
         let (alpha, alpha_dot) = stroke.eval(t);
-        let theta_t = th.eval(t).0;
+        let (theta_t, q) = if i == 0 {
+            (theta[0], [0.0; 4])
+        } else if t == TAU {
+            (theta[0], *totals)
+        } else {
+            (th.eval(t).0, [xc.eval(t).1, yc.eval(t).1, xh.eval(t).1, yh.eval(t).1])
+        };
         s.t.push(t);
         s.alpha.push(alpha);
         s.theta.push(theta_t);
-        s.x.push(xc.eval(t).1);
-        s.y.push(yc.eval(t).1);
-        s.hinge_x.push(xh.eval(t).1);
-        s.hinge_y.push(yh.eval(t).1);
+        s.x.push(q[0]);
+        s.y.push(q[1]);
+        s.hinge_x.push(q[2]);
+        s.hinge_y.push(q[3]);
         s.power.push(swimmer.rates(alpha, alpha_dot, theta_t).power);
     }
     s

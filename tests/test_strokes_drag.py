@@ -176,11 +176,11 @@ STROKES = [2.0, 4.0, twolink.Fourier(2.0, [0.3, 0.1], [1.2, -0.2])]
 
 @pytest.mark.parametrize("stroke", STROKES, ids=["a0=2", "a0=4", "fourier"])
 def test_rft_path_equals_the_closed_form_at_one_half(stroke):
-    # γ < 1/2, where both paths integrate with Dormand-Prince: they differ only by the 3x3
-    # solve's round-off and r' from a 5-point difference (error O(h⁴), h = 1e-3), ~1e-12.
+    # Both paths integrate with Dormand-Prince: they differ only by the 3x3 solve's round-off
+    # and r' from a 5-point difference (error O(h⁴), h = 1e-3), ~1e-12.
     for gamma in (0.15, 0.4):
-        cf = twolink.limit_cycle(stroke, gamma, drag_ratio=0.5)
-        rft = twolink.limit_cycle(stroke, gamma, drag_ratio=0.5, kinematics="rft")
+        cf = twolink.limit_cycle(stroke, gamma, drag_ratio=0.5, integrator="dopri5")
+        rft = twolink.limit_cycle(stroke, gamma, drag_ratio=0.5, kinematics="rft", integrator="dopri5")
         assert rft.kinematics == "rft" and rft.drag_ratio == 0.5
         assert_balanced(rft, "rft 0.5")
         assert rft.theta0 == pytest.approx(cf.theta0, rel=1e-11, abs=1e-12)
@@ -201,8 +201,8 @@ def test_rft_path_equals_the_closed_form_at_one_half(stroke):
 @pytest.mark.parametrize("stroke", STROKES, ids=["a0=2", "a0=4", "fourier"])
 def test_rft_path_and_closed_form_agree_at_other_ratios(ratio, stroke):
     gamma = 0.4
-    cf = twolink.limit_cycle(stroke, gamma, drag_ratio=ratio)
-    rft = twolink.limit_cycle(stroke, gamma, drag_ratio=ratio, kinematics="rft")
+    cf = twolink.limit_cycle(stroke, gamma, drag_ratio=ratio, integrator="dopri5")
+    rft = twolink.limit_cycle(stroke, gamma, drag_ratio=ratio, kinematics="rft", integrator="dopri5")
     for c in (cf, rft):
         assert c.drag_ratio == ratio
         assert_balanced(c, f"{c.kinematics} {ratio}")
