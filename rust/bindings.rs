@@ -139,18 +139,22 @@ fn slice<'a>(name: &str, a: &'a PyReadonlyArray1<'_, f64>) -> PyResult<&'a [f64]
 
 fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("theta0", c.theta0)?;
-    d.set_item("residual", c.residual)?;
-    d.set_item("dx", c.dx)?;
-    d.set_item("dy", c.dy)?;
-    d.set_item("hinge_dx", c.hinge_dx)?;
-    d.set_item("hinge_dy", c.hinge_dy)?;
-    d.set_item("work", c.work)?;
-    d.set_item("hinge_work", c.hinge_work)?;
-    d.set_item("mean_speed", c.mean_speed)?;
-    d.set_item("mean_power", c.mean_power)?;
-    d.set_item("efficiency", c.efficiency)?;
-    d.set_item("floquet", c.floquet)?;
+    for (k, v) in [
+        ("theta0", c.theta0),
+        ("residual", c.residual),
+        ("dx", c.dx),
+        ("dy", c.dy),
+        ("hinge_dx", c.hinge_dx),
+        ("hinge_dy", c.hinge_dy),
+        ("work", c.work),
+        ("hinge_work", c.hinge_work),
+        ("mean_speed", c.mean_speed),
+        ("mean_power", c.mean_power),
+        ("efficiency", c.efficiency),
+        ("floquet", c.floquet),
+    ] {
+        d.set_item(k, v)?;
+    }
     d.set_item("periods", c.periods)?;
     d.set_item("nfev", c.stats.nfev)?;
     d.set_item("accepted", c.stats.accepted)?;
@@ -177,15 +181,19 @@ fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle) -> PyResult<Bound<'py, PyDic
 /// Columns of many limit cycles as arrays (one entry per point), messages as a list.
 fn columns<'py>(py: Python<'py>, cs: &[LimitCycle]) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    let col = |f: fn(&LimitCycle) -> f64| cs.iter().map(f).collect::<Vec<f64>>();
-    d.set_item("theta0", col(|c| c.theta0).into_pyarray(py))?;
-    d.set_item("residual", col(|c| c.residual).into_pyarray(py))?;
-    d.set_item("dx", col(|c| c.dx).into_pyarray(py))?;
-    d.set_item("dy", col(|c| c.dy).into_pyarray(py))?;
-    d.set_item("mean_speed", col(|c| c.mean_speed).into_pyarray(py))?;
-    d.set_item("mean_power", col(|c| c.mean_power).into_pyarray(py))?;
-    d.set_item("efficiency", col(|c| c.efficiency).into_pyarray(py))?;
-    d.set_item("floquet", col(|c| c.floquet).into_pyarray(py))?;
+    let floats: [(&str, fn(&LimitCycle) -> f64); 8] = [
+        ("theta0", |c| c.theta0),
+        ("residual", |c| c.residual),
+        ("dx", |c| c.dx),
+        ("dy", |c| c.dy),
+        ("mean_speed", |c| c.mean_speed),
+        ("mean_power", |c| c.mean_power),
+        ("efficiency", |c| c.efficiency),
+        ("floquet", |c| c.floquet),
+    ];
+    for (k, f) in floats {
+        d.set_item(k, cs.iter().map(f).collect::<Vec<f64>>().into_pyarray(py))?;
+    }
     d.set_item("periods", cs.iter().map(|c| c.periods as i64).collect::<Vec<_>>().into_pyarray(py))?;
     d.set_item("nfev", cs.iter().map(|c| c.stats.nfev as i64).collect::<Vec<_>>().into_pyarray(py))?;
     d.set_item("status", cs.iter().map(|c| c.status as i8).collect::<Vec<_>>().into_pyarray(py))?;

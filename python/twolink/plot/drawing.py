@@ -115,7 +115,13 @@ def swimmer(cycle: LimitCycle, n: int = 8, *, periods: int = 1, samples: int = 4
     if k > 1:
         ax.annotate("", xy=(snap["hinge_x"][-1], snap["hinge_y"][-1]), xytext=(snap["hinge_x"][0], snap["hinge_y"][0]),
                     arrowprops=dict(arrowstyle="->", color="crimson", lw=1.2))
-    (x0, x1), (y0, y1) = _bounds(path)
+    _frame(ax, path, _title(c) + (f", {p} periods" if p > 1 else ""), fontsize=9)
+    return fig
+
+
+def _frame(ax, states, title: str, fontsize: int) -> None:
+    """Limits, equal aspect, gravity, legend, labels and title of a swimmer panel."""
+    (x0, x1), (y0, y1) = _bounds(states)
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal", adjustable="box")
@@ -123,9 +129,8 @@ def swimmer(cycle: LimitCycle, n: int = 8, *, periods: int = 1, samples: int = 4
     _legend(ax)
     ax.set_xlabel("x (L)")
     ax.set_ylabel("y (L)")
-    ax.set_title(_title(c) + (f", {p} periods" if p > 1 else ""), fontsize=9)
+    ax.set_title(title, fontsize=fontsize)
     ax.set_label("swimmer")
-    return fig
 
 
 def animate(cycle: LimitCycle, path, periods: int = 2, fps: int = 20, *, seconds_per_period: float = 2.0,
@@ -157,16 +162,7 @@ def animate(cycle: LimitCycle, path, periods: int = 2, fps: int = 20, *, seconds
     s = _states(c, np.linspace(0.0, 2 * math.pi * p, f * p + 1))
     fig = Figure(figsize=figsize, dpi=d, layout="constrained")
     ax = fig.subplots()
-    (x0, x1), (y0, y1) = _bounds(s)
-    ax.set_xlim(x0, x1)
-    ax.set_ylim(y0, y1)
-    ax.set_aspect("equal", adjustable="box")
-    _gravity(ax)
-    _legend(ax)
-    ax.set_xlabel("x (L)")
-    ax.set_ylabel("y (L)")
-    ax.set_title(_title(c), fontsize=8)
-    ax.set_label("swimmer")
+    _frame(ax, s, _title(c), fontsize=8)
     static = [ax.patch, ax.title, ax.get_legend(), *ax.texts]
 
     # Text is most of the cost of a frame: render the static layer (axes, ticks, labels,
