@@ -8,7 +8,8 @@
 //! - Collocation: D θ = C_θ(α(t_j), θ_j), with D the periodic spectral differentiation
 //!   matrix D_ij = ½ (-1)^(i-j) cot((t_i - t_j)/2) (L. N. Trefethen, Spectral Methods in
 //!   MATLAB, SIAM 2000, ch. 3). Newton's matrix is D - diag(∂C_θ/∂θ).
-//! - Resolution: N grows by half until the top eighth of θ's spectrum (and of the dissipated
+//! - Resolution: N grows, to where the geometric decay of the spectra predicts, until the top
+//!   eighth of θ's spectrum (and of the dissipated
 //!   power's) falls below the tolerance; that tail is the error estimate reported.
 //! - Quadratures (Δx', Δy', hinge displacement, work, ln μ = ∫ ∂C_θ/∂θ dt) by the
 //!   trapezoidal rule, spectrally accurate for periodic integrands.
@@ -23,7 +24,7 @@ use crate::stepper::Stats;
 use crate::stroke::Stroke;
 
 /// First and largest number of collocation points.
-pub const N_START: usize = 24;
+pub const N_START: usize = 32;
 pub const N_MAX: usize = 512;
 /// Newton iterations allowed per resolution.
 pub const MAX_NEWTON: usize = 30;
@@ -61,6 +62,23 @@ fn tail(y: &[f64]) -> f64 {
     let c = spectrum(y);
     let n = y.len();
     c.iter().skip(7 * n / 16 + 1).map(|(re, im)| 2.0 * (re * re + im * im).sqrt()).sum()
+}
+
+/// The number of points at which a geometrically decaying spectrum (fitted between k = N/8
+/// and 3N/8, on its envelope) falls below `tol` at the Nyquist mode, with a 15 % margin.
+fn points_needed(y: &[f64], tol: f64) -> usize {
+    let n = y.len();
+    let c = spectrum(y);
+    let mag: Vec<f64> = c.iter().map(|(re, im)| 2.0 * (re * re + im * im).sqrt()).collect();
+    // Envelope: the largest magnitude from k on.
+    let env = |k: usize| mag[k..].iter().cloned().fold(0.0f64, f64::max).max(1e-300);
+    let (k1, k2) = (n / 8, 3 * n / 8);
+    let rate = (env(k1).ln() - env(k2).ln()) / (k2 - k1) as f64;
+    if !(rate > 1e-3) {
+        return 2 * n;
+    }
+    let k_star = k2 as f64 + (env(k2).ln() - tol.ln()).max(0.0) / rate;
+    ((2.0 * k_star * 1.15).ceil() as usize).min(4 * N_MAX)
 }
 
 /// Trigonometric interpolant of the samples y (at t_j = 2π j/N) and of their running
@@ -158,9 +176,12 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> R
         let power: Vec<f64> = rates.iter().map(|r| r.power).collect();
         let err_theta = tail(&theta);
         let p_scale = power.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let resolved = err_theta <= rtol * scale + atol && tail(&power) <= rtol * p_scale + atol;
+        let (tol_theta, tol_power) = (rtol * scale + atol, rtol * p_scale + atol);
+        let resolved = err_theta <= tol_theta && tail(&power) <= tol_power;
         if !resolved {
-            let finer = (n + n / 2 + 7) / 8 * 8;
+            // Jump straight to the grid the spectra's geometric decay asks for.
+            let finer = points_needed(&theta, tol_theta).max(points_needed(&power, tol_power)).max(n + n / 4);
+            let finer = finer.div_ceil(8) * 8;
             if finer > N_MAX {
                 return Err(format!("not resolved with {n} points (spectral tail {err_theta:.1e})"));
             }

@@ -80,14 +80,12 @@ pub enum Integrator {
 
 /// Where collocation beats Dormand-Prince (measured with `examples/crossover.rs` at rtol
 /// 1e-6..1e-10): with λ = γ · max k(α) over the stroke (the largest |∂C_θ/∂θ|, the
-/// stiffness) and A the stroke's range of α, collocation wins for small strokes at any γ
-/// (A ≤ SMALL_STROKE), for mid-sized ones once the equation stiffens (λ > STIFF,
-/// A ≤ LARGE_STROKE) and for all once it is stiff (λ > VERY_STIFF): large strokes need
-/// more collocation points, whose dense Newton solve costs O(N³).
-pub const SMALL_STROKE: f64 = 2.5;
-pub const LARGE_STROKE: f64 = 5.0;
-pub const STIFF: f64 = 3.0;
-pub const VERY_STIFF: f64 = 12.0;
+/// stiffness) and A the stroke's range of α, collocation wins for strokes up to
+/// A = MID_STROKE at any γ, and for larger ones once λ > STIFF: large strokes need more
+/// collocation points, whose dense Newton solve costs O(N³), while Dormand-Prince is cheap
+/// where the equation is mild.
+pub const MID_STROKE: f64 = 5.0;
+pub const STIFF: f64 = 6.0;
 
 /// Settings of a limit-cycle computation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -128,7 +126,7 @@ impl CycleOptions {
                 let (lo, hi) = stroke.range();
                 let lambda = swimmer.gamma * swimmer.coefficients(lo).k.max(swimmer.coefficients(hi).k);
                 let range = hi - lo;
-                if range <= SMALL_STROKE || (lambda > STIFF && range <= LARGE_STROKE) || lambda > VERY_STIFF {
+                if range <= MID_STROKE || lambda > STIFF {
                     Integrator::Collocation
                 } else {
                     Integrator::Dopri5

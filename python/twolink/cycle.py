@@ -123,9 +123,9 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, a
     integrator: "dopri5" (Newton on the period map, Dormand-Prince 5(4) time integration),
         "collocation" (Fourier collocation of the periodic problem, for the stiff regime of
         large γ), or "auto" (collocation where it is measured faster: strokes spanning at
-        most 2.5 rad, or stiff equations, γ·max k(α) > 3, i.e. γ > 1/2 at the paper's drag
-        ratio, for strokes up to 5 rad, and γ·max k(α) > 12 for all; Dormand-Prince
-        otherwise and wherever collocation does not resolve the cycle). With collocation, ``periods`` counts Newton iterations and ``residual`` is the
+        most 5 rad, and larger ones where γ·max k(α) > 6, i.e. γ > 1 at the paper's drag
+        ratio; Dormand-Prince otherwise and wherever collocation does not resolve the
+        cycle). With collocation, ``periods`` counts Newton iterations and ``residual`` is the
         spectral truncation estimate of θ.
 
     A cycle that is not found comes back with ``converged == False``, a ``status`` and a
