@@ -9,8 +9,8 @@
 //!   matrix D_ij = ½ (-1)^(i-j) cot((t_i - t_j)/2) (L. N. Trefethen, Spectral Methods in
 //!   MATLAB, SIAM 2000, ch. 3). Newton's matrix is D - diag(∂C_θ/∂θ).
 //! - Resolution: N grows, to where the geometric decay of the spectra predicts, until the top
-//!   eighth of θ's spectrum (and of the dissipated
-//!   power's) falls below the tolerance; that tail is the error estimate reported.
+//!   eighth of θ's spectrum (and of the dissipated power's) falls below the tolerance; that
+//!   tail is the error estimate reported.
 //! - Quadratures (Δx', Δy', hinge displacement, work, ln μ = ∫ ∂C_θ/∂θ dt) by the
 //!   trapezoidal rule, spectrally accurate for periodic integrands.
 
@@ -56,12 +56,13 @@ fn spectrum(y: &[f64]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// The size of the top eighth of the resolved spectrum, Σ_{k > 7N/16} |c_k|: for a
-/// geometrically converging series, about the truncation error of the N-point interpolant.
+/// The largest amplitude in the top eighth of the resolved spectrum, max_{k > 7N/16} 2|c_k|:
+/// for a geometrically converging series, about the truncation error of the N-point
+/// interpolant (the modes beyond N/2 that it misses are smaller still).
 fn tail(y: &[f64]) -> f64 {
     let c = spectrum(y);
     let n = y.len();
-    c.iter().skip(7 * n / 16 + 1).map(|(re, im)| 2.0 * (re * re + im * im).sqrt()).sum()
+    c.iter().skip(7 * n / 16 + 1).map(|(re, im)| 2.0 * (re * re + im * im).sqrt()).fold(0.0, f64::max)
 }
 
 /// The number of points at which a geometrically decaying spectrum (fitted between k = N/8

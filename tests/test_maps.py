@@ -309,9 +309,12 @@ def test_checkpoint_refuses_foreign_files(tmp_path):
 
 
 SIGINT_SCRIPT = textwrap.dedent("""
+    import signal
     import sys
     import numpy as np
     import twolink
+    # A child started from a shell's background job inherits SIGINT ignored; Ctrl-C must work.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     a, g = np.linspace(0.2, 6.0, {n}), np.geomspace(0.1, 10.0, {n})
     twolink.efficiency_map(a, g, rtol={rtol}, threads=1, progress=False, checkpoint=sys.argv[1])
     print("finished")
