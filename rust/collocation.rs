@@ -181,7 +181,7 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> R
         let resolved = err_theta <= tol_theta && tail(&power) <= tol_power;
         if !resolved {
             // Jump straight to the grid the spectra's geometric decay asks for.
-            let finer = points_needed(&theta, tol_theta).max(points_needed(&power, tol_power)).max(n + n / 4);
+            let finer = points_needed(&theta, tol_theta).max(points_needed(&power, tol_power)).clamp(n + n / 4, 2 * n);
             let finer = finer.div_ceil(8) * 8;
             if finer > N_MAX {
                 return Err(format!("not resolved with {n} points (spectral tail {err_theta:.1e})"));
