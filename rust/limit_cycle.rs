@@ -53,10 +53,9 @@ impl System<8> for Period<'_> {
         let (alpha, alpha_dot) = self.stroke.eval(t);
         let theta = y[ix::THETA];
         let r = self.swimmer.rates(alpha, alpha_dot, theta);
-        let (_, dc) = self.swimmer.rotation(alpha, theta);
         SVector::<f64, 8>::from([
             r.theta_dot,
-            dc * y[ix::DTHETA],
+            r.theta_dot_theta * y[ix::DTHETA],
             r.centre[0],
             r.centre[1],
             r.hinge[0],

@@ -185,6 +185,8 @@ pub struct Swimmer {
 pub struct Rates {
     /// θ̇ = C_θ (Eq. 3).
     pub theta_dot: f64,
+    /// ∂C_θ/∂θ, the coefficient of the variational equation.
+    pub theta_dot_theta: f64,
     /// (ẋ', ẏ'), the centre of rotation (Eq. 5).
     pub centre: Vector2<f64>,
     /// (ẋ, ẏ), the hinge (Eq. 3).
@@ -248,9 +250,11 @@ impl Swimmer {
         let (sth, cth) = theta.sin_cos();
         let axis = Vector2::new(-sth, cth); // e(θ)
         let side = Vector2::new(cth, sth); // across the medial line
+        let (sp, cp) = (0.5 * alpha - theta).sin_cos();
+        let g = self.gamma * co.k;
         let (theta_dot, v_body) = match self.kinematics {
             Kinematics::ClosedForm => {
-                let td = self.gamma * co.k * (0.5 * alpha - theta).sin();
+                let td = g * sp;
                 (td, Vector2::new(co.r * td, co.a * alpha_dot))
             }
             Kinematics::RftSolve => {
@@ -262,7 +266,7 @@ impl Swimmer {
         let hinge = side * v_body[0] + axis * v_body[1];
         let centre = axis * (co.b * alpha_dot);
         let (power, hinge_power) = power(alpha, alpha_dot, v_body, theta_dot, self.drag_ratio);
-        Rates { theta_dot, centre, hinge, power, hinge_power }
+        Rates { theta_dot, theta_dot_theta: -g * cp, centre, hinge, power, hinge_power }
     }
 
     /// Power to tow the straightened swimmer (length 2L) along its axis at speed `speed`.
