@@ -183,3 +183,16 @@ def test_cli_figures_writes_every_figure(tmp_path, monkeypatch):
     for name in ("fig2.png", "fig3.png", "swimmer.png", "fig4.png"):
         _nonempty(tmp_path / "all" / name, PNG)
     _nonempty(tmp_path / "all" / "swimmer.gif", b"GIF8")
+
+
+def test_plots_accept_strokes():
+    stroke = twolink.Fourier(1.5, [0.2, 0.0], [1.2, 0.1])
+    fig = twolink.plot.limit_cycles(gamma=0.3, alpha0=[1.5, stroke])
+    ax = fig.axes[0]
+    # the sinusoid: cycle and ellipse; the Fourier stroke: its cycle only; and the equilibrium
+    assert len(ax.lines) == 4
+    cycle = twolink.limit_cycle(stroke, 0.3, samples=64)
+    drawn = ax.lines[2]
+    np.testing.assert_allclose(drawn.get_xdata()[::50], twolink.limit_cycle(stroke, 0.3, samples=400).alpha[::50])
+    assert cycle.converged
+    assert isinstance(twolink.plot.swimmer(cycle), Figure)

@@ -12,6 +12,7 @@ from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from ..strokes import Stroke
 from .. import linearized
 from .._validate import drag_ratio as _check_ratio, integer, positive, real
 from ..cycle import limit_cycle as _limit_cycle
@@ -109,12 +110,15 @@ def limit_cycles(gamma: float = 1 / 6, alpha0=FIG3_ALPHA0, *, drag_ratio: float 
     strokes α = α0/2 (1 + sin t), against the linearised ellipses of Eq. 7 (dashed, same
     colour), in the (α, θ) plane, with the equilibrium θ = α/2 dotted. They agree for α0
     below about 1.5. A cycle that does not converge is left out with a warning.
+    ``alpha0`` may also hold `twolink.Stroke` objects (e.g. Fourier strokes): their exact
+    cycles are drawn, with no linearised ellipse (Eq. 7 is for the sinusoid).
 
     Returns a Figure with one axes labelled "cycles".
     """
     g = positive("gamma", gamma)
     ratio = _check_ratio(drag_ratio)
-    amps = [real("alpha0", a, lo=0.0, hi=2 * math.pi) for a in np.atleast_1d(np.asarray(alpha0, dtype=float))]
+    items = list(alpha0) if isinstance(alpha0, (list, tuple)) else list(np.atleast_1d(np.asarray(alpha0, dtype=float)))
+    amps = [a if isinstance(a, Stroke) else real("alpha0", a, lo=0.0, hi=2 * math.pi) for a in items]
     if not amps:
         raise ValueError("alpha0 must hold at least one amplitude")
     n = integer("samples", samples, lo=8, hi=1_000_000)
@@ -125,12 +129,14 @@ def limit_cycles(gamma: float = 1 / 6, alpha0=FIG3_ALPHA0, *, drag_ratio: float 
     t = np.linspace(0.0, 2 * math.pi, n)
     for a0, colour in zip(amps, colours):
         c = _limit_cycle(a0, g, drag_ratio=ratio, rtol=rtol, atol=atol, samples=n)
+        label = repr(a0) if isinstance(a0, Stroke) else f"α0 = {a0:.3g}"
         if c.converged:
-            ax.plot(c.alpha, c.theta, "-", color=colour, lw=1.8, label=f"α0 = {a0:.3g}")
+            ax.plot(c.alpha, c.theta, "-", color=colour, lw=1.8, label=label)
         else:
-            warnings.warn(f"limit cycle at alpha0={a0:g}, gamma={g:g} not found: {c.message}", stacklevel=2)
-        ax.plot(linearized.alpha(t, a0), linearized.theta(t, a0, g), "--", color=colour, lw=1.2)
-    top = max(amps)
+            warnings.warn(f"limit cycle for {label}, gamma={g:g} not found: {c.message}", stacklevel=2)
+        if not isinstance(a0, Stroke):
+            ax.plot(linearized.alpha(t, a0), linearized.theta(t, a0, g), "--", color=colour, lw=1.2)
+    top = max(a.amplitude if isinstance(a, Stroke) else a for a in amps)
     ax.plot([0.0, top], [0.0, top / 2], ":", color="0.4", lw=1.0)
     handles, _ = ax.get_legend_handles_labels()
     handles += [Line2D([], [], color="k", ls="-", label="exact limit cycle"),
