@@ -18,7 +18,7 @@ use std::f64::consts::TAU;
 
 use nalgebra::{DMatrix, DVector, Vector2};
 
-use crate::limit_cycle::{CycleOptions, Integrator, LimitCycle, Samples, Status};
+use crate::limit_cycle::{linearised, CycleOptions, Integrator, LimitCycle, Samples, Status};
 use crate::model::{Rates, Swimmer};
 use crate::stepper::Stats;
 use crate::stroke::Stroke;
@@ -118,9 +118,9 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> R
     let mut stats = Stats::default();
     let mut iterations = 0;
     let mut n = N_START;
-    // Start from the buoyant arm upright (θ = α/2), shifted to a given θ(0).
-    let shift = opts.theta_guess.map(|g| g - 0.5 * stroke.eval(0.0).0).unwrap_or(0.0);
-    let mut theta: Vec<f64> = (0..n).map(|j| 0.5 * stroke.eval(TAU * j as f64 / n as f64).0 + shift).collect();
+    // Start from the linearised cycle (Eq. 7), shifted to a given θ(0).
+    let shift = opts.theta_guess.map(|g| g - linearised(swimmer, stroke, 0.0)).unwrap_or(0.0);
+    let mut theta: Vec<f64> = (0..n).map(|j| linearised(swimmer, stroke, TAU * j as f64 / n as f64) + shift).collect();
     loop {
         let times: Vec<f64> = (0..n).map(|j| TAU * j as f64 / n as f64).collect();
         let strokes: Vec<(f64, f64)> = times.iter().map(|&t| stroke.eval(t)).collect();

@@ -209,15 +209,29 @@ impl LimitCycle {
     }
 }
 
-/// θ(0) of the linearised cycle (paper Eq. 7) for the sinusoid, else half the mean angle.
-pub fn initial_guess(swimmer: &Swimmer, stroke: &Stroke) -> f64 {
-    match stroke {
-        Stroke::Sinusoid { alpha0 } => {
-            let k = 6.0 * swimmer.gamma;
-            alpha0 / 4.0 - alpha0 * k / (4.0 * (1.0 + k * k))
-        }
-        _ => 0.5 * stroke.mean(),
+/// θ(t) of the linearised cycle: θ̇ + κθ = κα/2 with κ = 6γ, solved harmonic by harmonic
+/// (the paper's Eq. 7 for its sinusoid; any Fourier stroke alike). Newton starts from it.
+pub fn linearised(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> f64 {
+    let kappa = 6.0 * swimmer.gamma;
+    let (c0, a, b) = match stroke {
+        Stroke::Sinusoid { alpha0 } => (0.5 * alpha0, vec![0.0], vec![0.5 * alpha0]),
+        Stroke::Fourier { c0, a, b } => (*c0, a.clone(), b.clone()),
+    };
+    let mut theta = 0.5 * c0;
+    for (m, (am, bm)) in a.iter().zip(&b).enumerate() {
+        let m = (m + 1) as f64;
+        // θ_m = (a_m - i b_m)/2 · κ/(κ + i m), the response to the harmonic (a_m - i b_m) e^{imt}.
+        let f = kappa / (2.0 * (kappa * kappa + m * m));
+        let (re, im) = (f * (am * kappa - bm * m), -f * (am * m + bm * kappa));
+        let (s, c) = (m * t).sin_cos();
+        theta += re * c - im * s;
     }
+    theta
+}
+
+/// θ(0) of the linearised cycle, where Newton starts.
+pub fn initial_guess(swimmer: &Swimmer, stroke: &Stroke) -> f64 {
+    linearised(swimmer, stroke, 0.0)
 }
 
 /// One period of θ from θ0 (Newton's inner work): θ(2π) and the multiplier μ = dθ(2π)/dθ(0).
@@ -476,6 +490,20 @@ mod tests {
                 assert!(d.converged(), "{}", d.message);
                 assert!((d.theta0 - c.theta0).abs() < 1e-8, "{a0} {g} guess {guess}: {} vs {}", d.theta0, c.theta0);
             }
+        }
+    }
+
+    #[test]
+    fn linearised_cycle_is_the_papers_eq_7() {
+        let sw = Swimmer::new(0.4, 0.5).unwrap();
+        let (a0, k) = (1.3, 6.0 * 0.4);
+        let sin = Stroke::sinusoid(a0).unwrap();
+        let four = Stroke::fourier(0.5 * a0, vec![0.0], vec![0.5 * a0]).unwrap();
+        for i in 0..20 {
+            let t = 0.31 * i as f64;
+            let eq7 = a0 / 4.0 + a0 * k / (4.0 * (1.0 + k * k)) * (k * t.sin() - t.cos());
+            assert!((linearised(&sw, &sin, t) - eq7).abs() < 1e-14);
+            assert!((linearised(&sw, &four, t) - eq7).abs() < 1e-14);
         }
     }
 

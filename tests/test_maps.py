@@ -316,13 +316,16 @@ SIGINT_SCRIPT = textwrap.dedent("""
     # A child started from a shell's background job inherits SIGINT ignored; Ctrl-C must work.
     signal.signal(signal.SIGINT, signal.default_int_handler)
     a, g = np.linspace(0.2, 6.0, {n}), np.geomspace(0.1, 10.0, {n})
-    twolink.efficiency_map(a, g, rtol={rtol}, threads=1, progress=False, checkpoint=sys.argv[1])
+    twolink.efficiency_map(a, g, rtol={rtol}, threads=1, progress=False, checkpoint=sys.argv[1],
+                           integrator="dopri5")
     print("finished")
 """)
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a child process")
 def test_sigint_then_resume_equals_uninterrupted(tmp_path, monkeypatch):
+    # Dormand-Prince at rtol 1e-10 (a few ms a point) so the map runs for seconds: long enough
+    # to be interrupted after its first checkpoint write, whatever the machine.
     n, rtol = 56, 1e-10
     ck = tmp_path / "run.npz"
     script = tmp_path / "run_map.py"
@@ -360,10 +363,10 @@ def test_sigint_then_resume_equals_uninterrupted(tmp_path, monkeypatch):
     a, g = np.linspace(0.2, 6.0, n), np.geomspace(0.1, 10.0, n)
     count = Counting()
     monkeypatch.setattr(maps._core, "map_points", count)
-    resumed = twolink.efficiency_map(a, g, rtol=rtol, threads=2, progress=False, checkpoint=ck)
+    resumed = twolink.efficiency_map(a, g, rtol=rtol, threads=2, progress=False, checkpoint=ck, integrator="dopri5")
     assert count.points == total - done
     monkeypatch.undo()
-    assert_same(resumed, twolink.efficiency_map(a, g, rtol=rtol, threads=2, progress=False))
+    assert_same(resumed, twolink.efficiency_map(a, g, rtol=rtol, threads=2, progress=False, integrator="dopri5"))
 
 
 # --------------------------------------------------------------------------------------------
