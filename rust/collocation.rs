@@ -36,7 +36,13 @@ pub fn differentiation_matrix(n: usize) -> DMatrix<f64> {
     let col: Vec<f64> = (0..n)
         .map(|k| if k == 0 { 0.0 } else { 0.5 * if k % 2 == 0 { 1.0 } else { -1.0 } / (0.5 * k as f64 * h).tan() })
         .collect();
-    DMatrix::from_fn(n, n, |i, j| col[(i + n - j) % n])
+    let mut d = DMatrix::zeros(n, n);
+    for j in 0..n {
+        for i in 0..n {
+            d[(i, j)] = col[if i >= j { i - j } else { i + n - j }];
+        }
+    }
+    d
 }
 
 /// Real DFT coefficients |c_k|, k = 0..=N/2, of samples at t_j = 2π j/N (c_k = Σ y_j e^{-ikt_j}/N).
@@ -46,10 +52,15 @@ fn spectrum(y: &[f64]) -> Vec<(f64, f64)> {
     (0..=n / 2)
         .map(|k| {
             let (mut re, mut im) = (0.0, 0.0);
-            for (j, v) in y.iter().enumerate() {
-                let m = (j * k) % n;
+            // m = j k mod N, stepped rather than divided.
+            let mut m = 0;
+            for v in y {
                 re += v * cos[m];
                 im -= v * sin[m];
+                m += k;
+                if m >= n {
+                    m -= n;
+                }
             }
             (re / n as f64, im / n as f64)
         })
