@@ -8,7 +8,7 @@
 //!
 //! Run with `cargo bench` (a few minutes on two cores); `cargo bench -- cycle` runs one group.
 
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -16,7 +16,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Samplin
 use nalgebra::SVector;
 use ode_solvers::{Dopri5, OutputType};
 
-use twolink::limit_cycle::{initial_guess, ix, Integrator, Period, Rotation};
+use twolink::limit_cycle::{initial_guess, ix, Integrator, Period, PeriodNewton, Rotation};
 use twolink::stepper::{integrate, Options, Solution, System};
 use twolink::sweep::{sweep, with_threads, Progress, StrokeFamily, SweepSettings};
 use twolink::{limit_cycle, CycleOptions, Kinematics, LimitCycle, Stroke, Swimmer};
@@ -122,20 +122,16 @@ struct OdeCycle {
     converged: bool,
 }
 
-/// `twolink::limit_cycle`'s Dormand-Prince path, step for step, on top of ode_solvers: Newton on
-/// the period map with the variational equation (fixed-point steps and kicks where Newton would
-/// step badly, θ0 wrapped about the stroke's equilibrium), each period started with the
-/// previous one's first step; once Newton's quadratic convergence predicts that the next θ0
-/// closes the cycle, the full 8-state system runs that period, as the last check and the
-/// result. Keep it in step with `limit_cycle` (`report_work` warns when their periods differ).
+/// `twolink::limit_cycle`'s Dormand-Prince path on top of ode_solvers: the same driver
+/// (`PeriodNewton`: Newton on the period map with its safeguards, the full 8-state period run
+/// once θ0 is expected to close the cycle), each period started with the previous one's first
+/// step, so the two differ only in the integrator.
 fn ode_limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> OdeCycle {
     let mut h = 0.0;
-    let mut theta0 = opts.theta_guess.unwrap_or_else(|| initial_guess(swimmer, stroke));
-    let centre = 0.5 * stroke.mean();
-    let (mut periods, mut nfev, mut kicks) = (0, 0, 0);
+    let mut newton = PeriodNewton::new(opts.theta_guess.unwrap_or_else(|| initial_guess(swimmer, stroke)), stroke);
+    let (mut periods, mut nfev) = (0, 0);
     let mut full: Option<SVector<f64, 8>> = None;
-    let mut start = theta0;
-    let (mut go_final, mut curvature, mut last_newton) = (false, 10.0f64, None::<f64>);
+    let mut start = newton.theta0;
     let (mut converged, mut failed) = (false, false);
     let final_period = |theta0: f64, h: f64| {
         let mut y0 = SVector::<f64, 8>::zeros();
@@ -144,14 +140,15 @@ fn ode_limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> O
         ode_period(Period { swimmer, stroke }, y0, h, OutputType::Sparse)
     };
     while periods < opts.max_periods {
-        start = theta0;
-        let (theta1, mu, ok) = if go_final || periods + 1 == opts.max_periods {
-            let run = final_period(theta0, h);
+        start = newton.theta0;
+        let run_full = newton.full_next || periods + 1 == opts.max_periods;
+        let (theta1, mu, ok) = if run_full {
+            let run = final_period(start, h);
             nfev += run.stats.map_or(0, |s| s.num_eval);
             full = Some(run.y);
             (run.y[ix::THETA], run.y[ix::DTHETA], run.stats.is_some())
         } else {
-            let run = ode_period(Rotation { swimmer, stroke }, SVector::<f64, 2>::new(theta0, 1.0), h, OutputType::Sparse);
+            let run = ode_period(Rotation { swimmer, stroke }, SVector::<f64, 2>::new(start, 1.0), h, OutputType::Sparse);
             nfev += run.stats.map_or(0, |s| s.num_eval);
             full = None;
             if run.first_step.is_finite() {
@@ -164,38 +161,12 @@ fn ode_limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> O
             failed = true;
             break;
         }
-        // μ underflows at large γ (ln μ ≈ -∫ 6γ dt); zero is still a stable cycle.
-        let mu = if mu.abs() < 1e-200 { 0.0 } else { mu };
-        let f = theta1 - theta0;
-        let stable = (0.0..1.0).contains(&mu);
-        let newton = if stable { f / (1.0 - mu) } else { f64::INFINITY };
-        if let Some(s) = last_newton.filter(|s| *s != 0.0) {
-            curvature = (f.abs() / (s * s)).clamp(1e-3, 1e3);
+        if newton.update(theta1, mu, run_full, opts) {
+            converged = true;
+            break;
         }
-        let tol = opts.periodic_tolerance(theta0);
-        last_newton = None;
-        if stable && f.abs() <= tol {
-            if full.is_some() {
-                converged = true;
-                break;
-            }
-            theta0 += newton;
-            go_final = true;
-            continue;
-        }
-        go_final = false;
-        if newton.abs() <= 1.0 {
-            theta0 += newton;
-            last_newton = Some(newton);
-            go_final = curvature * newton * newton <= 0.01 * tol;
-        } else if !stable && f.abs() < 0.1 && kicks < 3 {
-            theta0 += 0.5;
-            kicks += 1;
-        } else {
-            theta0 = theta1;
-        }
-        theta0 = centre + (theta0 - centre + PI).rem_euclid(TAU) - PI;
     }
+    let theta0 = newton.theta0;
     let y = match full {
         Some(y) => y,
         None => {

@@ -290,6 +290,71 @@ fn final_period(
     (sol.y, sol.stats, sol.failure)
 }
 
+/// Newton's method on the period map F(θ0) = θ(2π; θ0) - θ0, F' = μ - 1, with its
+/// safeguards: a fixed-point step where Newton would step badly (μ near or above one, or a
+/// step over a radian), a push off an unstable cycle (buoyant arm down), θ0 kept within half
+/// a turn of the stroke's equilibrium. The θ-only system carries the iterations until θ0 is
+/// expected to close the cycle (Newton converges quadratically, |F_next| ≈ c s² for a step s,
+/// with c learnt on the way); then `full_next` asks for the full system's period, which is
+/// both the last check and the result. Independent of the integrator (the benches drive it
+/// with `ode_solvers`).
+#[derive(Debug, Clone)]
+pub struct PeriodNewton {
+    /// Where the next period starts.
+    pub theta0: f64,
+    /// Whether the next period should be the full system's.
+    pub full_next: bool,
+    centre: f64,
+    curvature: f64,
+    last_step: Option<f64>,
+    kicks: usize,
+}
+
+impl PeriodNewton {
+    pub fn new(theta0: f64, stroke: &Stroke) -> Self {
+        PeriodNewton { theta0, full_next: false, centre: 0.5 * stroke.mean(), curvature: 10.0, last_step: None, kicks: 0 }
+    }
+
+    /// Takes θ(2π) and μ of the period that started at `theta0` (run with the full system if
+    /// `full`); returns true when that period closes the cycle, else moves `theta0` on.
+    pub fn update(&mut self, theta1: f64, mu: f64, full: bool, opts: &CycleOptions) -> bool {
+        // δθ underflows at large γ (ln μ ≈ -∫ 6γ dt), where round-off may even flip its
+        // sign: still a stable cycle.
+        let mu = if mu.abs() < 1e-200 { 0.0 } else { mu };
+        let f = theta1 - self.theta0;
+        let stable = (0.0..1.0).contains(&mu);
+        let newton = if stable { f / (1.0 - mu) } else { f64::INFINITY };
+        if let Some(s) = self.last_step.filter(|s| *s != 0.0) {
+            self.curvature = (f.abs() / (s * s)).clamp(1e-3, 1e3);
+        }
+        self.last_step = None;
+        let tol = opts.periodic_tolerance(self.theta0);
+        if stable && f.abs() <= tol {
+            if full {
+                return true;
+            }
+            self.theta0 += newton;
+            self.full_next = true;
+            return false;
+        }
+        self.full_next = false;
+        if newton.abs() <= 1.0 {
+            self.theta0 += newton;
+            self.last_step = Some(newton);
+            self.full_next = self.curvature * newton * newton <= 0.01 * tol;
+        } else if !stable && f.abs() < 0.1 && self.kicks < 3 {
+            // Near an unstable cycle (buoyant arm down): push off it and let the flow carry.
+            self.theta0 += 0.5;
+            self.kicks += 1;
+        } else {
+            self.theta0 = theta1;
+        }
+        let pi = std::f64::consts::PI;
+        self.theta0 = self.centre + (self.theta0 - self.centre + pi).rem_euclid(TAU) - pi;
+        false
+    }
+}
+
 /// The limit cycle of `swimmer` under `stroke`. A cycle that is not found comes back with a
 /// status other than `Converged` and a message (invalid input is refused earlier, when the
 /// swimmer, stroke and options are built).
@@ -306,38 +371,25 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> L
     let mut o = opts.integration;
     let mut stats = Stats::default();
     let mut periods = 0;
-    let mut theta0 = opts.theta_guess.unwrap_or_else(|| initial_guess(swimmer, stroke));
+    let mut newton = PeriodNewton::new(opts.theta_guess.unwrap_or_else(|| initial_guess(swimmer, stroke)), stroke);
     let mut status = Status::NotConverged;
     let mut message = String::new();
-    let mut kicks = 0;
-    let pi = std::f64::consts::PI;
-    // θ0 is kept within half a turn of the stroke's equilibrium, so it does not wind up.
-    let centre = 0.5 * stroke.mean();
-
-    // Newton on F(θ0) = θ(2π; θ0) - θ0 with F' = μ - 1; a fixed-point step where Newton
-    // would step badly (μ near or above one, or a step over a radian). The θ-only system
-    // carries the iterations until θ0 is expected to close the cycle (Newton converges
-    // quadratically, |F_next| ≈ c s² for a step s, with c learnt on the way); then the full
-    // system runs that period, which is both the last check and the result.
     let n = opts.samples;
     let times: Vec<f64> = (0..n).map(|i| if n == 1 { 0.0 } else { TAU * i as f64 / (n - 1) as f64 }).collect();
     let mut samples = Samples::default();
     let mut full: Option<SVector<f64, 8>> = None;
-    let mut start = theta0;
-    let mut go_final = false;
-    let mut curvature: f64 = 10.0;
-    let mut last_newton: Option<f64> = None;
+    let mut start = newton.theta0;
     while periods < opts.max_periods {
-        start = theta0;
-        let last_chance = periods + 1 == opts.max_periods;
-        let (theta1, mu, failure) = if go_final || last_chance {
+        start = newton.theta0;
+        let run_full = newton.full_next || periods + 1 == opts.max_periods;
+        let (theta1, mu, failure) = if run_full {
             samples = Samples::default();
-            let (y, st, failure) = final_period(swimmer, stroke, theta0, &o, &times, &mut samples);
+            let (y, st, failure) = final_period(swimmer, stroke, start, &o, &times, &mut samples);
             stats += st;
             full = Some(y);
             (y[ix::THETA], y[ix::DTHETA], failure)
         } else {
-            let map = period_map(swimmer, stroke, theta0, &o);
+            let map = period_map(swimmer, stroke, start, &o);
             stats += map.stats;
             full = None;
             if map.first_step.is_finite() {
@@ -351,41 +403,12 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> L
             message = format!("integration failed in period {periods}: {f}");
             break;
         }
-        // δθ underflows at large γ (ln μ ≈ -∫ 6γ dt), where round-off may even flip its
-        // sign: still a stable cycle.
-        let mu = if mu.abs() < 1e-200 { 0.0 } else { mu };
-        let f = theta1 - theta0;
-        let stable = (0.0..1.0).contains(&mu);
-        let newton = if stable { f / (1.0 - mu) } else { f64::INFINITY };
-        if let Some(s) = last_newton.filter(|s| *s != 0.0) {
-            curvature = (f.abs() / (s * s)).clamp(1e-3, 1e3);
+        if newton.update(theta1, mu, run_full, opts) {
+            status = Status::Converged;
+            break;
         }
-        let tol = opts.periodic_tolerance(theta0);
-        if stable && f.abs() <= tol {
-            if full.is_some() {
-                status = Status::Converged;
-                break;
-            }
-            theta0 += newton;
-            go_final = true;
-            last_newton = None;
-            continue;
-        }
-        go_final = false;
-        last_newton = None;
-        if newton.abs() <= 1.0 {
-            theta0 += newton;
-            last_newton = Some(newton);
-            go_final = curvature * newton * newton <= 0.01 * tol;
-        } else if !stable && f.abs() < 0.1 && kicks < 3 {
-            // Near an unstable cycle (buoyant arm down): push off it and let the flow carry.
-            theta0 += 0.5;
-            kicks += 1;
-        } else {
-            theta0 = theta1;
-        }
-        theta0 = centre + (theta0 - centre + pi).rem_euclid(TAU) - pi;
     }
+    let theta0 = newton.theta0;
     if status == Status::NotConverged {
         message = format!("the period map did not converge in {} periods", opts.max_periods);
     }
