@@ -163,6 +163,9 @@ fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle) -> PyResult<Bound<'py, PyDic
     d.set_item("message", &c.message)?;
     d.set_item("integrator", integrator_name(c.integrator))?;
     let s = &c.samples;
+    if s.t.is_empty() {
+        return Ok(d);
+    }
     for (k, v) in [
         ("t", &s.t),
         ("alpha", &s.alpha),

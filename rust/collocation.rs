@@ -128,7 +128,9 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> R
     let atol = opts.integration.atol;
     let mut stats = Stats::default();
     let mut iterations = 0;
-    let mut n = N_START;
+    let (lo, hi) = stroke.range();
+    // Large strokes need finer grids: start them where most end up.
+    let mut n = if hi - lo > 4.0 { 2 * N_START } else { N_START };
     // Start from the linearised cycle (Eq. 7), shifted to a given θ(0).
     let shift = opts.theta_guess.map(|g| g - linearised(swimmer, stroke, 0.0)).unwrap_or(0.0);
     let mut theta: Vec<f64> = (0..n).map(|j| linearised(swimmer, stroke, TAU * j as f64 / n as f64) + shift).collect();

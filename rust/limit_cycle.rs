@@ -79,12 +79,13 @@ pub enum Integrator {
 
 /// Where collocation beats Dormand-Prince (measured with `examples/crossover.rs` at rtol
 /// 1e-6..1e-10): with λ = γ · max k(α) over the stroke (the largest |∂C_θ/∂θ|, the
-/// stiffness) and A the stroke's range of α, collocation wins for strokes up to
-/// A = MID_STROKE at any γ, and for larger ones once λ > STIFF: large strokes need more
-/// collocation points, whose dense Newton solve costs O(N³), while Dormand-Prince is cheap
-/// where the equation is mild.
+/// stiffness) and A the stroke's range of α, collocation wins at any γ for strokes up to
+/// A = MID_STROKE, and for larger ones except where the equation is moderately stiff
+/// (MILD < λ ≤ STIFF): there large strokes need the most collocation points, whose dense
+/// Newton solve costs O(N³), while Dormand-Prince is still cheap.
 pub const MID_STROKE: f64 = 5.0;
-pub const STIFF: f64 = 6.0;
+pub const MILD: f64 = 2.0;
+pub const STIFF: f64 = 9.0;
 
 /// Settings of a limit-cycle computation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -125,7 +126,7 @@ impl CycleOptions {
                 let (lo, hi) = stroke.range();
                 let lambda = swimmer.gamma * swimmer.coefficients(lo).k.max(swimmer.coefficients(hi).k);
                 let range = hi - lo;
-                if range <= MID_STROKE || lambda > STIFF {
+                if range <= MID_STROKE || lambda <= MILD || lambda > STIFF {
                     Integrator::Collocation
                 } else {
                     Integrator::Dopri5
@@ -215,7 +216,7 @@ pub fn linearised(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> f64 {
     let kappa = 6.0 * swimmer.gamma;
     let (c0, a, b) = match stroke {
         Stroke::Sinusoid { alpha0 } => (0.5 * alpha0, vec![0.0], vec![0.5 * alpha0]),
-        Stroke::Fourier { c0, a, b } => (*c0, a.clone(), b.clone()),
+        Stroke::Fourier { c0, a, b, .. } => (*c0, a.clone(), b.clone()),
     };
     let mut theta = 0.5 * c0;
     for (m, (am, bm)) in a.iter().zip(&b).enumerate() {

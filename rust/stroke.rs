@@ -12,8 +12,9 @@ pub const MAX_HARMONICS: usize = 64;
 pub enum Stroke {
     /// The paper's stroke α(t) = α0/2 · (1 + sin t): α sweeps [0, α0] once per period.
     Sinusoid { alpha0: f64 },
-    /// α(t) = c0 + Σ_{k=1..K} (a_k cos kt + b_k sin kt).
-    Fourier { c0: f64, a: Vec<f64>, b: Vec<f64> },
+    /// α(t) = c0 + Σ_{k=1..K} (a_k cos kt + b_k sin kt); `range` is its (min, max) of α,
+    /// found once when the stroke is made (`Stroke::fourier`).
+    Fourier { c0: f64, a: Vec<f64>, b: Vec<f64>, range: (f64, f64) },
 }
 
 impl Stroke {
@@ -36,8 +37,11 @@ impl Stroke {
         if !(c0.is_finite() && a.iter().chain(&b).all(|v| v.is_finite())) {
             return Err(Error::invalid("stroke", "finite Fourier coefficients", "a non-finite value"));
         }
-        let s = Stroke::Fourier { c0, a, b };
-        let (lo, hi) = s.range();
+        let mut s = Stroke::Fourier { c0, a, b, range: (f64::NAN, f64::NAN) };
+        let (lo, hi) = s.sampled_range();
+        if let Stroke::Fourier { range, .. } = &mut s {
+            *range = (lo, hi);
+        }
         if lo < -1e-12 || hi >= TAU {
             return Err(Error::invalid("stroke", "a hinge angle α(t) within [0, 2π) at all times", format!("α ranging over [{lo:.6}, {hi:.6}]")));
         }
@@ -52,7 +56,7 @@ impl Stroke {
                 let (s, c) = t.sin_cos();
                 (0.5 * alpha0 * (1.0 + s), 0.5 * alpha0 * c)
             }
-            Stroke::Fourier { c0, a, b } => {
+            Stroke::Fourier { c0, a, b, .. } => {
                 let (s1, c1) = t.sin_cos();
                 let (mut s, mut c) = (s1, c1);
                 let (mut al, mut ad) = (*c0, 0.0);
@@ -95,9 +99,16 @@ impl Stroke {
         }
     }
 
-    /// The smallest and largest α over a period: a fine sampling, then Newton on α̇ = 0 from
-    /// the extreme samples.
+    /// The smallest and largest α over a period.
     pub fn range(&self) -> (f64, f64) {
+        match self {
+            Stroke::Sinusoid { alpha0 } => (0.0, *alpha0),
+            Stroke::Fourier { range, .. } => *range,
+        }
+    }
+
+    /// The range by a fine sampling, then Newton on α̇ = 0 from the extreme samples.
+    fn sampled_range(&self) -> (f64, f64) {
         let harmonics = match self {
             Stroke::Sinusoid { .. } => 1,
             Stroke::Fourier { a, .. } => a.len().max(1),

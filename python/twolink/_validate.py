@@ -14,17 +14,18 @@ TWO_PI = 2.0 * math.pi
 def real(name: str, value, *, lo: float | None = None, hi: float | None = None,
          lo_open: bool = True, hi_open: bool = True, allowed: str | None = None) -> float:
     """A finite real number, optionally within (lo, hi) (closed ends on request)."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
+    kind = type(value)
+    if kind is not float and kind is not int:  # the common cases skip the ABC checks
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+            raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
     x = float(value)
+    if (math.isfinite(x) and (lo is None or (x > lo if lo_open else x >= lo))
+            and (hi is None or (x < hi if hi_open else x <= hi))):
+        return x
     desc = allowed or _interval(lo, hi, lo_open, hi_open)
     if not math.isfinite(x):
         raise ValueError(f"{name} must be finite{' ' + desc if desc else ''}, got {x}")
-    bad_lo = lo is not None and (x <= lo if lo_open else x < lo)
-    bad_hi = hi is not None and (x >= hi if hi_open else x > hi)
-    if bad_lo or bad_hi:
-        raise ValueError(f"{name} must be {desc}, got {x}")
-    return x
+    raise ValueError(f"{name} must be {desc}, got {x}")
 
 
 def _interval(lo, hi, lo_open, hi_open) -> str:
@@ -43,8 +44,9 @@ def positive(name: str, value) -> float:
 
 
 def integer(name: str, value, *, lo: int = 0, hi: int | None = None) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be an integer, got {type(value).__name__}")
+    if type(value) is not int:
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
+            raise TypeError(f"{name} must be an integer, got {type(value).__name__}")
     v = int(value)
     if v < lo or (hi is not None and v > hi):
         rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"

@@ -11,11 +11,15 @@ from . import _core
 from ._validate import drag_ratio as _check_ratio, integer, kinematics as _check_kinematics, positive, real, tolerances
 from .strokes import Sinusoid, Stroke, as_stroke
 
+_EMPTY = np.empty(0)
+_EMPTY.flags.writeable = False
+_NO_SAMPLES = {k: _EMPTY for k in ("t", "alpha", "theta", "x", "y", "hinge_x", "hinge_y", "power")}
+
 #: Status codes of a limit cycle (as in the Rust core).
 STATUS = {0: "converged", 1: "not converged", 2: "integration failed", 3: "unstable"}
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, slots=True)
 class LimitCycle:
     """The stable periodic solution of θ̇ = C_θ(α(t), θ) and one period on it.
 
@@ -123,9 +127,9 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, a
     integrator: "dopri5" (Newton on the period map, Dormand-Prince 5(4) time integration),
         "collocation" (Fourier collocation of the periodic problem, for the stiff regime of
         large γ), or "auto" (collocation where it is measured faster: strokes spanning at
-        most 5 rad, and larger ones where γ·max k(α) > 6, i.e. γ > 1 at the paper's drag
-        ratio; Dormand-Prince otherwise and wherever collocation does not resolve the
-        cycle). With collocation, ``periods`` counts Newton iterations and ``residual`` is the
+        most 5 rad, and larger ones unless 2 < γ·max k(α) ≤ 9, i.e. 1/3 < γ ≤ 3/2 at the
+        paper's drag ratio; Dormand-Prince there and wherever collocation does not resolve
+        the cycle). With collocation, ``periods`` counts Newton iterations and ``residual`` is the
         spectral truncation estimate of θ.
 
     A cycle that is not found comes back with ``converged == False``, a ``status`` and a
@@ -144,6 +148,8 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, a
     d = _core.limit_cycle(stroke.kind, stroke.coefficients(), g, drag_ratio=ratio, kinematics_name=kin,
                           rtol=r, atol=a, samples=n, theta_guess=guess, max_periods=mp,
                           integrator_name=integrator)
+    if n == 0:  # the core sends sample arrays only when asked for
+        d.update(_NO_SAMPLES)
     return LimitCycle(stroke=stroke, gamma=g, drag_ratio=ratio, rtol=r, atol=a, kinematics=kin, **d)
 
 
