@@ -1,6 +1,7 @@
 //! Where collocation overtakes Dormand-Prince: the cost of one limit cycle by each over γ
-//! and α0 (`cargo run --release --example crossover`). `limit_cycle::STIFF_THRESHOLD` is set
-//! from this table; the criterion benches measure the chosen paths.
+//! and α0 (`cargo run --release --example crossover`). `CycleOptions::method`'s choice
+//! (`limit_cycle::{MID_STROKE, MILD, STIFF}`) is set from this table; the criterion benches
+//! measure the chosen paths.
 
 use std::time::Instant;
 
