@@ -69,7 +69,8 @@ impl System<8> for Period<'_> {
 /// Which integrator carries θ.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Integrator {
-    /// Dormand-Prince where θ's equation is mild, collocation where it is stiff (large γ).
+    /// Collocation where it is measured cheaper (most strokes, and stiff equations), else
+    /// Dormand-Prince; see `CycleOptions::method`.
     Auto,
     /// The explicit Dormand-Prince 5(4) (`stepper`).
     Dopri5,
