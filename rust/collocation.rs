@@ -67,23 +67,23 @@ fn spectrum(y: &[f64]) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// Amplitudes 2|c_k|, k = 0..=N/2, of the samples' spectrum.
+fn amplitudes(y: &[f64]) -> Vec<f64> {
+    spectrum(y).iter().map(|(re, im)| 2.0 * (re * re + im * im).sqrt()).collect()
+}
+
 /// The largest amplitude in the top eighth of the resolved spectrum, max_{k > 7N/16} 2|c_k|:
 /// for a geometrically converging series, about the truncation error of the N-point
 /// interpolant (the modes beyond N/2 that it misses are smaller still).
-fn tail(y: &[f64]) -> f64 {
-    let c = spectrum(y);
-    let n = y.len();
-    c.iter().skip(7 * n / 16 + 1).map(|(re, im)| 2.0 * (re * re + im * im).sqrt()).fold(0.0, f64::max)
+fn tail(amp: &[f64], n: usize) -> f64 {
+    amp.iter().skip(7 * n / 16 + 1).cloned().fold(0.0, f64::max)
 }
 
 /// The number of points at which a geometrically decaying spectrum (fitted between k = N/8
 /// and 3N/8, on its envelope) falls below `tol` at the Nyquist mode, with a 15 % margin.
-fn points_needed(y: &[f64], tol: f64) -> usize {
-    let n = y.len();
-    let c = spectrum(y);
-    let mag: Vec<f64> = c.iter().map(|(re, im)| 2.0 * (re * re + im * im).sqrt()).collect();
+fn points_needed(amp: &[f64], n: usize, tol: f64) -> usize {
     // Envelope: the largest magnitude from k on.
-    let env = |k: usize| mag[k..].iter().cloned().fold(0.0f64, f64::max).max(1e-300);
+    let env = |k: usize| amp[k..].iter().cloned().fold(0.0f64, f64::max).max(1e-300);
     let (k1, k2) = (n / 8, 3 * n / 8);
     let rate = (env(k1).ln() - env(k2).ln()) / (k2 - k1) as f64;
     if !(rate > 1e-3) {
@@ -188,13 +188,15 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> R
         let rates: Vec<Rates> = (0..n).map(|j| swimmer.rates(strokes[j].0, strokes[j].1, theta[j])).collect();
         stats.nfev += n;
         let power: Vec<f64> = rates.iter().map(|r| r.power).collect();
-        let err_theta = tail(&theta);
+        let (amp_theta, amp_power) = (amplitudes(&theta), amplitudes(&power));
+        let err_theta = tail(&amp_theta, n);
         let p_scale = power.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let (tol_theta, tol_power) = (rtol * scale + atol, rtol * p_scale + atol);
-        let resolved = err_theta <= tol_theta && tail(&power) <= tol_power;
+        let resolved = err_theta <= tol_theta && tail(&amp_power, n) <= tol_power;
         if !resolved {
             // Jump straight to the grid the spectra's geometric decay asks for.
-            let finer = points_needed(&theta, tol_theta).max(points_needed(&power, tol_power)).clamp(n + n / 4, 2 * n);
+            let needed = points_needed(&amp_theta, n, tol_theta).max(points_needed(&amp_power, n, tol_power));
+            let finer = needed.clamp(n + n / 4, 2 * n);
             let finer = finer.div_ceil(8) * 8;
             if finer > N_MAX {
                 return Err(format!("not resolved with {n} points (spectral tail {err_theta:.1e})"));
@@ -213,6 +215,8 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> R
         let dy = sum(&|j| rates[j].centre[1]);
         let work = sum(&|j| rates[j].power);
         let hinge_work = sum(&|j| rates[j].hinge_power);
+        let (hinge_dx, hinge_dy) = (sum(&|j| rates[j].hinge[0]), sum(&|j| rates[j].hinge[1]));
+        let log_mu = sum(&|j| rates[j].theta_dot_theta);
         // The cycle is defined up to whole turns: report the one within half a turn of the
         // stroke's equilibrium, as the time integration does.
         let centre = 0.5 * stroke.mean();
@@ -222,12 +226,11 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> R
                 *v -= turns * TAU;
             }
         }
-        let log_mu = sum(&|j| swimmer.rotation(strokes[j].0, theta[j]).1);
         let floquet = log_mu.exp();
         if !(0.0..1.0).contains(&floquet) {
             return Err(format!("the periodic solution found is not stable (Floquet multiplier {floquet})"));
         }
-        let totals = [dx, dy, sum(&|j| rates[j].hinge[0]), sum(&|j| rates[j].hinge[1])];
+        let totals = [dx, dy, hinge_dx, hinge_dy];
         let samples = sample(swimmer, stroke, &theta, &rates, &totals, opts.samples);
         let mean_speed = Vector2::new(dx, dy).norm() / TAU;
         let mean_power = work / TAU;
@@ -236,8 +239,8 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> R
             residual: err_theta,
             dx,
             dy,
-            hinge_dx: sum(&|j| rates[j].hinge[0]),
-            hinge_dy: sum(&|j| rates[j].hinge[1]),
+            hinge_dx,
+            hinge_dy,
             work,
             hinge_work,
             mean_speed,
@@ -314,6 +317,6 @@ mod tests {
             let exact = t + 0.5 * t.sin() + (1.0 - (3.0 * t).cos()) / 3.0;
             assert!((i - exact).abs() < 1e-13, "{t}: {i} vs {exact}");
         }
-        assert!(tail(&y) < 1e-14);
+        assert!(tail(&amplitudes(&y), n) < 1e-14);
     }
 }

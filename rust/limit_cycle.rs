@@ -215,12 +215,17 @@ impl LimitCycle {
 /// (the paper's Eq. 7 for its sinusoid; any Fourier stroke alike). Newton starts from it.
 pub fn linearised(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> f64 {
     let kappa = 6.0 * swimmer.gamma;
-    let (c0, a, b) = match stroke {
-        Stroke::Sinusoid { alpha0 } => (0.5 * alpha0, vec![0.0], vec![0.5 * alpha0]),
-        Stroke::Fourier { c0, a, b, .. } => (*c0, a.clone(), b.clone()),
+    // The sinusoid as its one-term Fourier series, so both strokes take the same arithmetic.
+    let sine_b: [f64; 1];
+    let (c0, a, b): (f64, &[f64], &[f64]) = match stroke {
+        Stroke::Sinusoid { alpha0 } => {
+            sine_b = [0.5 * alpha0];
+            (0.5 * alpha0, &[0.0], &sine_b)
+        }
+        Stroke::Fourier { c0, a, b, .. } => (*c0, a, b),
     };
     let mut theta = 0.5 * c0;
-    for (m, (am, bm)) in a.iter().zip(&b).enumerate() {
+    for (m, (am, bm)) in a.iter().zip(b).enumerate() {
         let m = (m + 1) as f64;
         // θ_m = (a_m - i b_m)/2 · κ/(κ + i m), the response to the harmonic (a_m - i b_m) e^{imt}.
         let f = kappa / (2.0 * (kappa * kappa + m * m));
@@ -369,7 +374,6 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> L
             Err(why) => note = format!("collocation gave way to time integration: {why}; "),
         }
     }
-    let method = Integrator::Dopri5;
     let mut o = opts.integration;
     let mut stats = Stats::default();
     let mut periods = 0;
@@ -466,7 +470,7 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> L
         status,
         message,
         samples,
-        integrator: method,
+        integrator: Integrator::Dopri5,
     }
 }
 

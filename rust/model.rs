@@ -67,15 +67,12 @@ pub struct Coefficients {
     pub dr: f64,
     pub b: f64,
     pub k: f64,
-    /// k'(α), for the time derivative of C_θ that the stiff integrator needs.
-    pub dk: f64,
 }
 
 /// Coefficients for drag ratio ε in closed form (the paper's Eq. 3-5 generalised to any ε).
 ///
 /// With s = sin(α/2), c = cos(α/2), q = c² + ε s², p = s² + ε c²:
-/// a = s / (4p), r = c / (2q), r' = s (2c²(1 - ε) - q) / (4q²), k = 6q / (4q - 3c²),
-/// k' = -18 ε c s / (4q - 3c²)².
+/// a = s / (4p), r = c / (2q), r' = s (2c²(1 - ε) - q) / (4q²), k = 6q / (4q - 3c²).
 #[inline]
 pub fn closed_form(alpha: f64, ratio: f64) -> Coefficients {
     let (s, c) = (0.5 * alpha).sin_cos();
@@ -85,10 +82,8 @@ pub fn closed_form(alpha: f64, ratio: f64) -> Coefficients {
     let a = s / (4.0 * p);
     let r = c / (2.0 * q);
     let dr = s * (2.0 * c2 * (1.0 - ratio) - q) / (4.0 * q * q);
-    let den = 4.0 * q - 3.0 * c2;
-    let k = 6.0 * q / den;
-    let dk = -18.0 * ratio * c * s / (den * den);
-    Coefficients { a, r, dr, b: a + dr, k, dk }
+    let k = 6.0 * q / (4.0 * q - 3.0 * c2);
+    Coefficients { a, r, dr, b: a + dr, k }
 }
 
 /// Resistive-force rows of both links summed into the 3×3 system K·(ẋ, ẏ, θ̇) = f (Eq. 1-2).
@@ -141,10 +136,10 @@ pub fn rft_coefficients(alpha: f64, ratio: f64) -> Coefficients {
     let (r, k) = centre(alpha);
     let a = solve(alpha, 1.0, 0.0)[1];
     let h = 1e-3;
-    let d5 = |g: &dyn Fn(f64) -> f64| (g(alpha - 2.0 * h) - 8.0 * g(alpha - h) + 8.0 * g(alpha + h) - g(alpha + 2.0 * h)) / (12.0 * h);
-    let dr = d5(&|x| centre(x).0);
-    let dk = d5(&|x| centre(x).1);
-    Coefficients { a, r, dr, b: a + dr, k, dk }
+    let dr = (centre(alpha - 2.0 * h).0 - 8.0 * centre(alpha - h).0 + 8.0 * centre(alpha + h).0
+        - centre(alpha + 2.0 * h).0)
+        / (12.0 * h);
+    Coefficients { a, r, dr, b: a + dr, k }
 }
 
 /// Power dissipated by both links, Σ ∫0..1 [(v·n)² + ε (v·u)²] ds, and the power the hinge
@@ -232,16 +227,6 @@ impl Swimmer {
         (g * s, -g * c)
     }
 
-    /// (C_θ, ∂C_θ/∂θ, ∂C_θ/∂t) along a stroke with hinge rate α̇: the exact jet the stiff
-    /// integrator uses.
-    #[inline]
-    pub fn rotation_jet(&self, alpha: f64, alpha_dot: f64, theta: f64) -> (f64, f64, f64) {
-        let co = self.coefficients(alpha);
-        let (s, c) = (0.5 * alpha - theta).sin_cos();
-        let g = self.gamma;
-        (g * co.k * s, -g * co.k * c, g * alpha_dot * (co.dk * s + 0.5 * co.k * c))
-    }
-
     /// All rates at (α, α̇, θ): Eq. 3 for the hinge, Eq. 5 for the centre of rotation, and the
     /// dissipated and hinge powers.
     #[inline]
@@ -296,20 +281,6 @@ mod tests {
             let th = lcg(&mut s) * 4.0 - 2.0;
             let g = 0.1 + 10.0 * lcg(&mut s);
             assert!((g * c.k * (al / 2.0 - th).sin() - c_theta(al, th, g)).abs() < 1e-12);
-        }
-    }
-
-    #[test]
-    fn dk_is_the_derivative_of_k() {
-        for i in 1..60 {
-            let al = 0.1 * i as f64;
-            let h = 1e-5;
-            for ratio in [0.2, 0.5, 1.0] {
-                let f = |x| closed_form(x, ratio).k;
-                let fd = (f(al + h) - f(al - h)) / (2.0 * h);
-                assert!((fd - closed_form(al, ratio).dk).abs() < 1e-8, "ratio {ratio} α {al}");
-                assert!((rft_coefficients(al, ratio).dk - closed_form(al, ratio).dk).abs() < 1e-8);
-            }
         }
     }
 
