@@ -69,3 +69,9 @@ def kinematics(value) -> str:
     if value not in ("closed_form", "rft"):
         raise ValueError(f"kinematics must be 'closed_form' or 'rft', got {value!r}")
     return value
+
+
+def integrator(value) -> str:
+    if value not in ("auto", "dopri5", "collocation"):
+        raise ValueError(f"integrator must be 'auto', 'dopri5' or 'collocation', got {value!r}")
+    return value

@@ -8,7 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _core
-from ._validate import drag_ratio as _check_ratio, integer, kinematics as _check_kinematics, positive, real, tolerances
+from ._validate import drag_ratio as _check_ratio, integer, integrator as _check_integrator, kinematics as _check_kinematics
+from ._validate import positive, real, tolerances
 from .strokes import Sinusoid, Stroke, as_stroke
 
 _EMPTY = np.empty(0)
@@ -143,8 +144,7 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, a
     mp = integer("max_periods", max_periods, lo=2, hi=100_000)
     guess = None if theta_guess is None else real("theta_guess", theta_guess)
     kin = _check_kinematics(kinematics)
-    if integrator not in ("auto", "dopri5", "collocation"):
-        raise ValueError(f"integrator must be 'auto', 'dopri5' or 'collocation', got {integrator!r}")
+    integrator = _check_integrator(integrator)
     d = _core.limit_cycle(stroke.kind, stroke.coefficients(), g, drag_ratio=ratio, kinematics_name=kin,
                           rtol=r, atol=a, samples=n, theta_guess=guess, max_periods=mp,
                           integrator_name=integrator)

@@ -36,7 +36,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import _core
-from ._validate import TWO_PI, drag_ratio as _check_ratio, integer, tolerances
+from ._validate import TWO_PI, drag_ratio as _check_ratio, integer, integrator as _check_integrator, tolerances
 from .strokes import Fourier, Sinusoid
 
 #: Float columns, integer columns, then status and message: as `_core.map_points` returns them.
@@ -242,8 +242,7 @@ def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8
         raise TypeError(f"executor must be a concurrent.futures.Executor or None, got {type(executor).__name__}")
     size = integer("tile", tile, lo=1) if tile is not None else (_TILE if executor is not None else _CHUNK)
     kind, coeffs, described = _family(stroke)
-    if integrator not in ("auto", "dopri5", "collocation"):
-        raise ValueError(f"integrator must be 'auto', 'dopri5' or 'collocation', got {integrator!r}")
+    integrator = _check_integrator(integrator)
     settings = {"drag_ratio": ratio, "rtol": r, "atol": at, "kinematics": _KINEMATICS,
                 "max_periods": _MAX_PERIODS, "stroke": described, "version": _core.__version__,
                 "integrator": integrator}
