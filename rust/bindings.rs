@@ -2,12 +2,13 @@
 //! kernels with the interpreter detached, watch for Ctrl-C, and convert results. The kernels
 //! know nothing of Python; `Error` becomes a Python exception here, once.
 
+use std::borrow::Cow;
 use std::sync::atomic::Ordering;
 use std::sync::Mutex;
 use std::time::Duration;
 
 use numpy::{IntoPyArray, PyReadonlyArray1};
-use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -133,8 +134,33 @@ fn cycle_options(rtol: f64, atol: f64, max_periods: usize, method: &str) -> PyRe
     Ok(o)
 }
 
-fn slice<'a>(name: &str, a: &'a PyReadonlyArray1<'_, f64>) -> PyResult<&'a [f64]> {
-    a.as_slice().map_err(|_| PyValueError::new_err(format!("{name} must be a contiguous 1-D float64 array")))
+/// The values of a 1-D float64 array: borrowed when it is contiguous and aligned, else one
+/// aligned contiguous copy made by numpy (arrays that Dask or pickle protocol 5 ship
+/// out-of-band arrive unaligned; strided views are valid input too).
+fn slice<'a>(name: &str, a: &'a PyReadonlyArray1<'_, f64>) -> PyResult<Cow<'a, [f64]>> {
+    match a.as_slice() {
+        Ok(s) => Ok(Cow::Borrowed(s)),
+        Err(_) => Ok(Cow::Owned(floats(name, a.as_any())?)),
+    }
+}
+
+/// Any float64-convertible 1-D array-like (any dtype numpy casts safely to float64, either
+/// byte order, any alignment or stride, lists) as one owned contiguous copy.
+fn floats(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    let py = obj.py();
+    let np = py.import("numpy")?;
+    let x = np.call_method1("asarray", (obj,))?;
+    let kind: String = x.getattr("dtype")?.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "f" | "i" | "u") {
+        return Err(PyTypeError::new_err(format!("{name} must be a 1-D array of real numbers, got dtype {}", x.getattr("dtype")?)));
+    }
+    let x = np.call_method1("require", (x, "float64", ("C", "A")))?;
+    let ndim: usize = x.getattr("ndim")?.extract()?;
+    if ndim != 1 {
+        return Err(PyValueError::new_err(format!("{name} must be 1-D, got {ndim} dimensions")));
+    }
+    let a: PyReadonlyArray1<'_, f64> = x.extract()?;
+    Ok(a.as_slice()?.to_vec())
 }
 
 fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle) -> PyResult<Bound<'py, PyDict>> {
@@ -181,7 +207,8 @@ fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle) -> PyResult<Bound<'py, PyDic
     Ok(d)
 }
 
-/// Columns of many limit cycles as arrays (one entry per point), messages as a list.
+/// Columns of many limit cycles as arrays (one entry per point); messages as `message_code`
+/// (int32 per point) into `messages` (the distinct strings, in order of first appearance).
 fn columns<'py>(py: Python<'py>, cs: &[LimitCycle]) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let floats: [(&str, fn(&LimitCycle) -> f64); 8] = [
@@ -200,7 +227,21 @@ fn columns<'py>(py: Python<'py>, cs: &[LimitCycle]) -> PyResult<Bound<'py, PyDic
     d.set_item("periods", cs.iter().map(|c| c.periods as i64).collect::<Vec<_>>().into_pyarray(py))?;
     d.set_item("nfev", cs.iter().map(|c| c.stats.nfev as i64).collect::<Vec<_>>().into_pyarray(py))?;
     d.set_item("status", cs.iter().map(|c| c.status as i8).collect::<Vec<_>>().into_pyarray(py))?;
-    d.set_item("message", cs.iter().map(|c| c.message.clone()).collect::<Vec<_>>())?;
+    // Messages repeat (most are empty): a table of the distinct ones and an index per point,
+    // not one Python string per point.
+    let mut table: Vec<&str> = Vec::new();
+    let mut seen: std::collections::HashMap<&str, i32> = std::collections::HashMap::new();
+    let codes: Vec<i32> = cs
+        .iter()
+        .map(|c| {
+            *seen.entry(c.message.as_str()).or_insert_with(|| {
+                table.push(c.message.as_str());
+                (table.len() - 1) as i32
+            })
+        })
+        .collect();
+    d.set_item("message_code", codes.into_pyarray(py))?;
+    d.set_item("messages", table)?;
     d.set_item("collocation", cs.iter().map(|c| c.integrator == Integrator::Collocation).collect::<Vec<_>>().into_pyarray(py))?;
     Ok(d)
 }
@@ -245,8 +286,8 @@ fn limit_cycle<'py>(
 #[allow(clippy::too_many_arguments)]
 fn map_points<'py>(
     py: Python<'py>,
-    alpha0: PyReadonlyArray1<'py, f64>,
-    gamma: PyReadonlyArray1<'py, f64>,
+    alpha0: &Bound<'py, PyAny>,
+    gamma: &Bound<'py, PyAny>,
     family_kind: &str,
     family_coeffs: Vec<f64>,
     drag_ratio: f64,
@@ -260,7 +301,7 @@ fn map_points<'py>(
     on_progress: Option<Bound<'py, PyAny>>,
     integrator_name: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (a0, g) = (slice("alpha0", &alpha0)?, slice("gamma", &gamma)?);
+    let (a0, g) = (floats("alpha0", alpha0)?, floats("gamma", gamma)?);
     if a0.len() != g.len() {
         return Err(PyValueError::new_err(format!("alpha0 and gamma must have the same length, got {} and {}", a0.len(), g.len())));
     }

@@ -271,7 +271,7 @@ def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8
                     bar.close()
     if not state.done.all():  # pragma: no cover - every path above fills every point or raises
         raise RuntimeError("efficiency_map: some points were not computed")
-    cols = {k: v.reshape(a.size, g.size) for k, v in state.cols.items()}
+    cols = {k: v.reshape(a.size, g.size) for k, v in state.columns().items()}
     return EfficiencyMap(alpha0=a, gamma=g, settings=settings, **cols)
 
 
@@ -298,8 +298,7 @@ def _run_tiles(executor, A, G, kind, coeffs, kw, size, missing, state, ckpt, bar
     futures = {}
     try:
         for s in range(0, missing.size, size):
-            f = executor.submit(_core.map_points, np.ascontiguousarray(A[s:s + size]),
-                                np.ascontiguousarray(G[s:s + size]), kind, list(coeffs), **kw)
+            f = executor.submit(_tile, A[s:s + size].copy(), G[s:s + size].copy(), kind, list(coeffs), kw)
             futures[f] = missing[s:s + size]
         for f in cf.as_completed(futures):
             idx = futures[f]
@@ -312,6 +311,17 @@ def _run_tiles(executor, A, G, kind, coeffs, kw, size, missing, state, ckpt, bar
         for f in futures:
             f.cancel()
         raise
+
+
+def _tile(alpha0, gamma, kind, coeffs, kw) -> dict:
+    """One task of an executor, run on the worker: the points (alpha0[i], gamma[i]).
+
+    Arrays may arrive as a transport made them (Dask's out-of-band buffers are unaligned, a
+    buffer may be read-only or of the other byte order): each is made an aligned contiguous
+    float64 array here, once, before the core sees it."""
+    alpha0 = np.require(alpha0, np.float64, ["C", "A"])
+    gamma = np.require(gamma, np.float64, ["C", "A"])
+    return _core.map_points(alpha0, gamma, kind, coeffs, **kw)
 
 
 def _bar(progress, total, initial):
@@ -370,22 +380,50 @@ def _family(stroke):
 
 
 class _State:
-    """The flat columns being assembled, and which points are finished."""
+    """The flat columns being assembled, and which points are finished. Messages are kept as
+    ``message_code`` (int32) into ``messages``, the distinct strings seen so far."""
 
     def __init__(self, n: int):
         self.cols = {k: np.full(n, np.nan) for k in _FLOATS}
         self.cols.update({k: np.zeros(n, dtype=np.int64) for k in _INTS})
         self.cols["status"] = np.full(n, -1, dtype=np.int8)
-        self.cols["message"] = np.full(n, "", dtype=object)
+        self.cols["message_code"] = np.zeros(n, dtype=np.int32)
+        self.messages: list[str] = [""]
+        self._code = {"": 0}
         self.done = np.zeros(n, dtype=bool)
 
+    def codes(self, messages) -> np.ndarray:
+        """The codes of ``messages`` in this state's table (new ones are appended)."""
+        out = np.empty(len(messages), dtype=np.int32)
+        for i, m in enumerate(messages):
+            c = self._code.get(m)
+            if c is None:
+                c = self._code[m] = len(self.messages)
+                self.messages.append(m)
+            out[i] = c
+        return out
+
     def put(self, idx, cols) -> None:
-        for k in _COLUMNS:
-            v = cols[k]
-            if k == "message":
-                v = np.array(list(v), dtype=object) if len(v) else np.empty(0, dtype=object)
-            self.cols[k][idx] = v
+        """Store the columns of the points ``idx``: as `_core.map_points` returns them
+        (``message_code`` into ``messages``) or with a ``message`` string per point."""
+        for k in _FLOATS + _INTS + ("status",):
+            self.cols[k][idx] = cols[k]
+        if "messages" in cols:
+            self.cols["message_code"][idx] = self.codes(cols["messages"])[np.asarray(cols["message_code"])]
+        else:
+            table, inverse = np.unique(np.asarray(cols["message"], dtype=str), return_inverse=True)
+            self.cols["message_code"][idx] = self.codes(table.tolist())[inverse.ravel()]
         self.done[idx] = True
+
+    def message(self, idx=slice(None)) -> np.ndarray:
+        """One message string per point (an object array)."""
+        return np.array(self.messages, dtype=object)[self.cols["message_code"][idx]]
+
+    def columns(self, idx=slice(None)) -> dict:
+        """Every column of `_COLUMNS` at ``idx``, messages as strings."""
+        out = {k: self.cols[k][idx] for k in _FLOATS + _INTS + ("status",)}
+        out["message"] = self.message(idx)
+        return out
 
 
 def _encode(cols: dict) -> dict:
@@ -562,7 +600,7 @@ class _FileCheckpoint(_Checkpoint):
     def _write(self, idx):
         arrays = dict(self.head)
         arrays["done"] = self.state.done.reshape(self.shape)
-        arrays.update(_encode({k: v.reshape(self.shape) for k, v in self.state.cols.items()}))
+        arrays.update(_encode({k: v.reshape(self.shape) for k, v in self.state.columns().items()}))
         _atomic_savez(self.path, arrays)
 
 
@@ -613,7 +651,7 @@ class _DirCheckpoint(_Checkpoint):
 
     def _write(self, idx):
         arrays = {"format": np.array(_PART_FORMAT), "fingerprint": np.array(self.fp), "index": idx}
-        arrays.update(_encode({k: v[idx] for k, v in self.state.cols.items()}))
+        arrays.update(_encode(self.state.columns(idx)))
         _atomic_savez(self.path / f"part-{self.next:06d}.npz", arrays)
         self.next += 1
 
