@@ -47,7 +47,7 @@ _COLUMNS = _FLOATS + _INTS + ("status", "message")
 _KINEMATICS = "closed_form"
 _MAX_PERIODS = 60  # as `limit_cycle`'s default, so every point equals its `limit_cycle`
 _CHUNK = 16  # points per unit of work of the Rust sweep (the granularity of checkpoints)
-_TILE = 256  # points per task submitted to an executor
+_TILE = 1024  # points per task submitted to an executor (benches/dask_scaling.py: ~4 ms a tile of overhead)
 
 _FLUSH_MIN = 0.5  # seconds between checkpoint writes, at least
 _FLUSH_FRACTION = 0.02  # ... and at least this fraction of the elapsed time
@@ -227,7 +227,7 @@ def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8
     stroke: None (the paper's sinusoid α0/2·(1 + sin t)) or a `twolink.Fourier` used as a
         shape, scaled at each point so that its largest angle is alpha0.
     tile: points per unit of work: per chunk of the Rust sweep (default 16) or, with an
-        executor, per submitted task (default 256).
+        executor, per submitted task (default 1024).
     integrator: "auto", "dopri5" or "collocation", as `limit_cycle`.
 
     Ctrl-C raises KeyboardInterrupt within a fraction of a second; with a checkpoint,
