@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import _core
-from ._columns import FLOATS, INTS, NUMERIC
+from ._columns import FLOATS, INTS
 from ._validate import integer
 from .strokes import Fourier, Sinusoid
 
@@ -77,8 +77,9 @@ class State:
     """Flat columns being assembled in memory, and which points are finished. Messages are
     kept as ``message_code`` (int32) into ``messages``, the distinct strings seen so far."""
 
-    def __init__(self, n: int):
-        self.cols = {k: np.full(n, np.nan) for k in FLOATS}
+    def __init__(self, n: int, floats=FLOATS):
+        self.numeric = tuple(floats) + INTS + ("status",)
+        self.cols = {k: np.full(n, np.nan) for k in floats}
         self.cols.update({k: np.zeros(n, dtype=np.int64) for k in INTS})
         self.cols["status"] = np.full(n, -1, dtype=np.int8)
         self.cols["message_code"] = np.zeros(n, dtype=np.int32)
@@ -88,7 +89,7 @@ class State:
     def put(self, idx, cols) -> None:
         """Store the columns of the points ``idx``: as `_core.map_points` returns them
         (``message_code`` into ``messages``) or with a ``message`` string per point."""
-        for k in NUMERIC:
+        for k in self.numeric:
             self.cols[k][idx] = cols[k]
         self.cols["message_code"][idx] = self.table.codes_of(cols)
         self.done[idx] = True
@@ -99,7 +100,7 @@ class State:
 
     def columns(self, idx=slice(None)) -> dict:
         """Every numeric column at ``idx``, and ``message`` as strings."""
-        out = {k: self.cols[k][idx] for k in NUMERIC}
+        out = {k: self.cols[k][idx] for k in self.numeric}
         out["message"] = self.message(idx)
         return out
 

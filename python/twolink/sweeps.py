@@ -1,0 +1,446 @@
+"""Sweeps of any dimension: limit cycles over the grid of any `limit_cycle` arguments.
+
+`sweep(alpha0=..., gamma=..., drag_ratio=..., ...)` takes each argument of `limit_cycle` as a
+scalar or as a 1-D array of values (an axis); the result has one dimension per axis, in the
+order the arguments were given, and every point equals its `limit_cycle`. Fourier strokes
+sweep over named families: ``stroke="fourier"`` with coefficients ``c0, a1, b1, a2, ...``
+(any of them an axis). The result is a `Sweep` in memory (about 100 bytes a point) or, with
+``store="path.zarr"``, a Zarr store written chunk by chunk (`twolink._store`), resumable and
+opened lazily by `open_sweep`. `limit_cycles(alpha0, gamma)` computes scattered points.
+
+How points are computed (threads, executors, progress) is `twolink._engine`: the points of
+one combination of the other axes ("a group": one stroke family, drag ratio, tolerances...)
+share one call of the Rust sweep, so the axes alpha0 and gamma are the fast ones inside.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import math
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _core
+from ._columns import FLOATS
+from ._engine import BLOCK, CHUNK, TILE, Group, State, Unit, bar, check_memory, run, threads_arg
+from ._validate import TWO_PI, drag_ratio as _check_ratio, integer, integrator as _check_integrator
+from ._validate import kinematics as _check_kinematics, positive, real, tolerances
+from .strokes import Fourier, Sinusoid
+
+__all__ = ["sweep", "open_sweep", "limit_cycles", "Sweep"]
+
+#: The arguments of `limit_cycle` a sweep takes, and their defaults (as `limit_cycle`'s).
+DEFAULTS = {"drag_ratio": 0.5, "rtol": 1e-8, "atol": 1e-10, "max_periods": 60, "kinematics": "closed_form",
+            "integrator": "auto"}
+_POINT_AXES = ("alpha0", "gamma")  # vary fastest: the points of one call of the Rust sweep
+_COEFFICIENT = re.compile(r"^(c0|[ab][1-9][0-9]?)$")
+_STORE_CHUNK = 16384  # points per chunk of a store: ~1.5 MB of columns, a few files per chunk
+# Memory of a sweep in memory, besides the floats asked for: periods and nfev (16), status (1),
+# message code (4), done mask (1); and one local block in Rust.
+_BYTES_FIXED = 22
+_BLOCK_BYTES = BLOCK * 600
+
+
+# --------------------------------------------------------------------------------------------
+# The grid
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Axes and scalar arguments of a sweep, and how its points map onto calls of the core.
+
+    ``dims`` are the axes in the order given; ``layout`` the same axes as computed and stored:
+    group axes first, then alpha0 and gamma, so each group's points are consecutive."""
+
+    dims: tuple
+    coords: dict
+    scalars: dict
+    stroke: dict  # {"kind": "sinusoid"} | {"kind": "fourier", "shape": "scaled"|"absolute", "harmonics": K}
+    layout: tuple = field(init=False)
+    shape: tuple = field(init=False)  # in layout order
+    points: int = field(init=False)  # per group
+
+    def __post_init__(self):
+        group = tuple(d for d in self.dims if d not in _POINT_AXES)
+        point = tuple(d for d in self.dims if d in _POINT_AXES)
+        object.__setattr__(self, "layout", group + point)
+        object.__setattr__(self, "shape", tuple(self.coords[d].size for d in self.layout))
+        object.__setattr__(self, "points", math.prod(self.coords[d].size for d in point))
+
+    @property
+    def size(self) -> int:
+        return math.prod(self.shape)
+
+    @property
+    def group_dims(self) -> tuple:
+        return self.layout[:len(self.layout) - sum(d in _POINT_AXES for d in self.layout)]
+
+    def value(self, name, group_index: dict):
+        """The argument ``name`` at a group (its axis value or the scalar)."""
+        if name in group_index:
+            v = self.coords[name][group_index[name]]
+            return v.item() if isinstance(v, np.generic) else v
+        return self.scalars.get(name, DEFAULTS.get(name))
+
+    def group(self, g: int) -> tuple[Group, float | None]:
+        """The `Group` of group number ``g`` (C order over the group axes), and for an absolute
+        Fourier stroke its largest angle (the alpha0 of every point of the group)."""
+        gd = self.group_dims
+        idx = dict(zip(gd, np.unravel_index(g, self.shape[:len(gd)]))) if gd else {}
+        v = {k: self.value(k, idx) for k in DEFAULTS}
+        rtol, atol = tolerances(v["rtol"], v["atol"])
+        kw = dict(drag_ratio=v["drag_ratio"], kinematics_name=v["kinematics"], rtol=rtol, atol=atol,
+                  max_periods=v["max_periods"], integrator_name=v["integrator"])
+        if self.stroke["kind"] == "sinusoid":
+            return Group("sinusoid", [], kw), None
+        k = self.stroke["harmonics"]
+        c = lambda name: float(self.value(name, idx)) if (name in self.coords or name in self.scalars) else 0.0  # noqa: E731
+        coeffs = [c("c0")] + [c(f"a{i}") for i in range(1, k + 1)] + [c(f"b{i}") for i in range(1, k + 1)]
+        shape = Fourier(coeffs[0], coeffs[1:1 + k], coeffs[1 + k:])  # validates it
+        hi = shape.range()[1]
+        if not hi > 0:
+            raise ValueError(f"stroke: the Fourier shape at {idx} has largest angle {hi}, not > 0")
+        return Group("fourier", coeffs, kw), (hi if self.stroke["shape"] == "absolute" else None)
+
+    def point_arrays(self, alpha0_override: float | None):
+        """(alpha0, gamma) of the points of one group, in layout order."""
+        point = [d for d in self.layout if d in _POINT_AXES]
+        mesh = np.meshgrid(*(self.coords[d] for d in point), indexing="ij") if point else []
+        flat = {d: m.ravel() for d, m in zip(point, mesh)}
+        n = self.points
+        a = flat.get("alpha0", np.full(n, self.scalars.get("alpha0", np.nan)))
+        if alpha0_override is not None:
+            a = np.full(n, alpha0_override)
+        g = flat.get("gamma", np.full(n, self.scalars.get("gamma", np.nan)))
+        return np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(g, dtype=np.float64)
+
+    def units(self, start: int, stop: int, cache: dict):
+        """Units of the flat layout-order points [start, stop), one per group they touch."""
+        p = self.points
+        for g in range(start // p, (stop - 1) // p + 1):
+            if g not in cache:
+                cache.clear()  # groups come in order: keep one
+                group, override = self.group(g)
+                cache[g] = (group, *self.point_arrays(override))
+            group, a, gam = cache[g]
+            lo, hi = max(start, g * p), min(stop, (g + 1) * p)
+            yield Unit(np.arange(lo, hi, dtype=np.int64), a[lo - g * p:hi - g * p], gam[lo - g * p:hi - g * p], group)
+
+    def describe(self) -> dict:
+        """JSON-able record of the grid (the fingerprint of a store)."""
+        return {"dims": list(self.dims), "layout": list(self.layout),
+                "coords": {k: _json_values(v) for k, v in self.coords.items()},
+                "scalars": {k: _json_value(v) for k, v in self.scalars.items()}, "stroke": self.stroke}
+
+
+def _json_value(v):
+    if isinstance(v, (np.generic,)):
+        return v.item()
+    return v
+
+
+def _json_values(x: np.ndarray):
+    return {"dtype": x.dtype.str, "values": x.tolist()}
+
+
+def _grid(arguments: dict) -> Grid:
+    """Validate the arguments of `sweep` (each a scalar or a 1-D axis) into a `Grid`."""
+    stroke = arguments.pop("stroke", None)
+    family, scaled_shape = _stroke_family(stroke, arguments)
+    allowed = set(DEFAULTS) | set(_POINT_AXES)
+    for name in arguments:
+        if name not in allowed and not (family["kind"] == "fourier" and _COEFFICIENT.match(name)):
+            hint = " (Fourier coefficients need stroke='fourier')" if _COEFFICIENT.match(name) else ""
+            raise TypeError(f"sweep() got an unexpected argument {name!r}{hint}; the arguments are "
+                            f"{', '.join(sorted(allowed))}, stroke, and with stroke='fourier' c0, a1, b1, a2, b2, ...")
+    if "gamma" not in arguments:
+        raise TypeError("sweep() needs gamma (a value or an axis)")
+    if "alpha0" not in arguments and not (family["kind"] == "fourier" and family["shape"] == "absolute"):
+        raise TypeError("sweep() needs alpha0 (a value or an axis), unless stroke='fourier' gives the stroke itself")
+    coords, scalars = {}, {}
+    for name, value in arguments.items():
+        axis = isinstance(value, (list, tuple, np.ndarray)) and np.ndim(value) >= 1
+        if isinstance(value, np.ndarray) and value.ndim == 0:
+            value = value.item()
+        if axis:
+            coords[name] = _axis(name, value)
+        else:
+            scalars[name] = _scalar(name, value)
+    if scaled_shape is not None:  # a Fourier shape given as an object: its coefficients are scalars
+        k = len(scaled_shape.a)
+        scalars.update({"c0": scaled_shape.c0, **{f"a{i + 1}": v for i, v in enumerate(scaled_shape.a)},
+                        **{f"b{i + 1}": v for i, v in enumerate(scaled_shape.b)}})
+        family["harmonics"] = k
+    elif family["kind"] == "fourier":
+        ks = [int(n[1:]) for n in list(coords) + list(scalars) if _COEFFICIENT.match(n) and n != "c0"]
+        family["harmonics"] = max(ks, default=0)
+    for name in ("rtol", "atol"):
+        if name in scalars:
+            tolerances(scalars.get("rtol", DEFAULTS["rtol"]), scalars.get("atol", DEFAULTS["atol"]))
+    return Grid(dims=tuple(coords), coords=coords, scalars=scalars, stroke=family)
+
+
+def _stroke_family(stroke, arguments):
+    """({kind, shape}, a Fourier object or None) for the ``stroke`` argument of `sweep`."""
+    if stroke is None or stroke == "sinusoid" or isinstance(stroke, Sinusoid):
+        return {"kind": "sinusoid"}, None
+    if isinstance(stroke, Fourier):
+        if any(_COEFFICIENT.match(n) for n in arguments):
+            raise TypeError("stroke: pass a Fourier shape or coefficients (with stroke='fourier'), not both")
+        return {"kind": "fourier", "shape": "scaled"}, stroke
+    if isinstance(stroke, str) and stroke == "fourier":
+        return {"kind": "fourier", "shape": "scaled" if "alpha0" in arguments else "absolute"}, None
+    raise TypeError(f"stroke must be None or 'sinusoid' (the paper's), 'fourier' (with coefficients c0, a1, b1, ... "
+                    f"as arguments) or a twolink.Fourier shape, got {stroke!r}")
+
+
+def _scalar(name, value):
+    if name == "alpha0":
+        return real(name, value, lo=0.0, hi=TWO_PI, allowed="finite in (0, 2π)")
+    if name == "gamma":
+        return positive(name, value)
+    if name == "drag_ratio":
+        return _check_ratio(value)
+    if name in ("rtol", "atol"):
+        return positive(name, value)
+    if name == "max_periods":
+        return integer(name, value, lo=2, hi=100_000)
+    if name == "kinematics":
+        return _check_kinematics(value)
+    if name == "integrator":
+        return _check_integrator(value)
+    return real(name, value)  # a Fourier coefficient
+
+
+def _axis(name, value) -> np.ndarray:
+    """A 1-D, non-empty axis of valid values, strictly increasing if numeric, distinct."""
+    if name in ("kinematics", "integrator"):
+        vals = [_scalar(name, v) for v in value]
+        if len(set(vals)) != len(vals) or not vals:
+            raise ValueError(f"{name} must be a non-empty list of distinct values, got {list(value)}")
+        return np.array(vals, dtype=object)
+    try:
+        x = np.asarray(value)
+    except Exception as e:
+        raise TypeError(f"{name} must be a 1-D array of real numbers ({e})") from None
+    if x.dtype == bool or x.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must be a 1-D array of real numbers, got dtype {x.dtype}")
+    if x.ndim != 1 or x.size == 0:
+        raise ValueError(f"{name} must be a scalar or a non-empty 1-D array, got shape {x.shape}")
+    if name == "max_periods":
+        if x.dtype.kind == "f":
+            raise TypeError("max_periods must be integers")
+        vals = np.array([_scalar(name, int(v)) for v in x], dtype=np.int64)
+    else:
+        vals = np.array([_scalar(name, float(v)) for v in x], dtype=np.float64)
+    step = np.diff(vals)
+    if (step <= 0).any():
+        k = int(np.argmax(step <= 0))
+        raise ValueError(f"{name} must be strictly increasing (distinct, sorted), but {name}[{k + 1}] = {vals[k + 1]} "
+                         f"after {vals[k]}; pass np.unique({name})")
+    return vals
+
+
+# --------------------------------------------------------------------------------------------
+# The result in memory
+
+
+@dataclass(frozen=True, eq=False)
+class Sweep:
+    """Limit cycles over an N-D grid: arrays of shape ``shape``, one dimension per axis in
+    ``dims`` (coordinates ``coords``). Columns as `EfficiencyMap`'s (units of `LimitCycle`);
+    messages as ``message_code`` (int32) into ``messages``; ``message`` gives the strings."""
+
+    dims: tuple
+    coords: dict
+    data: dict = field(repr=False)
+    messages: tuple = field(repr=False)
+    settings: dict = field(default_factory=dict)
+
+    def __getattr__(self, name):
+        data = object.__getattribute__(self, "data")
+        if name in data:
+            return data[name]
+        raise AttributeError(f"Sweep has no column {name!r}; it has {', '.join(data)}")
+
+    @property
+    def shape(self) -> tuple:
+        return self.data["status"].shape
+
+    @property
+    def converged(self) -> np.ndarray:
+        return self.data["status"] == 0
+
+    @property
+    def message(self) -> np.ndarray:
+        """One message string per point (an object array)."""
+        return np.array(self.messages, dtype=object)[self.data["message_code"]]
+
+    @property
+    def nbytes(self) -> int:
+        return sum(v.nbytes for v in self.data.values())
+
+    def to_xarray(self):
+        """An `xarray.Dataset` over ``dims``; settings and the message table as attributes."""
+        try:
+            import xarray as xr
+        except ImportError:
+            raise ImportError("Sweep.to_xarray needs xarray: pip install 'twolink[xarray]'") from None
+        dims = self.dims if self.dims else ()
+        ds = xr.Dataset({k: (dims, v) for k, v in self.data.items()}, coords=dict(self.coords))
+        ds.attrs.update(_attrs(self.settings, self.messages))
+        return ds
+
+    def __repr__(self) -> str:
+        axes = ", ".join(f"{d}: {self.coords[d].size}" for d in self.dims)
+        return f"Sweep({axes}; {int(self.converged.sum())} of {self.converged.size} converged)"
+
+
+def _attrs(settings: dict, messages) -> dict:
+    out = {k: (json.dumps(v) if isinstance(v, (dict, list, tuple)) else v) for k, v in settings.items()}
+    out["messages"] = json.dumps(list(messages))
+    return out
+
+
+class _MemorySink:
+    def __init__(self, state):
+        self.state = state
+
+    def put(self, unit, cols):
+        self.state.put(unit.index, cols)
+
+
+def _floats_asked(quantities) -> tuple:
+    if quantities is None:
+        return FLOATS
+    q = (quantities,) if isinstance(quantities, str) else tuple(quantities)
+    bad = [x for x in q if x not in FLOATS]
+    if bad or not q:
+        raise ValueError(f"quantities must be a non-empty selection of {', '.join(FLOATS)}, got {quantities!r}")
+    return tuple(x for x in FLOATS if x in q)
+
+
+def sweep(*, threads: int | None = None, progress: bool = True, executor: cf.Executor | None = None,
+          store=None, chunk: int | None = None, quantities=None, **arguments):
+    """The limit cycles over the grid of the given arguments of `limit_cycle`, in parallel.
+
+    arguments: alpha0, gamma, drag_ratio, rtol, atol, max_periods, kinematics, integrator
+        (as `limit_cycle`), each a scalar or a 1-D array of values (an axis: numbers strictly
+        increasing, strings distinct); the result has one dimension per axis, in the order
+        the arguments are given. alpha0 and gamma are required.
+        stroke: None (the paper's sinusoid); a `twolink.Fourier` used as a shape scaled at
+        each point to largest angle alpha0 (as `efficiency_map`); or "fourier", with the
+        coefficients c0, a1, b1, a2, b2, ... as arguments (each a scalar or an axis; missing
+        ones are 0): with alpha0 given, the shape scaled to largest angle alpha0, without it
+        the stroke α(t) = c0 + Σ (a_k cos kt + b_k sin kt) itself.
+    quantities: the float columns to keep (default all: theta0, residual, dx, dy, mean_speed,
+        mean_power, efficiency, floquet); periods, nfev, status and message codes always.
+    threads, progress, executor: as `efficiency_map` (tasks of ``chunk`` points; default
+        1024 with an executor).
+    store: a path ("sweep.zarr"): the result is written there chunk by chunk (Zarr, every
+        chunk checksummed; needs `pip install 'twolink[zarr]'`), memory stays bounded
+        whatever the size, an interrupted sweep resumes from the chunks there, and the
+        return value is `open_sweep(store)` (lazy). Without it, a `Sweep` in memory.
+    chunk: points per chunk of the store (default 16384) or per executor task.
+
+    Every point equals its `limit_cycle` (see `Sweep`); Ctrl-C raises KeyboardInterrupt
+    promptly (with a store, every finished chunk is kept).
+    """
+    grid = _grid(dict(arguments))
+    floats = _floats_asked(quantities)
+    nthreads = threads_arg(threads)
+    if executor is not None and not isinstance(executor, cf.Executor):
+        raise TypeError(f"executor must be a concurrent.futures.Executor or None, got {type(executor).__name__}")
+    size = integer("chunk", chunk, lo=1, hi=1 << 24) if chunk is not None else None
+    settings = {"arguments": grid.describe(), "quantities": list(floats), "version": _core.__version__}
+    for g in range(grid.size // grid.points):  # every stroke and tolerance pair valid, before any work
+        grid.group(g)
+    if store is not None:
+        from ._store import run_store
+
+        return run_store(store, grid, floats, settings, executor=executor, threads=nthreads, progress=progress,
+                         chunk=size or _STORE_CHUNK)
+    n = grid.size
+    check_memory("sweep", n, 8 * len(floats) + _BYTES_FIXED, _BLOCK_BYTES,
+                 "; pass store='sweep.zarr' to write it chunk by chunk in bounded memory")
+    state = State(n, floats)
+    step = (size or TILE) if executor is not None else BLOCK
+    cache: dict = {}
+    units = (u for s in range(0, n, step) for u in grid.units(s, min(n, s + step), cache))
+    pbar = bar(progress, n, 0, "sweep")
+    try:
+        run(units, _MemorySink(state), executor=executor, threads=nthreads, chunk=CHUNK, bar=pbar)
+    finally:
+        if pbar is not None:
+            pbar.close()
+    return _result(grid, state, settings)
+
+
+def _result(grid: Grid, state: State, settings: dict) -> Sweep:
+    order = [grid.layout.index(d) for d in grid.dims]  # layout -> the order given (views)
+    data = {k: v.reshape(grid.shape).transpose(order) for k, v in state.cols.items()}
+    return Sweep(dims=grid.dims, coords={d: grid.coords[d] for d in grid.dims}, data=data,
+                 messages=tuple(state.table.messages), settings=settings)
+
+
+def open_sweep(path):
+    """The sweep in the Zarr store ``path``, opened lazily as an `xarray.Dataset` (dask
+    arrays) over the dimensions in the order they were given; attributes hold the settings
+    and ``messages`` (JSON list: the strings of ``message_code``). Every chunk is
+    checksummed: a damaged one raises ValueError when read, never gives numbers. A store that
+    is not complete is refused (run the same `sweep` again to finish it)."""
+    from ._store import open_store
+
+    return open_store(path)
+
+
+def limit_cycles(alpha0, gamma, *, threads: int | None = None, progress: bool = False,
+                 executor: cf.Executor | None = None, quantities=None, **arguments) -> Sweep:
+    """Limit cycles at scattered points (alpha0[i], gamma[i]) (broadcast together, numpy
+    rules), in parallel; a `Sweep` whose arrays have the broadcast shape (dims dim_0, ...;
+    ``data["alpha0"]``, ``data["gamma"]`` hold the points). The other arguments of
+    `limit_cycle` (drag_ratio, rtol, atol, max_periods, kinematics, integrator) as scalars;
+    each point equals its `limit_cycle`."""
+    try:
+        a, g = np.broadcast_arrays(np.asarray(alpha0), np.asarray(gamma))
+    except ValueError as e:
+        raise ValueError(f"alpha0 and gamma must broadcast together ({e})") from None
+    for name, x in (("alpha0", a), ("gamma", g)):
+        if x.dtype == bool or x.dtype.kind not in "iuf":
+            raise TypeError(f"{name} must be real numbers, got dtype {x.dtype}")
+    af, gf = a.astype(np.float64).ravel(), g.astype(np.float64).ravel()
+    bad_a = ~(np.isfinite(af) & (af > 0) & (af < TWO_PI))
+    if bad_a.any():
+        raise ValueError(f"alpha0 must be finite in (0, 2π), got {af[np.argmax(bad_a)]}")
+    bad_g = ~(np.isfinite(gf) & (gf > 0))
+    if bad_g.any():
+        raise ValueError(f"gamma must be finite and > 0, got {gf[np.argmax(bad_g)]}")
+    for name in arguments:
+        if name not in DEFAULTS:
+            raise TypeError(f"limit_cycles() got an unexpected argument {name!r}; the others are {', '.join(DEFAULTS)}")
+    v = {k: _scalar(k, arguments.get(k, DEFAULTS[k])) for k in DEFAULTS}
+    rtol, atol = tolerances(v["rtol"], v["atol"])
+    group = Group("sinusoid", [], dict(drag_ratio=v["drag_ratio"], kinematics_name=v["kinematics"], rtol=rtol,
+                                       atol=atol, max_periods=v["max_periods"], integrator_name=v["integrator"]))
+    floats = _floats_asked(quantities)
+    n = af.size
+    check_memory("limit_cycles", n, 8 * len(floats) + _BYTES_FIXED + 16, _BLOCK_BYTES)
+    state = State(n, floats)
+    idx = np.arange(n, dtype=np.int64)
+    step = TILE if executor is not None else BLOCK
+    units = (Unit(idx[s:s + step], af[s:s + step], gf[s:s + step], group) for s in range(0, n, step))
+    pbar = bar(progress, n, 0, "limit cycles")
+    try:
+        run(units, _MemorySink(state), executor=executor, threads=threads_arg(threads), chunk=CHUNK, bar=pbar)
+    finally:
+        if pbar is not None:
+            pbar.close()
+    shape = a.shape
+    data = {k: c.reshape(shape) for k, c in state.cols.items()}
+    data.update(alpha0=af.reshape(shape), gamma=gf.reshape(shape))
+    return Sweep(dims=tuple(f"dim_{i}" for i in range(len(shape))), coords={}, data=data,
+                 messages=tuple(state.table.messages), settings={"arguments": v, "version": _core.__version__})
+
