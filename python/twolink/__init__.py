@@ -5,7 +5,8 @@ Fluids 22, 091703 (2010). The model and its convention: MODEL.md. The numerical 
 (model, Dormand-Prince integrator, limit cycles, parallel sweeps) is Rust (`twolink._core`).
 
 Public API (submodules are imported on first use, so `import twolink` stays light):
-limit_cycle, LimitCycle, Stroke, Sinusoid, Fourier, efficiency_map, EfficiencyMap,
+limit_cycle, LimitCycle, Stroke, Sinusoid, Fourier, efficiency_map, EfficiencyMap, sweep, Sweep,
+open_sweep, limit_cycles,
 connection, curl, buoyant_rotation, linearized, geometry, physical, Physical, optimize_stroke,
 plot (figures), units (the module of physical).
 """
@@ -19,6 +20,10 @@ from .strokes import Fourier, Sinusoid, Stroke
 _LAZY = {
     "efficiency_map": ("maps", "efficiency_map"),
     "EfficiencyMap": ("maps", "EfficiencyMap"),
+    "sweep": ("sweeps", "sweep"),
+    "open_sweep": ("sweeps", "open_sweep"),
+    "limit_cycles": ("sweeps", "limit_cycles"),
+    "Sweep": ("sweeps", "Sweep"),
     "connection": ("fields", "connection"),
     "curl": ("fields", "curl"),
     "buoyant_rotation": ("fields", "buoyant_rotation"),

@@ -1,0 +1,265 @@
+"""N-D sweeps (issue 16): every point equals its `limit_cycle`, dimensions in the order given,
+Fourier families, memory per point, scattered points, and Zarr stores (equal to memory,
+interrupted and resumed bitwise, damaged chunks detected and recomputed or refused)."""
+
+import concurrent.futures as cf
+import json
+import os
+
+import numpy as np
+import pytest
+
+import twolink
+from twolink import _core, _store, sweeps
+
+from test_maps import MAP_POINTS
+
+A0 = np.linspace(0.5, 6.0, 4)
+G = np.geomspace(0.1, 10.0, 3)
+D = np.array([0.3, 0.5, 1.0])
+COLUMNS = ("theta0", "residual", "dx", "dy", "mean_speed", "mean_power", "efficiency", "floquet", "periods", "nfev",
+           "status")
+
+
+def same(x, y):
+    x, y = np.asarray(x), np.asarray(y)
+    if x.dtype.kind == "f":
+        return x.shape == y.shape and np.array_equal(x.view(np.int64), y.astype(np.float64).view(np.int64))
+    return x.shape == y.shape and np.array_equal(x, y)
+
+
+def assert_point(s, index, cycle):
+    for k in COLUMNS:
+        assert same(getattr(s, k)[index], getattr(cycle, k)), (k, index)
+    assert s.message[index] == cycle.message
+
+
+@pytest.fixture(scope="module")
+def cube():
+    return twolink.sweep(alpha0=A0, gamma=G, drag_ratio=D, progress=False)
+
+
+def test_every_point_equals_its_limit_cycle(cube):
+    assert cube.dims == ("alpha0", "gamma", "drag_ratio") and cube.shape == (4, 3, 3)
+    for i, j, k in np.ndindex(cube.shape):
+        assert_point(cube, (i, j, k), twolink.limit_cycle(A0[i], G[j], drag_ratio=D[k]))
+
+
+def test_dimensions_follow_the_order_given(cube):
+    s = twolink.sweep(drag_ratio=D, gamma=G, alpha0=A0, progress=False)
+    assert s.dims == ("drag_ratio", "gamma", "alpha0")
+    for k in COLUMNS:
+        assert same(getattr(s, k), getattr(cube, k).transpose(2, 1, 0)), k
+    ds = s.to_xarray()
+    assert ds["efficiency"].dims == ("drag_ratio", "gamma", "alpha0")
+    assert json.loads(ds.attrs["messages"])[0] == ""
+
+
+def test_efficiency_map_is_the_2d_case():
+    s = twolink.sweep(alpha0=A0, gamma=G, progress=False)
+    m = twolink.efficiency_map(A0, G, progress=False)
+    for k in COLUMNS:
+        assert same(getattr(s, k), getattr(m, k)), k
+    assert (s.message == m.message).all()
+
+
+def test_other_arguments_as_axes():
+    s = twolink.sweep(alpha0=2.0, gamma=G, rtol=[1e-9, 1e-7], integrator=["dopri5", "collocation"],
+                      kinematics=["closed_form", "rft"], max_periods=[2, 60], progress=False)
+    assert s.dims == ("gamma", "rtol", "integrator", "kinematics", "max_periods") and s.shape == (3, 2, 2, 2, 2)
+    for idx in [(0, 0, 0, 0, 0), (2, 1, 1, 1, 1), (1, 0, 1, 1, 0)]:
+        c = twolink.limit_cycle(2.0, G[idx[0]], rtol=[1e-9, 1e-7][idx[1]], integrator=["dopri5", "collocation"][idx[2]],
+                                kinematics=["closed_form", "rft"][idx[3]], max_periods=[2, 60][idx[4]])
+        assert_point(s, idx, c)
+    assert not s.converged[:, :, 0, :, 0].all() and len(s.messages) >= 2  # 2 periods: not found, with a message
+    for idx in zip(*np.nonzero(~s.converged)):
+        c = twolink.limit_cycle(2.0, G[idx[0]], rtol=[1e-9, 1e-7][idx[1]], integrator=["dopri5", "collocation"][idx[2]],
+                                kinematics=["closed_form", "rft"][idx[3]], max_periods=[2, 60][idx[4]])
+        assert_point(s, idx, c)
+
+
+def test_fourier_families():
+    # A coefficient as an axis; the shape scaled to largest angle alpha0 at each point.
+    b2 = np.array([0.0, 0.15, 0.3])
+    s = twolink.sweep(alpha0=[2.0, 3.0], gamma=0.3, stroke="fourier", c0=1.5, b1=1.0, b2=b2, progress=False)
+    assert s.dims == ("alpha0", "b2")
+    for i, a0 in enumerate([2.0, 3.0]):
+        for j, v in enumerate(b2):
+            hi = twolink.Fourier(1.5, [0.0, 0.0], [1.0, v]).range()[1]
+            k = a0 / hi
+            assert_point(s, (i, j), twolink.limit_cycle(twolink.Fourier(1.5 * k, [0.0, 0.0], [1.0 * k, v * k]), 0.3))
+    # Without alpha0 the coefficients are the stroke itself.
+    a1 = np.array([-0.2, 0.0, 0.4])
+    s = twolink.sweep(gamma=[0.3, 1.0], stroke="fourier", c0=2.0, a1=a1, b1=1.0, progress=False)
+    for i, g in enumerate([0.3, 1.0]):
+        for j, v in enumerate(a1):
+            assert_point(s, (i, j), twolink.limit_cycle(twolink.Fourier(2.0, [v], [1.0]), g))
+    # A Fourier object as the shape, as efficiency_map takes it.
+    shape = twolink.Fourier(1.0, [0.2], [0.8])
+    s = twolink.sweep(alpha0=A0, gamma=G, stroke=shape, progress=False)
+    m = twolink.efficiency_map(A0, G, stroke=shape, progress=False)
+    assert same(s.efficiency, m.efficiency) and same(s.status, m.status)
+
+
+def test_memory_per_point_and_quantities(cube):
+    assert cube.nbytes / cube.status.size <= 150  # all nine floats, counters, status, message code
+    s = twolink.sweep(alpha0=A0, gamma=G, quantities=["efficiency", "mean_speed"], progress=False)
+    assert set(s.data) == {"efficiency", "mean_speed", "periods", "nfev", "status", "message_code"}
+    assert s.nbytes / s.status.size <= 40
+    with pytest.raises(AttributeError, match="no column 'dx'"):
+        s.dx
+    assert same(s.efficiency, cube.efficiency[:, :, 1])
+
+
+def test_executor_and_threads_give_the_same(cube):
+    with cf.ThreadPoolExecutor(2) as ex:
+        s = twolink.sweep(alpha0=A0, gamma=G, drag_ratio=D, progress=False, executor=ex, chunk=5, threads=1)
+    for k in COLUMNS:
+        assert same(getattr(s, k), getattr(cube, k)), k
+    assert (s.message == cube.message).all()
+
+
+def test_limit_cycles_at_scattered_points():
+    a = np.array([[1.0], [2.0], [3.0]])
+    g = np.array([0.2, 1.0])
+    s = twolink.limit_cycles(a, g, drag_ratio=0.4)
+    assert s.shape == (3, 2) and same(s.alpha0, np.broadcast_to(a, (3, 2)))
+    for i, j in np.ndindex(3, 2):
+        assert_point(s, (i, j), twolink.limit_cycle(a[i, 0], g[j], drag_ratio=0.4))
+    assert twolink.limit_cycles([2.0, 1.0, 2.0], 0.5).shape == (3,)  # any order, repeats allowed
+    with pytest.raises(ValueError, match="broadcast"):
+        twolink.limit_cycles([1.0, 2.0], [0.1, 0.2, 0.3])
+    with pytest.raises(ValueError, match=r"alpha0 must be finite in \(0, 2π\)"):
+        twolink.limit_cycles([1.0, np.nan], 0.3)
+    with pytest.raises(TypeError, match="unexpected argument 'samples'"):
+        twolink.limit_cycles(1.0, 0.3, samples=3)
+
+
+@pytest.mark.parametrize("kw, exc, match", [
+    (dict(alpha0=A0), TypeError, "needs gamma"),
+    (dict(gamma=G), TypeError, "needs alpha0"),
+    (dict(alpha0=A0, gamma=G, speed=1), TypeError, "unexpected argument 'speed'"),
+    (dict(alpha0=A0, gamma=G, b1=1), TypeError, "need stroke='fourier'"),
+    (dict(alpha0=A0[::-1], gamma=G), ValueError, "alpha0 must be strictly increasing"),
+    (dict(alpha0=A0, gamma=[[1.0]]), ValueError, "gamma must be a scalar or a non-empty 1-D array"),
+    (dict(alpha0=A0, gamma=[]), ValueError, "gamma must be a scalar or a non-empty 1-D array"),
+    (dict(alpha0=A0, gamma=G, drag_ratio=[0.5, 1.5]), ValueError, r"drag_ratio must be in \(0, 1\]"),
+    (dict(alpha0=A0, gamma=G, integrator=["dopri5", "dopri5"]), ValueError, "distinct"),
+    (dict(alpha0=A0, gamma=G, stroke="fourier", c0=0.0, b1=1.0), ValueError, "within"),
+    (dict(alpha0=A0, gamma=G, quantities=["speed"]), ValueError, "quantities must be"),
+    (dict(alpha0=A0, gamma=G, stroke=3), TypeError, "stroke must be"),
+    (dict(alpha0=A0, gamma=G, chunk=0), ValueError, "chunk must be"),
+])
+def test_bad_arguments_are_refused(kw, exc, match):
+    with pytest.raises(exc, match=match):
+        twolink.sweep(progress=False, **kw)
+
+
+# --------------------------------------------------------------------------------------------
+# Zarr stores
+
+zarr = pytest.importorskip("zarr")
+
+
+class Counting:
+    """Counts the points computed; raises KeyboardInterrupt (as Ctrl-C does) at a call."""
+
+    def __init__(self, interrupt_at=None):
+        self.points, self.calls, self.interrupt_at = 0, 0, interrupt_at
+
+    def __call__(self, alpha0, gamma, *args, **kw):
+        self.calls += 1
+        if self.calls == self.interrupt_at:
+            raise KeyboardInterrupt
+        self.points += len(alpha0)
+        return MAP_POINTS(alpha0, gamma, *args, **kw)
+
+
+def assert_store_equals(ds, s):
+    assert tuple(ds["efficiency"].dims) == s.dims
+    for k in COLUMNS + ("message_code",):
+        assert same(ds[k].values, getattr(s, k)), k
+    msgs = json.loads(ds.attrs["messages"])
+    assert (np.array(msgs, dtype=object)[ds["message_code"].values] == s.message).all()
+
+
+def test_store_equals_memory(cube, tmp_path):
+    ds = twolink.sweep(alpha0=A0, gamma=G, drag_ratio=D, progress=False, store=tmp_path / "s.zarr", chunk=5)
+    assert_store_equals(ds, cube)
+    assert_store_equals(twolink.open_sweep(tmp_path / "s.zarr"), cube)
+    assert ds["efficiency"].chunks is not None  # lazy (dask)
+    # From an executor too (the client writes what the workers send back).
+    with cf.ThreadPoolExecutor(2) as ex:
+        ds = twolink.sweep(alpha0=A0, gamma=G, drag_ratio=D, progress=False, store=tmp_path / "e.zarr", chunk=4,
+                           executor=ex, threads=1)
+    assert_store_equals(ds, cube)
+
+
+def test_store_interrupted_then_resumed_equals_uninterrupted(cube, tmp_path, monkeypatch):
+    path = tmp_path / "s.zarr"
+    kw = dict(alpha0=A0, gamma=G, drag_ratio=D, progress=False, store=path, chunk=6)  # layout (drag_ratio, alpha0, gamma): chunks of 1 x 2 x 3
+    monkeypatch.setattr(sweeps._core, "map_points", Counting(interrupt_at=5))
+    with pytest.raises(KeyboardInterrupt):
+        twolink.sweep(**kw)
+    with pytest.raises(ValueError, match=r"not complete \(4 of 6 chunks\)"):
+        twolink.open_sweep(path)
+    count = Counting()
+    monkeypatch.setattr(sweeps._core, "map_points", count)
+    ds = twolink.sweep(**kw)
+    assert count.points == cube.status.size - 4 * 6  # only the chunks not there
+    monkeypatch.undo()
+    assert_store_equals(ds, cube)
+    with pytest.raises(ValueError, match="other arguments"):
+        twolink.sweep(**dict(kw, rtol=1e-9))
+
+
+def _chunk_file(path, name, index=(0, 0, 0)):
+    return path / name / "c" / "/".join(map(str, index))
+
+
+def test_damaged_chunk_is_detected_refused_and_recomputed(cube, tmp_path, monkeypatch):
+    path = tmp_path / "s.zarr"
+    kw = dict(alpha0=A0, gamma=G, drag_ratio=D, progress=False, store=path, chunk=6)
+    twolink.sweep(**kw)
+    f = _chunk_file(path, "efficiency", (1, 1, 0))
+    data = bytearray(f.read_bytes())
+    data[len(data) // 2] ^= 0x40
+    f.write_bytes(bytes(data))
+    ds = twolink.open_sweep(path)  # lazy: refused when read, never numbers
+    with pytest.raises(ValueError, match="checksum"):
+        ds["efficiency"].values
+    _chunk_file(path, "status", (2, 0, 0)).unlink()  # a file gone would read as the fill value
+    with pytest.raises(ValueError, match="1 chunk file.* of status are missing"):
+        twolink.open_sweep(path)
+    count = Counting()
+    monkeypatch.setattr(sweeps._core, "map_points", count)
+    ds = twolink.sweep(**kw)  # resume: both chunks recomputed, the others kept
+    assert count.points == 12
+    monkeypatch.undo()
+    assert_store_equals(ds, cube)
+
+
+def test_store_refuses_other_directories(tmp_path):
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "a.txt").write_text("mine")
+    with pytest.raises(ValueError, match="not a twolink sweep store"):
+        twolink.sweep(alpha0=A0, gamma=G, progress=False, store=tmp_path / "notes")
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        twolink.open_sweep(tmp_path / "nothing.zarr")
+    zarr.open_group(str(tmp_path / "other.zarr"), mode="w")
+    with pytest.raises(ValueError, match="not a twolink sweep store"):
+        twolink.open_sweep(tmp_path / "other.zarr")
+
+
+def test_chunk_shapes_are_contiguous():
+    for shape, target in [((10, 200, 200), 4096), ((3, 4, 3), 5), ((7,), 3), ((2, 3), 100), ((5, 1, 9), 4)]:
+        ch = _store._Chunks(shape, _store.chunk_shape(shape, target))
+        covered = np.zeros(int(np.prod(shape)), dtype=int)
+        for c in range(ch.count):
+            lo, hi = ch.range(c)
+            sub = np.zeros(shape, dtype=bool)
+            sub[ch.region(c)] = True
+            assert np.array_equal(np.flatnonzero(sub.ravel()), np.arange(lo, hi))
+            covered[lo:hi] += 1
+            assert hi - lo <= max(target, shape[-1])
+        assert (covered == 1).all()
