@@ -160,6 +160,10 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--out", type=Path, default=None, metavar="FIG", help="also draw the gait here")
     op.add_argument("--maxiter", type=_count, default=None, help="Nelder-Mead iterations per local search (default 400·K + 400)")
     op.set_defaults(func=cmd_optimize)
+
+    from .cli_sweep import add_parsers  # `twolink sweep`, `twolink plot`
+
+    add_parsers(sub)
     return p
 
 

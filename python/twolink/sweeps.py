@@ -444,3 +444,43 @@ def limit_cycles(alpha0, gamma, *, threads: int | None = None, progress: bool = 
     return Sweep(dims=tuple(f"dim_{i}" for i in range(len(shape))), coords={}, data=data,
                  messages=tuple(state.table.messages), settings={"arguments": v, "version": _core.__version__})
 
+
+
+def slice_map(source, **selection):
+    """The (alpha0, gamma) slice of a sweep as an `EfficiencyMap` (for `twolink.plot` and the
+    map methods): ``source`` a `Sweep` or a dataset from `open_sweep`; ``selection`` one value
+    per other axis (the nearest coordinate is taken). Points lacking a float column the sweep
+    did not keep are NaN."""
+    from .maps import EfficiencyMap
+
+    ds = source.to_xarray() if isinstance(source, Sweep) else source
+    other = [d for d in ds["status"].dims if d not in _POINT_AXES]
+    unknown = sorted(set(selection) - set(ds["status"].dims))
+    if unknown:
+        raise ValueError(f"cannot slice along {', '.join(unknown)}: the axes are {', '.join(ds['status'].dims)}")
+    missing = [d for d in other if d not in selection]
+    if missing or any(d not in ds["status"].dims for d in _POINT_AXES):
+        raise ValueError(f"a map needs the axes alpha0 and gamma and one value of every other axis; give "
+                         f"{', '.join(f'{d}=VALUE' for d in missing) or 'a sweep with alpha0 and gamma axes'}")
+    sel = {}
+    for d, v in selection.items():
+        coord = ds[d].values
+        if coord.dtype.kind in "fiu":
+            sel[d] = coord[int(np.argmin(np.abs(coord.astype(float) - float(v))))]
+        else:
+            if v not in list(coord):
+                raise ValueError(f"{d} has no value {v!r}; it has {', '.join(map(str, coord))}")
+            sel[d] = v
+    sub = ds.sel(sel).transpose("alpha0", "gamma")
+    settings = json.loads(ds.attrs["settings"]) if isinstance(ds.attrs.get("settings"), str) else dict(ds.attrs)
+    args = settings.get("arguments", {})
+    scalars = dict(args.get("scalars", {}))
+    picked = {d: (v.item() if isinstance(v, np.generic) else v) for d, v in sel.items()}
+    flat = {**{k: scalars.get(k, DEFAULTS[k]) for k in DEFAULTS}, **picked}
+    messages = np.array(json.loads(ds.attrs["messages"]), dtype=object)
+    shape = sub["status"].shape
+    cols = {k: (sub[k].values if k in sub else np.full(shape, np.nan)) for k in FLOATS}
+    return EfficiencyMap(alpha0=sub["alpha0"].values.astype(np.float64), gamma=sub["gamma"].values.astype(np.float64),
+                         periods=sub["periods"].values, nfev=sub["nfev"].values, status=sub["status"].values,
+                         message=messages[sub["message_code"].values],
+                         settings={**flat, "selection": picked, "version": settings.get("version")}, **cols)
