@@ -105,17 +105,22 @@ class Grid:
             raise ValueError(f"stroke: the Fourier shape at {idx} has largest angle {hi}, not > 0")
         return Group("fourier", coeffs, kw), (hi if self.stroke["shape"] == "absolute" else None)
 
-    def point_arrays(self, alpha0_override: float | None):
-        """(alpha0, gamma) of the points of one group, in layout order."""
+    def point_arrays(self, lo: int, hi: int, alpha0_override: float | None):
+        """(alpha0, gamma) of the points [lo, hi) of one group (layout order), made for the
+        range only, so memory stays that of a unit whatever the grid."""
         point = [d for d in self.layout if d in _POINT_AXES]
-        mesh = np.meshgrid(*(self.coords[d] for d in point), indexing="ij") if point else []
-        flat = {d: m.ravel() for d, m in zip(point, mesh)}
-        n = self.points
-        a = flat.get("alpha0", np.full(n, self.scalars.get("alpha0", np.nan)))
-        if alpha0_override is not None:
-            a = np.full(n, alpha0_override)
-        g = flat.get("gamma", np.full(n, self.scalars.get("gamma", np.nan)))
-        return np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(g, dtype=np.float64)
+        flat = np.arange(lo, hi)
+        where = dict(zip(point, np.unravel_index(flat, [self.coords[d].size for d in point]))) if point else {}
+
+        def values(name):
+            if name == "alpha0" and alpha0_override is not None:
+                return np.full(flat.size, alpha0_override)
+            if name in where:
+                return self.coords[name][where[name]]
+            return np.full(flat.size, self.scalars.get(name, np.nan))
+
+        return (np.ascontiguousarray(values("alpha0"), dtype=np.float64),
+                np.ascontiguousarray(values("gamma"), dtype=np.float64))
 
     def units(self, start: int, stop: int, cache: dict):
         """Units of the flat layout-order points [start, stop), one per group they touch."""
@@ -123,11 +128,11 @@ class Grid:
         for g in range(start // p, (stop - 1) // p + 1):
             if g not in cache:
                 cache.clear()  # groups come in order: keep one
-                group, override = self.group(g)
-                cache[g] = (group, *self.point_arrays(override))
-            group, a, gam = cache[g]
+                cache[g] = self.group(g)
+            group, override = cache[g]
             lo, hi = max(start, g * p), min(stop, (g + 1) * p)
-            yield Unit(np.arange(lo, hi, dtype=np.int64), a[lo - g * p:hi - g * p], gam[lo - g * p:hi - g * p], group)
+            a, gam = self.point_arrays(lo - g * p, hi - g * p, override)
+            yield Unit(np.arange(lo, hi, dtype=np.int64), a, gam, group)
 
     def describe(self) -> dict:
         """JSON-able record of the grid (the fingerprint of a store)."""
