@@ -2,20 +2,24 @@
 //! kernels with the interpreter detached, watch for Ctrl-C, and convert results. The kernels
 //! know nothing of Python; `Error` becomes a Python exception here, once.
 
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
-use std::time::Duration;
+use std::time::{Duration, Instant};
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use numpy::{IntoPyArray, PyReadonlyArray1};
-use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::cycle::{self, CycleOptions, Integrator, LimitCycle};
 use crate::error::Error;
 use crate::fields::{self, Frame};
-use crate::limit_cycle::{limit_cycle as core_limit_cycle, CycleOptions, Integrator, LimitCycle};
+use crate::limit_cycle::limit_cycle_cancellable;
 use crate::model::{closed_form, rft_coefficients, rft_velocity as core_rft_velocity, Kinematics, Swimmer};
-use crate::stepper::integrate;
+use crate::shooting::{self, ix, FullPeriod};
+use crate::stepper::{integrate, Options};
 use crate::stroke::Stroke;
 use crate::sweep::{sweep, with_threads, Progress, StrokeFamily, SweepSettings};
 
@@ -28,8 +32,89 @@ impl From<Error> for PyErr {
     }
 }
 
+/// Runs a binding's body, turning a Rust panic (a bug: no input should reach one) into a
+/// RuntimeError that names the call, instead of pyo3's PanicException (a BaseException that
+/// `except Exception` does not catch).
+fn guarded<R>(name: &str, f: impl FnOnce() -> PyResult<R>) -> PyResult<R> {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(r) => r,
+        Err(panic) => {
+            let why = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_default();
+            Err(PyRuntimeError::new_err(format!("twolink._core.{name} failed internally ({why}); please report this as a bug")))
+        }
+    }
+}
+
+/// A 1-D float64 array from any array-like: borrowed where numpy's layout allows it, else
+/// converted once (unaligned buffers from out-of-band pickling, non-contiguous views,
+/// other dtypes, lists).
+fn float_vec(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    if let Ok(a) = obj.extract::<PyReadonlyArray1<'_, f64>>() {
+        if let Ok(s) = a.as_slice() {
+            return Ok(s.to_vec());
+        }
+    }
+    let np = obj.py().import("numpy")?;
+    let converted = np
+        .getattr("require")?
+        .call1((obj, np.getattr("float64")?, "CA"))
+        .map_err(|e| PyValueError::new_err(format!("{name} must be a 1-D array of real numbers ({e})")))?;
+    let a: PyReadonlyArray1<'_, f64> = converted
+        .extract()
+        .map_err(|_| PyValueError::new_err(format!("{name} must be a 1-D array of real numbers, got {}-D", converted.getattr("ndim").map(|d| d.to_string()).unwrap_or_default())))?;
+    Ok(a.as_slice().map_err(|_| PyValueError::new_err(format!("{name} could not be read as a contiguous float64 array")))?.to_vec())
+}
+
+/// Arrays that must have one length, named in the error.
+fn same_length(names: &[&str], lens: &[usize]) -> PyResult<()> {
+    if lens.windows(2).any(|w| w[0] != w[1]) {
+        let parts: Vec<String> = names.iter().zip(lens).map(|(n, l)| format!("{n} {l}")).collect();
+        return Err(PyValueError::new_err(format!("{} must have the same length, got {}", names.join(", "), parts.join(", "))));
+    }
+    Ok(())
+}
+
 /// How often the calling thread looks at progress and signals while workers run.
 const POLL: Duration = Duration::from_millis(50);
+
+/// Ctrl-C for work that runs on the calling thread with the interpreter detached: asked
+/// whether to stop, it re-attaches at most once per POLL to let Python run its signal
+/// handlers, and keeps the exception they raise. Costs nothing for calls shorter than POLL.
+struct SignalWatch {
+    started: Instant,
+    next_check_ms: AtomicU64,
+    raised: Mutex<Option<PyErr>>,
+}
+
+impl SignalWatch {
+    fn new() -> Self {
+        SignalWatch { started: Instant::now(), next_check_ms: AtomicU64::new(POLL.as_millis() as u64), raised: Mutex::new(None) }
+    }
+
+    fn cancelled(&self) -> bool {
+        let now = self.started.elapsed().as_millis() as u64;
+        if now >= self.next_check_ms.load(Ordering::Relaxed) {
+            self.next_check_ms.store(now + POLL.as_millis() as u64, Ordering::Relaxed);
+            let mut raised = self.raised.lock().unwrap_or_else(|e| e.into_inner());
+            if raised.is_none() {
+                *raised = Python::attach(|py| py.check_signals().err());
+            }
+        }
+        self.raised.lock().map(|r| r.is_some()).unwrap_or(true)
+    }
+
+    /// The exception a signal handler raised, if any.
+    fn into_result<R>(self, r: R) -> PyResult<R> {
+        match self.raised.into_inner().unwrap_or_else(|e| e.into_inner()) {
+            Some(e) => Err(e),
+            None => Ok(r),
+        }
+    }
+}
 
 /// Runs `work` on another thread with the interpreter detached; meanwhile the calling thread
 /// calls `poll` every `POLL` and checks for signals. A signal (Ctrl-C) or an error from `poll`
@@ -64,7 +149,7 @@ fn run_watched<R: Send>(
                 break;
             }
         }
-        let out = py.detach(|| handle.join()).map_err(|_| PyValueError::new_err("a worker thread panicked"))?;
+        let out = py.detach(|| handle.join()).map_err(|_| PyRuntimeError::new_err("twolink._core: a worker thread failed internally (a Rust panic); please report this as a bug"))?;
         match failure {
             Some(e) => Err(e),
             None => Ok(out),
@@ -72,7 +157,7 @@ fn run_watched<R: Send>(
     })
 }
 
-fn kinematics(name: &str) -> PyResult<Kinematics> {
+pub(crate) fn kinematics(name: &str) -> PyResult<Kinematics> {
     match name {
         "closed_form" => Ok(Kinematics::ClosedForm),
         "rft" => Ok(Kinematics::RftSolve),
@@ -106,31 +191,11 @@ fn family(kind: &str, coeffs: &[f64]) -> PyResult<StrokeFamily> {
     }
 }
 
-fn integrator(name: &str) -> PyResult<Integrator> {
-    match name {
-        "auto" => Ok(Integrator::Auto),
-        "dopri5" => Ok(Integrator::Dopri5),
-        "collocation" => Ok(Integrator::Collocation),
-        other => Err(PyValueError::new_err(format!("integrator must be 'auto', 'dopri5' or 'collocation', got {other:?}"))),
-    }
-}
-
-fn integrator_name(m: Integrator) -> &'static str {
-    match m {
-        Integrator::Auto => "auto",
-        Integrator::Dopri5 => "dopri5",
-        Integrator::Collocation => "collocation",
-    }
-}
-
-fn cycle_options(rtol: f64, atol: f64, max_periods: usize, method: &str) -> PyResult<CycleOptions> {
+fn cycle_options(rtol: f64, atol: f64, max_periods: i64, method: &str) -> PyResult<CycleOptions> {
     let mut o = CycleOptions::new(rtol, atol)?;
-    o.integrator = integrator(method)?;
-    if max_periods < 2 {
-        return Err(PyValueError::new_err(format!("max_periods must be an integer >= 2, got {max_periods}")));
-    }
-    o.max_periods = max_periods;
-    Ok(o)
+    o.integrator = Integrator::from_name(method)?;
+    let mp = usize::try_from(max_periods).map_err(|_| Error::invalid("max_periods", "an integer in [2, 100000]", max_periods))?;
+    Ok(o.with_max_periods(mp)?)
 }
 
 fn slice<'a>(name: &str, a: &'a PyReadonlyArray1<'_, f64>) -> PyResult<&'a [f64]> {
@@ -152,16 +217,26 @@ fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle) -> PyResult<Bound<'py, PyDic
         ("mean_power", c.mean_power),
         ("efficiency", c.efficiency),
         ("floquet", c.floquet),
+        ("floquet_exponent", c.floquet_exponent),
     ] {
         d.set_item(k, v)?;
     }
-    d.set_item("periods", c.periods)?;
-    d.set_item("nfev", c.stats.nfev)?;
-    d.set_item("accepted", c.stats.accepted)?;
-    d.set_item("rejected", c.stats.rejected)?;
+    for (k, v) in [("iterations", c.iterations), ("periods", c.periods), ("points", c.points), ("nfev", c.stats.nfev), ("accepted", c.stats.accepted), ("rejected", c.stats.rejected)] {
+        d.set_item(k, v)?;
+    }
     d.set_item("status", c.status as i32)?;
     d.set_item("message", &c.message)?;
-    d.set_item("integrator", integrator_name(c.integrator))?;
+    d.set_item("integrator", c.integrator.name())?;
+    match &c.last_iterate {
+        Some(l) => {
+            let li = PyDict::new(py);
+            for (k, v) in [("theta0", l.theta0), ("dx", l.dx), ("dy", l.dy), ("efficiency", l.efficiency)] {
+                li.set_item(k, v)?;
+            }
+            d.set_item("last_iterate", li)?;
+        }
+        None => d.set_item("last_iterate", py.None())?,
+    }
     let s = &c.samples;
     if s.t.is_empty() {
         return Ok(d);
@@ -205,7 +280,8 @@ fn columns<'py>(py: Python<'py>, cs: &[LimitCycle]) -> PyResult<Bound<'py, PyDic
     Ok(d)
 }
 
-/// One limit cycle of the paper's model (see `twolink.limit_cycle`).
+/// One limit cycle of the paper's model (see `twolink.limit_cycle`), computed with the
+/// interpreter detached and Ctrl-C watched.
 #[pyfunction]
 #[pyo3(signature = (stroke_kind, stroke_coeffs, gamma, *, drag_ratio, kinematics_name, rtol, atol, samples, theta_guess, max_periods, integrator_name="auto"))]
 #[allow(clippy::too_many_arguments)]
@@ -218,23 +294,21 @@ fn limit_cycle<'py>(
     kinematics_name: &str,
     rtol: f64,
     atol: f64,
-    samples: usize,
+    samples: i64,
     theta_guess: Option<f64>,
-    max_periods: usize,
+    max_periods: i64,
     integrator_name: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let st = stroke(stroke_kind, &stroke_coeffs)?;
-    let sw = Swimmer::new(gamma, drag_ratio)?.with_kinematics(kinematics(kinematics_name)?);
-    let mut o = cycle_options(rtol, atol, max_periods, integrator_name)?;
-    o.samples = samples;
-    if let Some(g) = theta_guess {
-        if !g.is_finite() {
-            return Err(PyValueError::new_err(format!("theta_guess must be finite, got {g}")));
-        }
-    }
-    o.theta_guess = theta_guess;
-    let c = py.detach(|| core_limit_cycle(&sw, &st, &o));
-    cycle_dict(py, &c)
+    guarded("limit_cycle", || {
+        let st = stroke(stroke_kind, &stroke_coeffs)?;
+        let sw = Swimmer::new(gamma, drag_ratio)?.with_kinematics(kinematics(kinematics_name)?);
+        let n = usize::try_from(samples).map_err(|_| Error::invalid("samples", format!("an integer in [0, {}]", cycle::MAX_SAMPLES), samples))?;
+        let o = cycle_options(rtol, atol, max_periods, integrator_name)?.with_samples(n)?.with_theta_guess(theta_guess)?;
+        let watch = SignalWatch::new();
+        let c = py.detach(|| limit_cycle_cancellable(&sw, &st, &o, &|| watch.cancelled()));
+        let c = watch.into_result(c)??;
+        cycle_dict(py, &c)
+    })
 }
 
 /// Limit cycles at the points (alpha0[i], gamma[i]) in parallel; the tile function of
@@ -253,7 +327,7 @@ fn map_points<'py>(
     kinematics_name: &str,
     rtol: f64,
     atol: f64,
-    max_periods: usize,
+    max_periods: i64,
     threads: Option<usize>,
     chunk: usize,
     on_chunk: Option<Bound<'py, PyAny>>,
@@ -314,8 +388,9 @@ fn map_points<'py>(
     columns(py, &results)
 }
 
-/// The state of the full system at `times` (sorted, within [0, 2π]) from θ(0) = theta0 with
-/// x' = y' = x = y = 0 at t = 0, from dense output.
+/// The state over one period from θ(0) = theta0 at `times` (sorted, within [0, 2π]), with
+/// x' = y' = x = y = 0 at t = 0, from dense output: theta, x, y (x', y'), hinge_x, hinge_y,
+/// work, hinge_work and floquet_exponent (ln dθ(t)/dθ(0)).
 #[pyfunction]
 #[pyo3(signature = (stroke_kind, stroke_coeffs, gamma, theta0, times, *, drag_ratio, kinematics_name, rtol, atol))]
 #[allow(clippy::too_many_arguments)]
@@ -325,46 +400,53 @@ fn trajectory<'py>(
     stroke_coeffs: Vec<f64>,
     gamma: f64,
     theta0: f64,
-    times: PyReadonlyArray1<'py, f64>,
+    times: &Bound<'py, PyAny>,
     drag_ratio: f64,
     kinematics_name: &str,
     rtol: f64,
     atol: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use crate::limit_cycle::{ix, Period};
-    let st = stroke(stroke_kind, &stroke_coeffs)?;
-    let sw = Swimmer::new(gamma, drag_ratio)?.with_kinematics(kinematics(kinematics_name)?);
-    let o = cycle_options(rtol, atol, 2, "dopri5")?.integration;
-    let ts = slice("times", &times)?.to_vec();
-    if ts.windows(2).any(|w| w[1] < w[0]) || ts.iter().any(|t| !(t.is_finite() && *t >= 0.0 && *t <= std::f64::consts::TAU)) {
-        return Err(PyValueError::new_err("times must be sorted and within [0, 2π]"));
-    }
-    let rows = py.detach(|| {
-        let mut y0 = nalgebra::SVector::<f64, 8>::zeros();
-        y0[ix::THETA] = theta0;
-        y0[ix::DTHETA] = 1.0;
-        let mut out: Vec<[f64; 8]> = Vec::with_capacity(ts.len());
-        let mut next = 0;
-        while next < ts.len() && ts[next] == 0.0 {
-            out.push(y0.into());
-            next += 1;
+    guarded("trajectory", || {
+        let st = stroke(stroke_kind, &stroke_coeffs)?;
+        let sw = Swimmer::new(gamma, drag_ratio)?.with_kinematics(kinematics(kinematics_name)?);
+        let o: Options = CycleOptions::new(rtol, atol)?.with_theta_guess(Some(theta0))?.integration;
+        let ts = float_vec("times", times)?;
+        if ts.windows(2).any(|w| w[1] < w[0]) || ts.iter().any(|t| !(t.is_finite() && *t >= 0.0 && *t <= std::f64::consts::TAU)) {
+            return Err(PyValueError::new_err("times must be sorted and within [0, 2π]"));
         }
-        let sol = integrate(&Period { swimmer: &sw, stroke: &st }, 0.0, y0, std::f64::consts::TAU, &o, |step| {
-            while next < ts.len() && ts[next] <= step.t {
-                out.push(step.dense(ts[next]).into());
-                next += 1;
-            }
-        });
-        (out, sol.failure)
-    });
-    if let Some(f) = rows.1 {
-        return Err(PyValueError::new_err(format!("integration failed: {f}")));
-    }
-    let d = PyDict::new(py);
-    for (name, i) in [("theta", ix::THETA), ("dtheta", ix::DTHETA), ("x", ix::XC), ("y", ix::YC), ("hinge_x", ix::XH), ("hinge_y", ix::YH), ("work", ix::WORK), ("hinge_work", ix::HINGE_WORK)] {
-        d.set_item(name, rows.0.iter().map(|r| r[i]).collect::<Vec<f64>>().into_pyarray(py))?;
-    }
-    Ok(d)
+        let watch = SignalWatch::new();
+        let rows = py.detach(|| {
+                let sys = FullPeriod(shooting::Frame { swimmer: &sw, stroke: &st, theta0, sigma: 1.0, linear: false });
+                let y0 = nalgebra::SVector::<f64, 12>::zeros();
+                let mut out: Vec<[f64; 12]> = Vec::with_capacity(ts.len());
+                let mut next = 0;
+                while next < ts.len() && ts[next] == 0.0 {
+                    out.push(y0.into());
+                    next += 1;
+                }
+                let sol = integrate(&sys, 0.0, y0, std::f64::consts::TAU, &o, |step| {
+                    while next < ts.len() && ts[next] <= step.t {
+                        if next % 4096 == 0 && watch.cancelled() {
+                            next = ts.len();
+                            break;
+                        }
+                        out.push(step.dense(ts[next]).into());
+                        next += 1;
+                    }
+                });
+                (out, sol.failure)
+            });
+        let rows = watch.into_result(rows)?;
+        if let Some(f) = rows.1 {
+            return Err(PyRuntimeError::new_err(format!("trajectory: integration failed: {f}")));
+        }
+        let d = PyDict::new(py);
+        d.set_item("theta", rows.0.iter().map(|r| theta0 + r[ix::U]).collect::<Vec<f64>>().into_pyarray(py))?;
+        for (name, i) in [("x", ix::X), ("y", ix::Y), ("hinge_x", ix::HX), ("hinge_y", ix::HY), ("work", ix::WORK), ("hinge_work", ix::HINGE_WORK), ("floquet_exponent", ix::LOG_MU)] {
+            d.set_item(name, rows.0.iter().map(|r| r[i]).collect::<Vec<f64>>().into_pyarray(py))?;
+        }
+        Ok(d)
+    })
 }
 
 fn check_ratio(drag_ratio: f64) -> PyResult<()> {
@@ -387,8 +469,8 @@ fn pair<'py>(py: Python<'py>, n: usize, f: impl Fn(usize) -> (f64, f64)) -> (Bou
 #[pyo3(signature = (alpha, theta, frame, drag_ratio))]
 fn connection<'py>(
     py: Python<'py>,
-    alpha: PyReadonlyArray1<'py, f64>,
-    theta: PyReadonlyArray1<'py, f64>,
+    alpha: &Bound<'py, PyAny>,
+    theta: &Bound<'py, PyAny>,
     frame: &str,
     drag_ratio: f64,
 ) -> PyResult<(Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>)> {
@@ -398,7 +480,8 @@ fn connection<'py>(
         "hinge" => Frame::Hinge,
         other => return Err(PyValueError::new_err(format!("frame must be 'rotation' or 'hinge', got {other:?}"))),
     };
-    let (a, t) = (slice("alpha", &alpha)?, slice("theta", &theta)?);
+    let (a, t) = (float_vec("alpha", alpha)?, float_vec("theta", theta)?);
+    same_length(&["alpha", "theta"], &[a.len(), t.len()])?;
     Ok(pair(py, a.len(), |i| fields::connection(a[i], t[i], fr, drag_ratio)))
 }
 
@@ -406,12 +489,13 @@ fn connection<'py>(
 #[pyfunction]
 fn curl<'py>(
     py: Python<'py>,
-    alpha: PyReadonlyArray1<'py, f64>,
-    theta: PyReadonlyArray1<'py, f64>,
+    alpha: &Bound<'py, PyAny>,
+    theta: &Bound<'py, PyAny>,
     drag_ratio: f64,
 ) -> PyResult<(Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>)> {
     check_ratio(drag_ratio)?;
-    let (a, t) = (slice("alpha", &alpha)?, slice("theta", &theta)?);
+    let (a, t) = (float_vec("alpha", alpha)?, float_vec("theta", theta)?);
+    same_length(&["alpha", "theta"], &[a.len(), t.len()])?;
     Ok(pair(py, a.len(), |i| fields::curl(a[i], t[i], drag_ratio)))
 }
 
@@ -419,22 +503,23 @@ fn curl<'py>(
 #[pyfunction]
 fn buoyant_rotation<'py>(
     py: Python<'py>,
-    alpha: PyReadonlyArray1<'py, f64>,
-    theta: PyReadonlyArray1<'py, f64>,
+    alpha: &Bound<'py, PyAny>,
+    theta: &Bound<'py, PyAny>,
     gamma: f64,
     drag_ratio: f64,
 ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
     let sw = Swimmer::new(gamma, drag_ratio)?;
-    let (a, t) = (slice("alpha", &alpha)?, slice("theta", &theta)?);
+    let (a, t) = (float_vec("alpha", alpha)?, float_vec("theta", theta)?);
+    same_length(&["alpha", "theta"], &[a.len(), t.len()])?;
     Ok((0..a.len()).map(|i| fields::buoyant_rotation(a[i], t[i], &sw)).collect::<Vec<f64>>().into_pyarray(py))
 }
 
 /// The shape coefficients a, r, r', b, k at an array of α.
 #[pyfunction]
-fn coefficients<'py>(py: Python<'py>, alpha: PyReadonlyArray1<'py, f64>, drag_ratio: f64, kinematics_name: &str) -> PyResult<Bound<'py, PyDict>> {
+fn coefficients<'py>(py: Python<'py>, alpha: &Bound<'py, PyAny>, drag_ratio: f64, kinematics_name: &str) -> PyResult<Bound<'py, PyDict>> {
     check_ratio(drag_ratio)?;
     let kin = kinematics(kinematics_name)?;
-    let a = slice("alpha", &alpha)?;
+    let a = float_vec("alpha", alpha)?;
     let cs: Vec<_> = a
         .iter()
         .map(|&al| match kin {
@@ -456,15 +541,16 @@ fn coefficients<'py>(py: Python<'py>, alpha: PyReadonlyArray1<'py, f64>, drag_ra
 #[pyo3(signature = (alpha, theta, alpha_dot, gamma, drag_ratio, kinematics_name))]
 fn velocities<'py>(
     py: Python<'py>,
-    alpha: PyReadonlyArray1<'py, f64>,
-    theta: PyReadonlyArray1<'py, f64>,
-    alpha_dot: PyReadonlyArray1<'py, f64>,
+    alpha: &Bound<'py, PyAny>,
+    theta: &Bound<'py, PyAny>,
+    alpha_dot: &Bound<'py, PyAny>,
     gamma: f64,
     drag_ratio: f64,
     kinematics_name: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let sw = Swimmer::new(gamma, drag_ratio)?.with_kinematics(kinematics(kinematics_name)?);
-    let (a, t, ad) = (slice("alpha", &alpha)?, slice("theta", &theta)?, slice("alpha_dot", &alpha_dot)?);
+    let (a, t, ad) = (float_vec("alpha", alpha)?, float_vec("theta", theta)?, float_vec("alpha_dot", alpha_dot)?);
+    same_length(&["alpha", "theta", "alpha_dot"], &[a.len(), t.len(), ad.len()])?;
     let rs: Vec<_> = (0..a.len()).map(|i| sw.rates(a[i], ad[i], t[i])).collect();
     let d = PyDict::new(py);
     let put = |name: &str, f: fn(&crate::model::Rates) -> f64| d.set_item(name, rs.iter().map(f).collect::<Vec<_>>().into_pyarray(py));
@@ -492,10 +578,10 @@ fn stroke_eval<'py>(
     py: Python<'py>,
     stroke_kind: &str,
     stroke_coeffs: Vec<f64>,
-    t: PyReadonlyArray1<'py, f64>,
+    t: &Bound<'py, PyAny>,
 ) -> PyResult<(Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>)> {
     let st = stroke(stroke_kind, &stroke_coeffs)?;
-    let ts = slice("t", &t)?;
+    let ts = float_vec("t", t)?;
     Ok(pair(py, ts.len(), |i| st.eval(ts[i])))
 }
 
@@ -503,6 +589,26 @@ fn stroke_eval<'py>(
 #[pyfunction]
 fn stroke_range(stroke_kind: &str, stroke_coeffs: Vec<f64>) -> PyResult<(f64, f64)> {
     Ok(stroke(stroke_kind, &stroke_coeffs)?.range())
+}
+
+/// Every default and bound of the core, read by the Python package (one source of truth).
+fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    let o = Options::default();
+    d.set_item("rtol", o.rtol)?;
+    d.set_item("atol", o.atol)?;
+    d.set_item("rtol_range", (cycle::RTOL_MIN, cycle::RTOL_MAX))?;
+    d.set_item("atol_range", (cycle::ATOL_MIN, cycle::ATOL_MAX))?;
+    d.set_item("max_periods", cycle::DEFAULT_MAX_PERIODS)?;
+    d.set_item("max_samples", cycle::MAX_SAMPLES)?;
+    d.set_item("theta_guess_max", cycle::THETA_GUESS_MAX)?;
+    d.set_item("contract_k", cycle::CONTRACT_K)?;
+    d.set_item("gamma_range", (crate::model::GAMMA_MIN, crate::model::GAMMA_MAX))?;
+    d.set_item("drag_ratio_range", (crate::model::DRAG_RATIO_MIN, 1.0))?;
+    d.set_item("paper_drag_ratio", crate::model::PAPER_DRAG_RATIO)?;
+    d.set_item("alpha0_min", crate::stroke::ALPHA0_MIN)?;
+    d.set_item("max_harmonics", crate::stroke::MAX_HARMONICS)?;
+    Ok(d)
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -518,5 +624,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(stroke_eval, m)?)?;
     m.add_function(wrap_pyfunction!(stroke_range, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("DEFAULTS", defaults(m.py())?)?;
     Ok(())
 }

@@ -1,26 +1,28 @@
 //! The limit cycle as a periodic boundary-value problem: Fourier (trigonometric) collocation
-//! of θ̇ = C_θ(α(t), θ) at N equally spaced times, solved by Newton's method, for the stiff
-//! regime (large γ). There the explicit Dormand-Prince steps are held far below what accuracy
-//! needs (order reduction along the slow manifold θ ≈ α/2, about 4,500 evaluations a period
-//! at γ = 10), while θ(t) is smooth and periodic, so its Fourier series converges
-//! geometrically: N = 32 to 128 points give θ to 1e-10.
+//! of θ̇ = C_θ(α(t), θ) at N equally spaced times, solved by Newton's method. It serves the
+//! stiff regime (large γ), where the explicit Dormand-Prince steps are held far below what
+//! accuracy needs (order reduction along the slow manifold θ ≈ α/2), and most strokes
+//! elsewhere, since θ(t) is smooth and periodic and its Fourier series converges
+//! geometrically.
 //!
 //! - Collocation: D θ = C_θ(α(t_j), θ_j), with D the periodic spectral differentiation
 //!   matrix D_ij = ½ (-1)^(i-j) cot((t_i - t_j)/2) (L. N. Trefethen, Spectral Methods in
-//!   MATLAB, SIAM 2000, ch. 3). Newton's matrix is D - diag(∂C_θ/∂θ).
+//!   MATLAB, SIAM 2000, ch. 3), applied to θ - θ̄ so that round-off scales with θ's swing,
+//!   not with θ. Newton's matrix is D - diag(∂C_θ/∂θ).
 //! - Resolution: N grows, to where the geometric decay of the spectra predicts, until the top
-//!   eighth of θ's spectrum (and of the dissipated power's) falls below the tolerance; that
-//!   tail is the error estimate reported.
+//!   eighth of the spectrum of θ and of every integrand summed (the net rates of Eq. 3 and 5,
+//!   the powers, ∂C_θ/∂θ, and the plain rates when samples are asked for) falls below that
+//!   figure's tolerance in the accuracy contract (`cycle`).
 //! - Quadratures (Δx', Δy', hinge displacement, work, ln μ = ∫ ∂C_θ/∂θ dt) by the
 //!   trapezoidal rule, spectrally accurate for periodic integrands.
 
 use std::f64::consts::TAU;
 
-use nalgebra::{DMatrix, DVector, Vector2};
+use nalgebra::{DMatrix, DVector};
 
-use crate::limit_cycle::{linearised, CycleOptions, Integrator, LimitCycle, Samples, Status};
+use crate::cycle::{normalise_theta, sample_times, CycleOptions, Integrator, LastIterate, LimitCycle, Samples, Status, Totals, Work};
+use crate::linearised;
 use crate::model::{Rates, Swimmer};
-use crate::stepper::Stats;
 use crate::stroke::Stroke;
 
 /// First and largest number of collocation points.
@@ -122,32 +124,51 @@ impl Interpolant {
     }
 }
 
-/// The limit cycle by collocation, or why not (then the caller integrates in time instead).
-pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> Result<LimitCycle, String> {
+/// One integrand of the period and what its spectrum's tail must stay below.
+struct Check {
+    name: &'static str,
+    amp: Vec<f64>,
+    tol: f64,
+}
+
+/// The limit cycle by collocation; not converged (with why) when Newton's method fails, the
+/// cycle is not resolved with `N_MAX` points, or it is unstable.
+pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &dyn Fn() -> bool) -> LimitCycle {
     let rtol = opts.integration.rtol;
     let atol = opts.integration.atol;
-    let mut stats = Stats::default();
-    let mut iterations = 0;
+    let mut work = Work::default();
     let (lo, hi) = stroke.range();
     // Large strokes need finer grids: start them where most end up.
     let mut n = if hi - lo > 4.0 { 2 * N_START } else { N_START };
     // Start from the linearised cycle (Eq. 7), shifted to a given θ(0).
-    let shift = opts.theta_guess.map(|g| g - linearised(swimmer, stroke, 0.0)).unwrap_or(0.0);
-    let mut theta: Vec<f64> = (0..n).map(|j| linearised(swimmer, stroke, TAU * j as f64 / n as f64) + shift).collect();
+    let lin = |t: f64| linearised::theta(swimmer, stroke, t);
+    let shift = opts.theta_guess.map(|g| g - lin(0.0)).unwrap_or(0.0);
+    let mut theta: Vec<f64> = (0..n).map(|j| lin(TAU * j as f64 / n as f64) + shift).collect();
+    let fail = |work: Work, status: Status, message: String, theta: &[f64]| {
+        let mut c = LimitCycle::failed(swimmer, stroke, opts.samples, Integrator::Collocation, work, status, message);
+        c.last_iterate = Some(LastIterate { theta0: theta[0], dx: f64::NAN, dy: f64::NAN, efficiency: f64::NAN });
+        c
+    };
     loop {
+        work.points = n;
         let times: Vec<f64> = (0..n).map(|j| TAU * j as f64 / n as f64).collect();
         let strokes: Vec<(f64, f64)> = times.iter().map(|&t| stroke.eval(t)).collect();
         let d = differentiation_matrix(n);
-        let scale = theta.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-        let newton_tol = 0.1 * (rtol * scale + atol);
         // Newton with the matrix factored once per grid (a chord iteration: the contraction
         // is fast because θ hardly moves after the first step), refactored only if it stalls.
+        // The step's mean (a shift of the whole cycle) must meet θ0's tolerance, the rest
+        // (the cycle's shape, of which the net displacement is a remainder) the swing's.
         let mut converged = false;
         let mut lu = None;
         let mut last = f64::INFINITY;
+        let mut newton_error = f64::INFINITY;
         for _ in 0..MAX_NEWTON {
-            iterations += 1;
-            let th = DVector::from_column_slice(&theta);
+            if cancel() {
+                return fail(work, Status::NotConverged, "interrupted".into(), &theta);
+            }
+            work.iterations += 1;
+            let mean = theta.iter().sum::<f64>() / n as f64;
+            let th = DVector::from_iterator(n, theta.iter().map(|v| v - mean));
             let mut residual = &d * &th;
             let mut diag = vec![0.0; n];
             for j in 0..n {
@@ -155,7 +176,7 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> R
                 residual[j] -= c;
                 diag[j] = dc;
             }
-            stats.nfev += n;
+            work.stats.nfev += n;
             if lu.is_none() {
                 let mut jac = d.clone();
                 for j in 0..n {
@@ -163,17 +184,24 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> R
                 }
                 lu = Some(jac.lu());
             }
-            let step = lu.as_ref().unwrap().solve(&(-residual)).ok_or("the collocation matrix is singular")?;
+            let Some(step) = lu.as_ref().unwrap().solve(&(-residual)) else {
+                return fail(work, Status::NotConverged, format!("the collocation matrix is singular with {n} points"), &theta);
+            };
             let big = step.amax();
             if !big.is_finite() {
-                return Err("Newton's method gave non-finite values".into());
+                return fail(work, Status::NotConverged, "Newton's method gave non-finite values".into(), &theta);
             }
             // A safeguard: no Newton step turns the body by more than half a radian.
             let damp = if big > 0.5 { 0.5 / big } else { 1.0 };
             for j in 0..n {
                 theta[j] += damp * step[j];
             }
-            if big <= newton_tol {
+            let step_mean = step.mean();
+            let shape = step.iter().fold(0.0f64, |m, v| m.max((v - step_mean).abs()));
+            let swing = spread(&theta);
+            let (tol_mean, tol_shape) = (opts.theta_tolerance(theta[0]), rtol * swing + atol * swing.min(1.0));
+            newton_error = step_mean.abs().max(shape);
+            if damp == 1.0 && step_mean.abs() <= 0.1 * tol_mean && shape <= 0.1 * tol_shape {
                 converged = true;
                 break;
             }
@@ -183,23 +211,66 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> R
             last = big;
         }
         if !converged {
-            return Err(format!("Newton's method did not converge with {n} points"));
+            return fail(work, Status::NotConverged, format!("Newton's method did not converge with {n} points"), &theta);
         }
-        let rates: Vec<Rates> = (0..n).map(|j| swimmer.rates(strokes[j].0, strokes[j].1, theta[j])).collect();
-        stats.nfev += n;
-        let power: Vec<f64> = rates.iter().map(|r| r.power).collect();
-        let (amp_theta, amp_power) = (amplitudes(&theta), amplitudes(&power));
-        let err_theta = tail(&amp_theta, n);
-        let p_scale = power.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let (tol_theta, tol_power) = (rtol * scale + atol, rtol * p_scale + atol);
-        let resolved = err_theta <= tol_theta && tail(&amp_power, n) <= tol_power;
-        if !resolved {
+        let theta0 = theta[0];
+        let rates: Vec<Rates> = (0..n).map(|j| swimmer.rates_about(strokes[j].0, strokes[j].1, theta0, theta[j] - theta0)).collect();
+        work.stats.nfev += n;
+
+        // Quadratures over the period by the trapezoidal rule.
+        let h = TAU / n as f64;
+        let sum = |f: &dyn Fn(&Rates) -> f64| rates.iter().map(f).sum::<f64>() * h;
+        let l1 = |f: &dyn Fn(&Rates) -> f64| rates.iter().map(|r| f(r).abs()).sum::<f64>() * h;
+        let totals = Totals {
+            theta0,
+            residual: 0.0,
+            dx: sum(&|r| r.centre_net[0]),
+            dy: sum(&|r| r.centre_net[1]),
+            hinge_dx: sum(&|r| r.hinge_net[0]),
+            hinge_dy: sum(&|r| r.hinge_net[1]),
+            work: sum(&|r| r.power),
+            hinge_work: sum(&|r| r.hinge_power),
+            log_mu: sum(&|r| r.theta_dot_theta),
+        };
+
+        // Every integrand resolved to its figure's tolerance (the trapezoidal rule's error is
+        // about 2π times the first modes beyond the grid, below the top eighth's largest).
+        let swing = spread(&theta);
+        let d_centre = l1(&|r| r.centre_net.norm());
+        let d_hinge = l1(&|r| r.hinge_net.norm());
+        let col = |f: &dyn Fn(&Rates) -> f64| amplitudes(&rates.iter().map(f).collect::<Vec<_>>());
+        let quad = |scale: f64| (rtol * scale + atol) / TAU;
+        let mut checks = vec![
+            Check { name: "θ", amp: amplitudes(&theta.iter().map(|v| v - theta0).collect::<Vec<_>>()), tol: (rtol * swing + atol * swing.min(1.0)).min(opts.theta_tolerance(theta0)) },
+            Check { name: "ẋ'", amp: col(&|r| r.centre_net[0]), tol: quad(d_centre) },
+            Check { name: "ẏ'", amp: col(&|r| r.centre_net[1]), tol: quad(d_centre) },
+            Check { name: "ẋ (hinge)", amp: col(&|r| r.hinge_net[0]), tol: quad(d_hinge) },
+            Check { name: "ẏ (hinge)", amp: col(&|r| r.hinge_net[1]), tol: quad(d_hinge) },
+            Check { name: "P", amp: col(&|r| r.power), tol: quad(totals.work.abs()) },
+            Check { name: "τ α̇", amp: col(&|r| r.hinge_power), tol: quad(totals.work.abs()) },
+            Check { name: "∂C_θ/∂θ", amp: col(&|r| r.theta_dot_theta), tol: quad(totals.log_mu.abs()) },
+        ];
+        if opts.samples > 0 {
+            let s_centre = l1(&|r| r.centre.norm());
+            let s_hinge = l1(&|r| r.hinge.norm());
+            checks.push(Check { name: "ẋ' (samples)", amp: col(&|r| r.centre[0]), tol: quad(s_centre) });
+            checks.push(Check { name: "ẏ' (samples)", amp: col(&|r| r.centre[1]), tol: quad(s_centre) });
+            checks.push(Check { name: "ẋ (hinge samples)", amp: col(&|r| r.hinge[0]), tol: quad(s_hinge) });
+            checks.push(Check { name: "ẏ (hinge samples)", amp: col(&|r| r.hinge[1]), tol: quad(s_hinge) });
+        }
+        let unresolved: Vec<&Check> = checks.iter().filter(|c| !(tail(&c.amp, n) <= c.tol)).collect();
+        if let Some(worst) = unresolved.iter().max_by(|a, b| (tail(&a.amp, n) / a.tol).total_cmp(&(tail(&b.amp, n) / b.tol))) {
             // Jump straight to the grid the spectra's geometric decay asks for.
-            let needed = points_needed(&amp_theta, n, tol_theta).max(points_needed(&amp_power, n, tol_power));
-            let finer = needed.clamp(n + n / 4, 2 * n);
-            let finer = finer.div_ceil(8) * 8;
+            let needed = unresolved.iter().map(|c| points_needed(&c.amp, n, c.tol)).max().unwrap_or(2 * n);
+            let finer = needed.clamp(n + n / 4, 2 * n).div_ceil(8) * 8;
             if finer > N_MAX {
-                return Err(format!("not resolved with {n} points (spectral tail {err_theta:.1e})"));
+                let m = format!(
+                    "not resolved with {n} points: the spectrum of {} ends at {:.1e}, above its tolerance {:.1e}",
+                    worst.name,
+                    tail(&worst.amp, n),
+                    worst.tol
+                );
+                return fail(work, Status::NotConverged, m, &theta);
             }
             // Refine: the current solution, interpolated, starts Newton on the finer grid.
             let interp = Interpolant::new(&theta);
@@ -208,83 +279,58 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> R
             continue;
         }
 
-        // Quadratures over the period by the trapezoidal rule.
-        let h = TAU / n as f64;
-        let sum = |f: &dyn Fn(usize) -> f64| (0..n).map(f).sum::<f64>() * h;
-        let dx = sum(&|j| rates[j].centre[0]);
-        let dy = sum(&|j| rates[j].centre[1]);
-        let work = sum(&|j| rates[j].power);
-        let hinge_work = sum(&|j| rates[j].hinge_power);
-        let (hinge_dx, hinge_dy) = (sum(&|j| rates[j].hinge[0]), sum(&|j| rates[j].hinge[1]));
-        let log_mu = sum(&|j| rates[j].theta_dot_theta);
         // The cycle is defined up to whole turns: report the one within half a turn of the
-        // stroke's equilibrium, as the time integration does.
-        let centre = 0.5 * stroke.mean();
-        let turns = ((theta[0] - centre) / TAU).round();
-        if turns != 0.0 {
-            for v in theta.iter_mut() {
-                *v -= turns * TAU;
-            }
+        // stroke's equilibrium, as shooting does.
+        let turned = normalise_theta(theta0, stroke) - theta0;
+        if turned != 0.0 {
+            theta.iter_mut().for_each(|v| *v += turned);
         }
-        let floquet = log_mu.exp();
-        if !(0.0..1.0).contains(&floquet) {
-            return Err(format!("the periodic solution found is not stable (Floquet multiplier {floquet})"));
-        }
-        let totals = [dx, dy, hinge_dx, hinge_dy];
+        let totals = Totals { theta0: theta[0], residual: newton_error.max(tail(&checks[0].amp, n)), ..totals };
         let samples = sample(swimmer, stroke, &theta, &rates, &totals, opts.samples);
-        let mean_speed = Vector2::new(dx, dy).norm() / TAU;
-        let mean_power = work / TAU;
-        return Ok(LimitCycle {
-            theta0: theta[0],
-            residual: err_theta,
-            dx,
-            dy,
-            hinge_dx,
-            hinge_dy,
-            work,
-            hinge_work,
-            mean_speed,
-            mean_power,
-            efficiency: swimmer.towing_power(mean_speed) / mean_power,
-            floquet,
-            periods: iterations,
-            stats,
-            status: Status::Converged,
-            message: String::new(),
-            samples,
-            integrator: Integrator::Collocation,
-        });
+        let c = LimitCycle::from_totals(swimmer, totals, samples, Integrator::Collocation, work);
+        if totals.log_mu >= 0.0 {
+            let m = format!("the periodic solution found is not stable (ln μ = {:e} >= 0)", totals.log_mu);
+            return c.reject(Status::Unstable, m);
+        }
+        return c;
     }
 }
 
-/// Samples at t = 2π i/(m-1) from the trigonometric interpolants of θ and of the rates.
+/// max - min of the values (θ's swing over the period), at least the smallest normal float.
+fn spread(v: &[f64]) -> f64 {
+    let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+    (hi - lo).max(f64::MIN_POSITIVE)
+}
+
+/// Samples at `sample_times(m)` from the trigonometric interpolants of θ and of the rates.
 /// At t = 0 and 2π the samples are the collocation values and the period's totals exactly.
-fn sample(swimmer: &Swimmer, stroke: &Stroke, theta: &[f64], rates: &[Rates], totals: &[f64; 4], m: usize) -> Samples {
+fn sample(swimmer: &Swimmer, stroke: &Stroke, theta: &[f64], rates: &[Rates], totals: &Totals, m: usize) -> Samples {
     let mut s = Samples::default();
     if m == 0 {
         return s;
     }
-    let th = Interpolant::new(theta);
+    let theta0 = theta[0];
+    let th = Interpolant::new(&theta.iter().map(|v| v - theta0).collect::<Vec<_>>());
     let col = |f: fn(&Rates) -> f64| Interpolant::new(&rates.iter().map(f).collect::<Vec<_>>());
     let (xc, yc, xh, yh) = (col(|r| r.centre[0]), col(|r| r.centre[1]), col(|r| r.hinge[0]), col(|r| r.hinge[1]));
-    for i in 0..m {
-        let t = if m == 1 { 0.0 } else { TAU * i as f64 / (m - 1) as f64 };
+    let ends = [totals.dx, totals.dy, totals.hinge_dx, totals.hinge_dy];
+    for t in sample_times(m) {
         let (alpha, alpha_dot) = stroke.eval(t);
-        let (theta_t, q) = if i == 0 {
-            (theta[0], [0.0; 4])
+        let (u, q) = if t == 0.0 {
+            (0.0, [0.0; 4])
         } else if t == TAU {
-            (theta[0], *totals)
+            (0.0, ends)
         } else {
             (th.eval(t).0, [xc.eval(t).1, yc.eval(t).1, xh.eval(t).1, yh.eval(t).1])
         };
         s.t.push(t);
         s.alpha.push(alpha);
-        s.theta.push(theta_t);
+        s.theta.push(theta0 + u);
         s.x.push(q[0]);
         s.y.push(q[1]);
         s.hinge_x.push(q[2]);
         s.hinge_y.push(q[3]);
-        s.power.push(swimmer.rates(alpha, alpha_dot, theta_t).power);
+        s.power.push(swimmer.rates_about(alpha, alpha_dot, theta0, u).power);
     }
     s
 }

@@ -27,17 +27,3 @@ impl Error {
         }
     }
 }
-
-/// Checks `lo < x < hi` (finite), naming the argument on failure.
-pub fn check_open(name: &'static str, x: f64, lo: f64, hi: f64, allowed: &str) -> Result<f64, Error> {
-    if x.is_finite() && x > lo && x < hi {
-        Ok(x)
-    } else {
-        Err(Error::invalid(name, allowed, x))
-    }
-}
-
-/// Checks that a tolerance or scale is finite and strictly positive.
-pub fn check_positive(name: &'static str, x: f64) -> Result<f64, Error> {
-    check_open(name, x, 0.0, f64::INFINITY, "finite and > 0")
-}

@@ -1,26 +1,38 @@
 //! twolink: the buoyant two-link swimmer at low Reynolds number (Burton, Hatton, Choset &
-//! Hosoi, Phys. Fluids 22, 091703, 2010). The numerical core needs no Python; the bindings
-//! (`bindings.rs`) are behind the `python` feature that maturin turns on.
+//! Hosoi, Phys. Fluids 22, 091703, 2010); the model is written down in docs/model.md.
+//!
+//! Modules, from the bottom up: `error`; the model (`model`, `stroke`, `fields`, `linearised`);
+//! the integrator (`tableau`, `controller`, `stepper`); the limit cycle (`cycle`: options,
+//! results and the accuracy contract; the solvers `shooting` and `collocation`; the dispatcher
+//! `limit_cycle`); parallel sweeps (`sweep`). The Python bindings (`bindings`) are behind the
+//! `python` feature that maturin turns on.
+
+pub mod error;
+
+pub mod fields;
+pub mod linearised;
+pub mod model;
+pub mod stroke;
 
 pub mod controller;
-pub mod error;
-pub mod limit_cycle;
-pub mod model;
-pub mod collocation;
 pub mod stepper;
-pub mod stroke;
 pub mod tableau;
+
+pub mod collocation;
+pub mod cycle;
+pub mod limit_cycle;
+pub mod shooting;
+
+pub mod sweep;
+
+#[cfg(feature = "python")]
+mod bindings;
 
 pub use error::Error;
 pub use limit_cycle::{limit_cycle, CycleOptions, LimitCycle, Status};
 pub use model::{Kinematics, Swimmer};
 pub use stepper::{integrate, Options, Stats, System};
 pub use stroke::Stroke;
-pub mod sweep;
-pub mod fields;
-
-#[cfg(feature = "python")]
-mod bindings;
 
 /// The compiled module `twolink._core`.
 #[cfg(feature = "python")]

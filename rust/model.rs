@@ -11,10 +11,18 @@ use std::ops::AddAssign;
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 
-use crate::error::{check_open, Error};
+use crate::error::Error;
 
 /// The paper's drag ratio η∥/η⊥.
 pub const PAPER_DRAG_RATIO: f64 = 0.5;
+/// The valid γ: below GAMMA_MIN the net displacement (∝ γ) is a remainder the tolerance
+/// contract cannot vouch for, above GAMMA_MAX θ is pinned to α/2 within round-off of the
+/// stiffness; measured by benches/accuracy.py.
+pub const GAMMA_MIN: f64 = 1e-6;
+pub const GAMMA_MAX: f64 = 1e3;
+/// The smallest valid drag ratio η∥/η⊥: the links' drag along themselves vanishes as it goes
+/// to zero, and the hinge speed a(α) peaks as 1/√ε near α = 0.
+pub const DRAG_RATIO_MIN: f64 = 1e-3;
 
 /// e(φ) = (-sin φ, cos φ): the unit vector at angle φ from the vertical.
 #[inline]
@@ -112,12 +120,20 @@ pub fn rft_system(alpha: f64, theta: f64, alpha_dot: f64, couple: f64, ratio: f6
     (k, f)
 }
 
+/// Solves K v = f for the symmetric positive definite resistance matrix K; NaN where round-off
+/// has cost K its definiteness (the integrators then report a non-finite right-hand side).
+fn solve_resistance(k: Matrix3<f64>, f: &Vector3<f64>) -> Vector3<f64> {
+    match k.cholesky() {
+        Some(ch) => ch.solve(f),
+        None => Vector3::repeat(f64::NAN),
+    }
+}
+
 /// (ẋ, ẏ, θ̇) of the hinge from the general RFT solve (Eq. 1-2), any drag ratio.
 pub fn rft_velocity(alpha: f64, theta: f64, alpha_dot: f64, gamma: f64, ratio: f64) -> Vector3<f64> {
     let couple = gamma * (alpha / 2.0 - theta).sin();
     let (k, f) = rft_system(alpha, theta, alpha_dot, couple, ratio);
-    // K is a resistance matrix: symmetric positive definite.
-    k.cholesky().expect("the resistance matrix is positive definite").solve(&f)
+    solve_resistance(k, &f)
 }
 
 /// Coefficients from the general RFT solve in the body frame (θ = 0), r' by a 5-point
@@ -125,7 +141,7 @@ pub fn rft_velocity(alpha: f64, theta: f64, alpha_dot: f64, gamma: f64, ratio: f
 pub fn rft_coefficients(alpha: f64, ratio: f64) -> Coefficients {
     let solve = |al: f64, alpha_dot: f64, couple: f64| {
         let (k, f) = rft_system(al, 0.0, alpha_dot, couple, ratio);
-        k.cholesky().expect("the resistance matrix is positive definite").solve(&f)
+        solve_resistance(k, &f)
     };
     // A unit couple and no shape change: rotation k about a centre r up the medial line,
     // which moves the hinge sideways at r θ̇. In the body frame "sideways" is x, "up" is y.
@@ -186,6 +202,12 @@ pub struct Rates {
     pub centre: Vector2<f64>,
     /// (ẋ, ẏ), the hinge (Eq. 3).
     pub hinge: Vector2<f64>,
+    /// The same two velocities less e(θ0)·g(α)α̇ (g = b for the centre, a for the hinge), a
+    /// term whose integral over a closed stroke vanishes: what is left is what moves the
+    /// body net, so its period integral is accurate relative to the net displacement, not to
+    /// the back-and-forth of the stroke (see `Swimmer::rates_about`).
+    pub centre_net: Vector2<f64>,
+    pub hinge_net: Vector2<f64>,
     /// Dissipated power P(t).
     pub power: f64,
     /// Mechanical power at the hinge, τ α̇.
@@ -193,11 +215,13 @@ pub struct Rates {
 }
 
 impl Swimmer {
-    /// Checks γ finite and > 0 and the drag ratio in (0, 1].
+    /// Checks γ in [GAMMA_MIN, GAMMA_MAX] and the drag ratio in [DRAG_RATIO_MIN, 1].
     pub fn new(gamma: f64, drag_ratio: f64) -> Result<Self, Error> {
-        check_open("gamma", gamma, 0.0, f64::INFINITY, "finite and > 0")?;
-        if !(drag_ratio.is_finite() && drag_ratio > 0.0 && drag_ratio <= 1.0) {
-            return Err(Error::invalid("drag_ratio", "in (0, 1]", drag_ratio));
+        if !(gamma.is_finite() && (GAMMA_MIN..=GAMMA_MAX).contains(&gamma)) {
+            return Err(Error::invalid("gamma", format!("in [{GAMMA_MIN:e}, {GAMMA_MAX:e}]"), gamma));
+        }
+        if !(drag_ratio.is_finite() && (DRAG_RATIO_MIN..=1.0).contains(&drag_ratio)) {
+            return Err(Error::invalid("drag_ratio", format!("in [{DRAG_RATIO_MIN:e}, 1]"), drag_ratio));
         }
         Ok(Swimmer { gamma, drag_ratio, kinematics: Kinematics::ClosedForm })
     }
@@ -231,27 +255,42 @@ impl Swimmer {
     /// dissipated and hinge powers.
     #[inline]
     pub fn rates(&self, alpha: f64, alpha_dot: f64, theta: f64) -> Rates {
+        self.rates_about(alpha, alpha_dot, theta, 0.0)
+    }
+
+    /// All rates at θ = θ0 + u, with the net parts `centre_net`, `hinge_net` taken relative
+    /// to θ0. e(θ) - e(θ0) = -2 sin(u/2) (cos m, sin m), m = θ0 + u/2, is evaluated from u
+    /// itself, so it keeps its relative accuracy however small the swing of θ about θ0 (tiny
+    /// γ or α0, where the net displacement is a small remainder of the stroke's motion).
+    #[inline]
+    pub fn rates_about(&self, alpha: f64, alpha_dot: f64, theta0: f64, u: f64) -> Rates {
+        let theta = theta0 + u;
         let co = self.coefficients(alpha);
         let (sth, cth) = theta.sin_cos();
         let axis = Vector2::new(-sth, cth); // e(θ)
         let side = Vector2::new(cth, sth); // across the medial line
+        let (sm, cm) = (theta0 + 0.5 * u).sin_cos();
+        let swing = Vector2::new(cm, sm) * (-2.0 * (0.5 * u).sin()); // e(θ) - e(θ0)
         let (sp, cp) = (0.5 * alpha - theta).sin_cos();
         let g = self.gamma * co.k;
-        let (theta_dot, v_body) = match self.kinematics {
+        let (theta_dot, v_body, hinge, hinge_net) = match self.kinematics {
             Kinematics::ClosedForm => {
                 let td = g * sp;
-                (td, Vector2::new(co.r * td, co.a * alpha_dot))
+                let v_body = Vector2::new(co.r * td, co.a * alpha_dot);
+                let turn = side * v_body[0];
+                (td, v_body, turn + axis * v_body[1], turn + swing * v_body[1])
             }
             Kinematics::RftSolve => {
                 let v = rft_velocity(alpha, theta, alpha_dot, self.gamma, self.drag_ratio);
                 let h = Vector2::new(v[0], v[1]);
-                (v[2], Vector2::new(h.dot(&side), h.dot(&axis)))
+                let (sth0, cth0) = theta0.sin_cos();
+                (v[2], Vector2::new(h.dot(&side), h.dot(&axis)), h, h - Vector2::new(-sth0, cth0) * (co.a * alpha_dot))
             }
         };
-        let hinge = side * v_body[0] + axis * v_body[1];
         let centre = axis * (co.b * alpha_dot);
+        let centre_net = swing * (co.b * alpha_dot);
         let (power, hinge_power) = power(alpha, alpha_dot, v_body, theta_dot, self.drag_ratio);
-        Rates { theta_dot, theta_dot_theta: -g * cp, centre, hinge, power, hinge_power }
+        Rates { theta_dot, theta_dot_theta: -g * cp, centre, hinge, centre_net, hinge_net, power, hinge_power }
     }
 
     /// Power to tow the straightened swimmer (length 2L) along its axis at speed `speed`.

@@ -2,10 +2,22 @@
 
 use std::f64::consts::TAU;
 
-use crate::error::{check_open, Error};
+use crate::error::Error;
 
 /// Most harmonics a Fourier stroke may have.
 pub const MAX_HARMONICS: usize = 64;
+/// The smallest stroke amplitude: the net displacement goes as α0³ and the efficiency as α0⁴,
+/// so below it they are lost to underflow and round-off (benches/accuracy.py).
+pub const ALPHA0_MIN: f64 = 1e-4;
+
+/// Checks a stroke amplitude α0 in [ALPHA0_MIN, 2π).
+pub fn check_alpha0(alpha0: f64) -> Result<f64, Error> {
+    if alpha0.is_finite() && alpha0 >= ALPHA0_MIN && alpha0 < TAU {
+        Ok(alpha0)
+    } else {
+        Err(Error::invalid("alpha0", format!("in [{ALPHA0_MIN:e}, 2π)"), alpha0))
+    }
+}
 
 /// A periodic stroke α(t), period 2π (time in units of 1/σ).
 #[derive(Debug, Clone, PartialEq)]
@@ -18,9 +30,9 @@ pub enum Stroke {
 }
 
 impl Stroke {
-    /// The paper's sinusoid; α0 must be finite in (0, 2π).
+    /// The paper's sinusoid; α0 must be in [ALPHA0_MIN, 2π).
     pub fn sinusoid(alpha0: f64) -> Result<Self, Error> {
-        check_open("alpha0", alpha0, 0.0, TAU, "finite in (0, 2π)")?;
+        check_alpha0(alpha0)?;
         Ok(Stroke::Sinusoid { alpha0 })
     }
 

@@ -26,7 +26,7 @@ impl StrokeFamily {
         match self {
             StrokeFamily::Sinusoid => Stroke::sinusoid(alpha0),
             StrokeFamily::FourierShape { c0, a, b } => {
-                crate::error::check_open("alpha0", alpha0, 0.0, std::f64::consts::TAU, "finite in (0, 2π)")?;
+                crate::stroke::check_alpha0(alpha0)?;
                 let shape = Stroke::fourier(*c0, a.clone(), b.clone())?;
                 let (_, hi) = shape.range();
                 if !(hi > 0.0) {

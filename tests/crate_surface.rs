@@ -197,7 +197,7 @@ fn fourier_with_one_sine_term_is_the_sinusoid() {
         assert_eq!(four.mean(), sin.mean());
         let sw = Swimmer::new(g, 0.5).unwrap();
         // The same start (the Fourier stroke would otherwise start from half its mean angle).
-        let o = options(Some(twolink::limit_cycle::initial_guess(&sw, &sin)));
+        let o = options(Some(twolink::linearised::theta(&sw, &sin, 0.0)));
         let (c, d) = (limit_cycle(&sw, &sin, &o), limit_cycle(&sw, &four, &o));
         assert!(c.converged() && d.converged());
         assert_eq!(c.periods, d.periods);
@@ -235,19 +235,19 @@ fn bad_input_is_an_error_naming_the_argument() {
         Error::InvalidArgument { name, .. } => name,
         other => panic!("{other:?}"),
     };
-    for bad in [0.0, TAU, -1.0, 7.0, f64::NAN, f64::INFINITY] {
+    for bad in [0.0, 1e-5, TAU, -1.0, 7.0, f64::NAN, f64::INFINITY] {
         let e = Stroke::sinusoid(bad).unwrap_err();
-        assert!(e.to_string().contains("(0, 2π)"), "{e}");
+        assert!(e.to_string().contains("[1e-4, 2π)"), "{e}");
         assert_eq!(name(e), "alpha0");
     }
-    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e300] {
         assert_eq!(name(Swimmer::new(bad, 0.5).unwrap_err()), "gamma");
         assert_eq!(name(CycleOptions::new(bad, 1e-10).unwrap_err()), "rtol");
         assert_eq!(name(CycleOptions::new(1e-8, bad).unwrap_err()), "atol");
     }
-    for bad in [0.0, -0.5, 1.0 + 1e-12, f64::NAN] {
+    for bad in [0.0, 1e-20, -0.5, 1.0 + 1e-12, f64::NAN] {
         let e = Swimmer::new(1.0, bad).unwrap_err();
-        assert!(e.to_string().contains("(0, 1]"), "{e}");
+        assert!(e.to_string().contains("[1e-3, 1]"), "{e}");
         assert_eq!(name(e), "drag_ratio");
     }
     assert!(Swimmer::new(1.0, 1.0).is_ok());
@@ -259,11 +259,12 @@ fn bad_input_is_an_error_naming_the_argument() {
 #[test]
 fn strongly_buoyant_cycles_converge() {
     // For γ above ~20 the Floquet multiplier exp(-∫ γ k cos(α/2 - θ) dt) underflows to 0: the
-    // cycle is super-stable, not unstable or unconverged.
+    // cycle is super-stable, not unstable or unconverged; its exponent is still exact.
     for &(a0, g) in &[(0.2, 20.0), (2.0, 50.0), (3.0, 1000.0)] {
         let c = limit_cycle(&Swimmer::new(g, 0.5).unwrap(), &Stroke::sinusoid(a0).unwrap(), &CycleOptions::default());
         assert!(c.converged(), "α0 {a0} γ {g}: {:?} {}", c.status, c.message);
         assert!(c.residual.abs() < 1e-7 && (0.0..1.0).contains(&c.floquet), "{} {}", c.residual, c.floquet);
+        assert!(c.floquet_exponent < -100.0 && c.floquet_exponent.is_finite(), "{}", c.floquet_exponent);
         if g >= 1000.0 {
             // θ lags the equilibrium α/2 by θ̇/(γk) ≈ (α̇/2)/(γk): at t = 0, α0/(4γk(α0/2)).
             let k = closed_form(a0 / 2.0, 0.5).k;

@@ -1,4 +1,4 @@
-"""One limit cycle of the buoyant two-link swimmer and its figures of merit (MODEL.md)."""
+"""One limit cycle of the buoyant two-link swimmer and its figures of merit (docs/model.md)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _core
-from ._validate import drag_ratio as _check_ratio, integer, integrator as _check_integrator, kinematics as _check_kinematics
-from ._validate import positive, real, tolerances
+from ._validate import integer, integrator as _check_integrator, kinematics as _check_kinematics, real
 from .strokes import Sinusoid, Stroke, as_stroke
 
 _EMPTY = np.empty(0)
@@ -47,13 +46,17 @@ class LimitCycle:
     mean_power: float
     efficiency: float
     floquet: float
+    floquet_exponent: float
+    iterations: int
     periods: int
+    points: int
     nfev: int
     accepted: int
     rejected: int
     status: int
     message: str
     integrator: str
+    last_iterate: dict | None = field(repr=False)
     t: np.ndarray = field(repr=False)
     alpha: np.ndarray = field(repr=False)
     theta: np.ndarray = field(repr=False)
@@ -111,36 +114,51 @@ class LimitCycle:
                 + (f", message={self.message!r}" if self.message else "") + ")")
 
 
-def limit_cycle(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, atol: float = 1e-10,
-                samples: int = 0, theta_guess: float | None = None, max_periods: int = 60,
-                kinematics: str = "closed_form", integrator: str = "auto") -> LimitCycle:
+_D = _core.DEFAULTS
+
+
+def limit_cycle(alpha0, gamma, *, drag_ratio: float = _D["paper_drag_ratio"], rtol: float = _D["rtol"],
+                atol: float = _D["atol"], samples: int = 0, theta_guess: float | None = None,
+                max_periods: int = _D["max_periods"], kinematics: str = "closed_form",
+                integrator: str = "auto") -> LimitCycle:
     """The limit cycle of the swimmer for the stroke ``alpha0`` at buoyancy ratio ``gamma``.
 
-    alpha0: the paper's stroke amplitude, α(t) = α0/2 (1 + sin t), finite in (0, 2π); or any
+    alpha0: the paper's stroke amplitude, α(t) = α0/2 (1 + sin t), in [1e-4, 2π); or any
         `twolink.Stroke` (e.g. `twolink.Fourier`).
-    gamma: γ = m g l / (η L³ σ), finite and > 0.
-    drag_ratio: η∥/η⊥ in (0, 1]; 1/2 is the paper's.
-    rtol, atol: integration tolerances (error scale atol + rtol·|y|), finite and > 0.
-    samples: if N > 0, also sample the final period at N equally spaced times in [0, 2π]
-        (t, alpha, theta, x, y, hinge_x, hinge_y, power arrays).
-    theta_guess: θ(0) to start Newton's method from (default: the linearised cycle, Eq. 7).
+    gamma: γ = m g l / (η⊥ L³ σ), in [1e-6, 1e3].
+    drag_ratio: η∥/η⊥ in [1e-3, 1]; 1/2 is the paper's.
+    rtol, atol: tolerances, rtol in [1e-13, 1e-3], atol in [1e-300, 1e-3] (the contract below).
+    samples: if N > 0, also sample the final period at N times t_i = 2π i/(N-1), t_0 = 0 and
+        t_{N-1} = 2π exactly (t, alpha, theta, x, y, hinge_x, hinge_y, power arrays).
+    theta_guess: θ(0) to start Newton's method from, |theta_guess| <= 1e4 (default: the
+        linearised cycle, Eq. 7).
     kinematics: "closed_form" (fast) or "rft" (the general 3×3 RFT solve at every step).
     integrator: "dopri5" (Newton on the period map, Dormand-Prince 5(4) time integration),
-        "collocation" (Fourier collocation of the periodic problem, for the stiff regime of
-        large γ), or "auto" (collocation where it is measured faster: strokes spanning at
-        most 5 rad, and larger ones unless 2 < γ·max k(α) ≤ 9, i.e. 1/3 < γ ≤ 3/2 at the
-        paper's drag ratio; Dormand-Prince there and wherever collocation does not resolve
-        the cycle). With collocation, ``periods`` counts Newton iterations and ``residual`` is the
-        spectral truncation estimate of θ.
+        "collocation" (Fourier collocation of the periodic problem), or "auto" (collocation
+        where it is measured faster: strokes spanning at most 5 rad, and larger ones unless
+        2 < γ·max k(α) ≤ 9; Dormand-Prince there and wherever collocation does not vouch for
+        its result, which ``message`` then says). A solver named explicitly never gives way.
 
-    A cycle that is not found comes back with ``converged == False``, a ``status`` and a
-    ``message``; bad input raises ValueError or TypeError naming the argument.
+    **The accuracy contract.** When ``converged`` is True, every figure lies within
+    K·(rtol·s + atol) of the exact limit cycle of the model, K = 10 (``_core.DEFAULTS
+    ["contract_k"]``), with the scale s of each figure: θ0 and the sampled θ: max(1, |θ|);
+    dx, dy: the deviation path length D = ∫|e(θ(t)) − e(θ0)|·|b(α)α̇| dt (≥ |Δ|: the back-
+    and-forth the net displacement is the remainder of), hinge_dx, hinge_dy: the same for the
+    hinge, mean_speed: D/2π; work, mean_power, floquet_exponent: their own magnitude; the
+    sampled x, y, hinge_x, hinge_y, power: their largest magnitude over the period. The
+    efficiency and the Floquet multiplier carry the relative error that follows (2 δŝ/ŝ +
+    δP/⟨P⟩, and δ ln μ). ``residual`` is the estimated error in θ0; θ0 is reported within
+    half a turn of the stroke's equilibrium θ = ᾱ/2 on every path.
+
+    A cycle that is not found comes back with ``converged == False``, a ``status``, a
+    ``message`` and NaN figures (``last_iterate`` keeps where the solver stopped, for
+    diagnosis only); bad input raises ValueError or TypeError naming the argument.
     """
     stroke = as_stroke(alpha0)
-    g = positive("gamma", gamma)
-    ratio = _check_ratio(drag_ratio)
-    r, a = tolerances(rtol, atol)
-    n = integer("samples", samples, lo=0, hi=10_000_000)
+    g = real("gamma", gamma)
+    ratio = real("drag_ratio", drag_ratio)
+    r, a = real("rtol", rtol), real("atol", atol)
+    n = integer("samples", samples, lo=0, hi=_D["max_samples"])
     mp = integer("max_periods", max_periods, lo=2, hi=100_000)
     guess = None if theta_guess is None else real("theta_guess", theta_guess)
     kin = _check_kinematics(kinematics)
@@ -151,5 +169,3 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, a
     if n == 0:  # the core sends sample arrays only when asked for
         d.update(_NO_SAMPLES)
     return LimitCycle(stroke=stroke, gamma=g, drag_ratio=ratio, rtol=r, atol=a, kinematics=kin, **d)
-
-

@@ -1,0 +1,411 @@
+//! What a limit-cycle computation takes and gives back, shared by both solvers (`shooting`,
+//! `collocation`) and the dispatcher above them (`limit_cycle`): the options and their valid
+//! ranges, the choice of solver, the result with its status, and the accuracy contract
+//! (docs/model.md, "The accuracy contract").
+//!
+//! The contract: a result with `status == Converged` at tolerances (rtol, atol) has every
+//! figure within `CONTRACT_K · (rtol · s + atol)` of the exact limit cycle of the model, with
+//! the scale s of each figure:
+//! - θ0 and the sampled θ(t): s = max(1, |θ|) (radians);
+//! - Δx', Δy', the hinge displacement: s = D, the deviation path length
+//!   D = ∫0^2π |e(θ(t)) - e(θ0)| |b(α) α̇| dt ≥ |Δ| (what the net displacement is the
+//!   remainder of: it shrinks with γ and with α0 as Δ does); mean_speed: s = D/2π;
+//! - work, mean_power, floquet_exponent (ln μ): s = |value|;
+//! - the sampled x', y', hinge and power: s = their largest magnitude over the period;
+//! - efficiency E = 2ε ŝ²/⟨P⟩ and floquet μ = exp(ln μ): the relative error that follows from
+//!   theirs (2 δŝ/ŝ + δP/P, and δ(ln μ)).
+//! Where the solver cannot vouch for that, the result is not converged, its figures are NaN
+//! and `message` says why.
+
+use std::f64::consts::TAU;
+
+use crate::error::Error;
+use crate::model::{Kinematics, Swimmer};
+use crate::stepper::{Options, Stats};
+use crate::stroke::Stroke;
+
+/// The constant of the accuracy contract (see the module doc), measured by
+/// `benches/accuracy.py` over the whole valid domain on every path.
+pub const CONTRACT_K: f64 = 10.0;
+
+/// Valid tolerances: below RTOL_MIN round-off decides, above the maximum the error estimates
+/// that the solvers' stopping tests rest on are no longer asymptotic.
+pub const RTOL_MIN: f64 = 1e-13;
+pub const RTOL_MAX: f64 = 1e-3;
+pub const ATOL_MIN: f64 = 1e-300;
+pub const ATOL_MAX: f64 = 1e-3;
+/// Most period integrations (Newton iterations plus the final period) by default.
+pub const DEFAULT_MAX_PERIODS: usize = 60;
+/// Largest number of samples of the final period.
+pub const MAX_SAMPLES: usize = 10_000_000;
+/// Largest |theta_guess|: beyond it θ has lost the digits that say where in its turn it is.
+pub const THETA_GUESS_MAX: f64 = 1e4;
+
+/// Which solver finds the cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Integrator {
+    /// Collocation where it is measured cheaper (most strokes, and stiff equations), else
+    /// Dormand-Prince; Dormand-Prince also where collocation does not resolve the cycle (the
+    /// message says why).
+    Auto,
+    /// Newton on the period map with the explicit Dormand-Prince 5(4) (`shooting`).
+    Dopri5,
+    /// Fourier collocation of the periodic problem, solved by Newton (`collocation`).
+    Collocation,
+}
+
+impl Integrator {
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Auto => "auto",
+            Integrator::Dopri5 => "dopri5",
+            Integrator::Collocation => "collocation",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Result<Self, Error> {
+        match name {
+            "auto" => Ok(Integrator::Auto),
+            "dopri5" => Ok(Integrator::Dopri5),
+            "collocation" => Ok(Integrator::Collocation),
+            other => Err(Error::invalid("integrator", "'auto', 'dopri5' or 'collocation'", format!("{other:?}"))),
+        }
+    }
+}
+
+/// Where collocation beats Dormand-Prince (measured with `examples/crossover.rs` at rtol
+/// 1e-6..1e-10): with λ = γ · max k(α) over the stroke (the largest |∂C_θ/∂θ|, the
+/// stiffness) and A the stroke's range of α, collocation wins at any γ for strokes up to
+/// A = MID_STROKE, and for larger ones except where the equation is moderately stiff
+/// (MILD < λ ≤ STIFF): there large strokes need the most collocation points, whose dense
+/// Newton solve costs O(N³), while Dormand-Prince is still cheap.
+pub const MID_STROKE: f64 = 5.0;
+pub const MILD: f64 = 2.0;
+pub const STIFF: f64 = 9.0;
+
+/// Settings of a limit-cycle computation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleOptions {
+    pub integration: Options,
+    /// Most period integrations (Newton iterations plus the final period).
+    pub max_periods: usize,
+    /// Number of samples of the final period at `sample_times(samples)`.
+    pub samples: usize,
+    /// θ(0) to start from; `None` starts from the linearised cycle (Eq. 7).
+    pub theta_guess: Option<f64>,
+    pub integrator: Integrator,
+}
+
+impl Default for CycleOptions {
+    fn default() -> Self {
+        CycleOptions {
+            integration: Options::default(),
+            max_periods: DEFAULT_MAX_PERIODS,
+            samples: 0,
+            theta_guess: None,
+            integrator: Integrator::Auto,
+        }
+    }
+}
+
+fn check_range(name: &'static str, x: f64, lo: f64, hi: f64) -> Result<f64, Error> {
+    if x.is_finite() && x >= lo && x <= hi {
+        Ok(x)
+    } else {
+        Err(Error::invalid(name, format!("in [{lo:e}, {hi:e}]"), x))
+    }
+}
+
+impl CycleOptions {
+    /// Options with the given tolerances, checked against their valid ranges.
+    pub fn new(rtol: f64, atol: f64) -> Result<Self, Error> {
+        check_range("rtol", rtol, RTOL_MIN, RTOL_MAX)?;
+        check_range("atol", atol, ATOL_MIN, ATOL_MAX)?;
+        Ok(CycleOptions { integration: Options { rtol, atol, ..Options::default() }, ..Default::default() })
+    }
+
+    pub fn with_samples(mut self, samples: usize) -> Result<Self, Error> {
+        if samples > MAX_SAMPLES {
+            return Err(Error::invalid("samples", format!("an integer in [0, {MAX_SAMPLES}]"), samples));
+        }
+        self.samples = samples;
+        Ok(self)
+    }
+
+    pub fn with_max_periods(mut self, max_periods: usize) -> Result<Self, Error> {
+        if !(2..=100_000).contains(&max_periods) {
+            return Err(Error::invalid("max_periods", "an integer in [2, 100000]", max_periods));
+        }
+        self.max_periods = max_periods;
+        Ok(self)
+    }
+
+    pub fn with_theta_guess(mut self, guess: Option<f64>) -> Result<Self, Error> {
+        if let Some(g) = guess {
+            if !(g.is_finite() && g.abs() <= THETA_GUESS_MAX) {
+                return Err(Error::invalid("theta_guess", format!("None or finite with |theta_guess| <= {THETA_GUESS_MAX:e}"), g));
+            }
+        }
+        self.theta_guess = guess;
+        Ok(self)
+    }
+
+    /// The solver used for this swimmer and stroke (resolving `Auto`).
+    pub fn method(&self, swimmer: &Swimmer, stroke: &Stroke) -> Integrator {
+        match self.integrator {
+            Integrator::Auto => {
+                if swimmer.kinematics != Kinematics::ClosedForm {
+                    return Integrator::Dopri5;
+                }
+                let (lo, hi) = stroke.range();
+                let lambda = swimmer.gamma * swimmer.coefficients(lo).k.max(swimmer.coefficients(hi).k);
+                if hi - lo <= MID_STROKE || lambda <= MILD || lambda > STIFF {
+                    Integrator::Collocation
+                } else {
+                    Integrator::Dopri5
+                }
+            }
+            m => m,
+        }
+    }
+
+    /// The tolerance of θ0, rtol·max(1, |θ0|) + atol: what the error estimate of θ0 must meet.
+    pub fn theta_tolerance(&self, theta0: f64) -> f64 {
+        self.integration.rtol * theta0.abs().max(1.0) + self.integration.atol
+    }
+}
+
+/// N sample times over one period: t_i = 2π i/(N-1), with t_0 = 0 and t_{N-1} = 2π exactly
+/// (a computed 2π i/(N-1) overshoots 2π by an ulp for some N); N = 1 gives t = 0.
+pub fn sample_times(n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| if i + 1 == n && n > 1 { TAU } else if n == 1 { 0.0 } else { (TAU * i as f64 / (n - 1) as f64).min(TAU) })
+        .collect()
+}
+
+/// The limit cycle's θ0 within half a turn of the stroke's equilibrium θ = ᾱ/2 (the cycle is
+/// defined up to whole turns), on every path.
+pub fn normalise_theta(theta: f64, stroke: &Stroke) -> f64 {
+    let centre = 0.5 * stroke.mean();
+    centre + (theta - centre + std::f64::consts::PI).rem_euclid(TAU) - std::f64::consts::PI
+}
+
+/// How a limit-cycle computation ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    Converged = 0,
+    /// The solver did not meet the tolerance (period map not settled within `max_periods`,
+    /// collocation not resolved).
+    NotConverged = 1,
+    /// An integration failed (step size too small, too many steps, non-finite values).
+    IntegrationFailed = 2,
+    /// The only fixed point found is not stable (ln μ ≥ 0).
+    Unstable = 3,
+}
+
+/// Sampled final period.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Samples {
+    pub t: Vec<f64>,
+    pub alpha: Vec<f64>,
+    pub theta: Vec<f64>,
+    /// x', y': the centre of rotation (Eq. 5).
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    /// The hinge (Eq. 3).
+    pub hinge_x: Vec<f64>,
+    pub hinge_y: Vec<f64>,
+    /// Dissipated power P(t).
+    pub power: Vec<f64>,
+}
+
+/// What a solver integrates over the final period; the figures of merit follow from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Totals {
+    pub theta0: f64,
+    /// Estimated error in θ0.
+    pub residual: f64,
+    pub dx: f64,
+    pub dy: f64,
+    pub hinge_dx: f64,
+    pub hinge_dy: f64,
+    pub work: f64,
+    pub hinge_work: f64,
+    /// ln μ = ∫0^2π ∂C_θ/∂θ dt.
+    pub log_mu: f64,
+}
+
+/// The raw figures of a computation that did not converge, kept for diagnosis only.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LastIterate {
+    pub theta0: f64,
+    pub dx: f64,
+    pub dy: f64,
+    pub efficiency: f64,
+}
+
+/// One limit cycle and its figures of merit; lengths in L, time in 1/σ, power in η⊥ L³ σ².
+/// When `status != Converged` every figure (and sample but t and α) is NaN; `last_iterate`
+/// keeps where the solver stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LimitCycle {
+    /// θ at t = 0 on the cycle, within half a turn of the stroke's equilibrium.
+    pub theta0: f64,
+    /// The estimated error in θ0.
+    pub residual: f64,
+    /// Δx', Δy' per period (Eq. 5).
+    pub dx: f64,
+    pub dy: f64,
+    /// Hinge displacement per period (Eq. 3); equals (Δx', Δy') on a closed cycle.
+    pub hinge_dx: f64,
+    pub hinge_dy: f64,
+    /// Dissipated work per period and the work done at the hinge.
+    pub work: f64,
+    pub hinge_work: f64,
+    /// ŝ = |Δ| / 2π.
+    pub mean_speed: f64,
+    /// ⟨P⟩ = work / 2π.
+    pub mean_power: f64,
+    /// E = P_tow / ⟨P⟩, as a fraction.
+    pub efficiency: f64,
+    /// μ = dθ(2π)/dθ(0) on the cycle (0 where exp(ln μ) underflows).
+    pub floquet: f64,
+    /// ln μ = ∫0^2π ∂C_θ/∂θ dt, by quadrature (no underflow).
+    pub floquet_exponent: f64,
+    /// Newton iterations (period-map updates, or collocation steps over all grids).
+    pub iterations: usize,
+    /// Period integrations (Dormand-Prince; 0 for collocation).
+    pub periods: usize,
+    /// Collocation points of the final grid (0 for Dormand-Prince).
+    pub points: usize,
+    pub stats: Stats,
+    pub status: Status,
+    pub message: String,
+    pub samples: Samples,
+    /// The solver that produced this result.
+    pub integrator: Integrator,
+    pub last_iterate: Option<LastIterate>,
+}
+
+/// The work a solver did, reported with its result.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Work {
+    pub iterations: usize,
+    pub periods: usize,
+    pub points: usize,
+    pub stats: Stats,
+}
+
+impl LimitCycle {
+    /// A converged cycle from a solver's totals over the final period.
+    pub fn from_totals(swimmer: &Swimmer, totals: Totals, samples: Samples, integrator: Integrator, work: Work) -> Self {
+        let mean_speed = totals.dx.hypot(totals.dy) / TAU;
+        let mean_power = totals.work / TAU;
+        LimitCycle {
+            theta0: totals.theta0,
+            residual: totals.residual,
+            dx: totals.dx,
+            dy: totals.dy,
+            hinge_dx: totals.hinge_dx,
+            hinge_dy: totals.hinge_dy,
+            work: totals.work,
+            hinge_work: totals.hinge_work,
+            mean_speed,
+            mean_power,
+            efficiency: swimmer.towing_power(mean_speed) / mean_power,
+            floquet: totals.log_mu.exp(),
+            floquet_exponent: totals.log_mu,
+            iterations: work.iterations,
+            periods: work.periods,
+            points: work.points,
+            stats: work.stats,
+            status: Status::Converged,
+            message: String::new(),
+            samples,
+            integrator,
+            last_iterate: None,
+        }
+    }
+
+    /// A cycle that was not found, with nothing to report but why.
+    pub fn failed(swimmer: &Swimmer, stroke: &Stroke, n_samples: usize, integrator: Integrator, work: Work, status: Status, message: String) -> Self {
+        let nan = f64::NAN;
+        let totals = Totals { theta0: nan, residual: nan, dx: nan, dy: nan, hinge_dx: nan, hinge_dy: nan, work: nan, hinge_work: nan, log_mu: nan };
+        let mut c = LimitCycle::from_totals(swimmer, totals, nan_samples(n_samples, stroke), integrator, work);
+        c.status = status;
+        c.message = message;
+        c
+    }
+
+    /// Marks the cycle not converged: figures become NaN, the raw ones go to `last_iterate`.
+    pub fn reject(mut self, status: Status, message: String) -> Self {
+        debug_assert!(status != Status::Converged);
+        if self.last_iterate.is_none() {
+            self.last_iterate = Some(LastIterate { theta0: self.theta0, dx: self.dx, dy: self.dy, efficiency: self.efficiency });
+        }
+        let nan = f64::NAN;
+        for v in [
+            &mut self.theta0,
+            &mut self.residual,
+            &mut self.dx,
+            &mut self.dy,
+            &mut self.hinge_dx,
+            &mut self.hinge_dy,
+            &mut self.work,
+            &mut self.hinge_work,
+            &mut self.mean_speed,
+            &mut self.mean_power,
+            &mut self.efficiency,
+            &mut self.floquet,
+            &mut self.floquet_exponent,
+        ] {
+            *v = nan;
+        }
+        let s = &mut self.samples;
+        for v in [&mut s.theta, &mut s.x, &mut s.y, &mut s.hinge_x, &mut s.hinge_y, &mut s.power] {
+            v.iter_mut().for_each(|x| *x = nan);
+        }
+        self.status = status;
+        self.message = message;
+        self
+    }
+
+    pub fn converged(&self) -> bool {
+        self.status == Status::Converged
+    }
+}
+
+/// Samples of a cycle that was not found: the times and the stroke, NaN for the rest.
+fn nan_samples(n: usize, stroke: &Stroke) -> Samples {
+    let t = sample_times(n);
+    let alpha = t.iter().map(|&t| stroke.eval(t).0).collect();
+    let nan = vec![f64::NAN; n];
+    Samples { t, alpha, theta: nan.clone(), x: nan.clone(), y: nan.clone(), hinge_x: nan.clone(), hinge_y: nan.clone(), power: nan }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sample_times_end_exactly_on_the_period() {
+        for n in [1usize, 2, 3, 14, 27, 48, 100, 1001] {
+            let t = sample_times(n);
+            assert_eq!(t.len(), n);
+            assert_eq!(t[0], 0.0);
+            if n > 1 {
+                assert_eq!(t[n - 1], TAU);
+            }
+            assert!(t.windows(2).all(|w| w[0] < w[1]) && t.iter().all(|&x| x <= TAU));
+        }
+    }
+
+    #[test]
+    fn options_refuse_tolerances_outside_their_range() {
+        for (r, a) in [(1.0, 1e-10), (1e300, 1e-10), (1e-14, 1e-10), (1e-8, 1e300), (1e-8, 0.0), (f64::NAN, 1e-10)] {
+            assert!(CycleOptions::new(r, a).is_err(), "{r} {a}");
+        }
+        assert!(CycleOptions::new(1e-8, 1e-10).is_ok());
+        assert!(CycleOptions::default().with_theta_guess(Some(1e15)).is_err());
+    }
+}

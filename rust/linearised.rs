@@ -1,0 +1,83 @@
+//! The linearised cycle (the paper's Eq. 6-7): for small strokes C_θ ≈ κ (α/2 - θ) with
+//! κ = 6γ, so θ̇ + κθ = κα/2, solved harmonic by harmonic for any Fourier stroke. Both
+//! solvers start Newton from it; Python's `twolink.linearized` is the same theory in closed
+//! form for the paper's sinusoid.
+
+use crate::model::Swimmer;
+use crate::stroke::Stroke;
+
+/// The small-stroke rotation rate per unit γ, C_θ ≈ 6γ (α/2 - θ) (Eq. 6; k(0) = 6 for every
+/// drag ratio).
+pub const KAPPA_PER_GAMMA: f64 = 6.0;
+
+/// θ(t) of the linearised cycle (the paper's Eq. 7 for its sinusoid).
+pub fn theta(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> f64 {
+    let mut theta = 0.5 * stroke.mean();
+    harmonics(swimmer, stroke, |re, im, m| {
+        let (s, c) = (m * t).sin_cos();
+        theta += re * c - im * s;
+    });
+    theta
+}
+
+/// θ(t) - θ(0) of the linearised cycle, summed harmonic by harmonic (no cancellation
+/// against the mean: accurate however small the swing).
+pub fn swing_since_start(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> f64 {
+    let mut d = 0.0;
+    harmonics(swimmer, stroke, |re, im, m| {
+        let (s, c) = (0.5 * m * t).sin_cos();
+        // cos mt - 1 = -2 sin²(mt/2), sin mt = 2 sin(mt/2) cos(mt/2).
+        d -= 2.0 * s * (re * s + im * c);
+    });
+    d
+}
+
+/// Calls `f(re, im, m)` with the response θ_m = re + i im to each harmonic m of the stroke.
+#[inline]
+fn harmonics(swimmer: &Swimmer, stroke: &Stroke, mut f: impl FnMut(f64, f64, f64)) {
+    let kappa = KAPPA_PER_GAMMA * swimmer.gamma;
+    // The sinusoid as its one-term Fourier series, so both strokes take the same arithmetic.
+    let sine_b: [f64; 1];
+    let (c0, a, b): (f64, &[f64], &[f64]) = match stroke {
+        Stroke::Sinusoid { alpha0 } => {
+            sine_b = [0.5 * alpha0];
+            (0.5 * alpha0, &[0.0], &sine_b)
+        }
+        Stroke::Fourier { c0, a, b, .. } => (*c0, a, b),
+    };
+    let _ = c0;
+    for (m, (am, bm)) in a.iter().zip(b).enumerate() {
+        let m = (m + 1) as f64;
+        // θ_m = (a_m - i b_m)/2 · κ/(κ + i m), the response to the harmonic (a_m - i b_m) e^{imt}.
+        let g = kappa / (2.0 * (kappa * kappa + m * m));
+        f(g * (am * kappa - bm * m), -g * (am * m + bm * kappa), m);
+    }
+}
+
+/// The swing of θ over a period expected from the linearised cycle, about (range of α)/2 ·
+/// min(1, κ): the scale against which θ's shape must be accurate for the net displacement
+/// (a remainder of that swing) to be.
+pub fn swing(swimmer: &Swimmer, stroke: &Stroke) -> f64 {
+    let (lo, hi) = stroke.range();
+    (0.5 * (hi - lo) * (KAPPA_PER_GAMMA * swimmer.gamma).min(1.0)).max(f64::MIN_POSITIVE)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn linearised_cycle_is_the_papers_eq_7() {
+        let sw = Swimmer::new(0.4, 0.5).unwrap();
+        let (a0, k) = (1.3, 6.0 * 0.4);
+        let sin = Stroke::sinusoid(a0).unwrap();
+        let four = Stroke::fourier(0.5 * a0, vec![0.0], vec![0.5 * a0]).unwrap();
+        for i in 0..20 {
+            let t = 0.31 * i as f64;
+            assert!((swing_since_start(&sw, &sin, t) - (theta(&sw, &sin, t) - theta(&sw, &sin, 0.0))).abs() < 1e-14);
+            let eq7 = a0 / 4.0 + a0 * k / (4.0 * (1.0 + k * k)) * (k * t.sin() - t.cos());
+            assert!((theta(&sw, &sin, t) - eq7).abs() < 1e-14);
+            assert!((theta(&sw, &four, t) - eq7).abs() < 1e-14);
+        }
+    }
+}

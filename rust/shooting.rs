@@ -1,0 +1,348 @@
+//! Shooting: the limit cycle as the fixed point of the period map θ(0) ↦ θ(2π), found by
+//! Newton's method with the Dormand-Prince 5(4) time integration (docs/model.md, "Limit
+//! cycle"). The derivative of the map is the Floquet multiplier μ, from ln μ = ∫ ∂C_θ/∂θ dt
+//! (the variational equation integrated in logarithmic form: no underflow at large γ).
+//!
+//! θ is carried as θ(t) = θ0 + Θ(t) + σ w, with Θ(t) = θ_lin(t) - θ_lin(0) the swing of the
+//! linearised cycle (Eq. 7) and w(0) = 0 the nonlinear rest in units of σ, so the
+//! integrator's relative tolerance applies to what the linear theory does not already know.
+//! That is what both limits need: where θ hardly moves (tiny γ or α0) its swing is all the
+//! net displacement is made of, and the period map's slope 1 - μ is tiny, so Newton's error
+//! in θ0, about |F| / (1 - μ), is only small if F = θ(2π) - θ0 = σ w(2π) is accurate relative
+//! to the swing; where θ follows α/2 closely (large γ) the buoyant couple and the power it
+//! dissipates are set by the small lag α/2 - θ, which must be accurate relative to itself.
+
+use std::f64::consts::TAU;
+
+use nalgebra::SVector;
+
+use crate::cycle::{normalise_theta, sample_times, CycleOptions, Integrator, LastIterate, LimitCycle, Samples, Status, Totals, Work};
+use crate::linearised;
+use crate::model::{Rates, Swimmer};
+use crate::stepper::{integrate, Failure, Options, Stats, System};
+use crate::stroke::Stroke;
+
+/// θ = θ0 + Θ(t) + σ w over one period (see the module doc): the frame both systems share.
+#[derive(Debug, Clone, Copy)]
+pub struct Frame<'a> {
+    pub swimmer: &'a Swimmer,
+    pub stroke: &'a Stroke,
+    pub theta0: f64,
+    pub sigma: f64,
+    /// Whether Θ rides along (off for `trajectory`, which integrates θ itself).
+    pub linear: bool,
+}
+
+impl Frame<'_> {
+    /// θ - θ0 at t given w, and Θ'(t) (what w's equation subtracts).
+    #[inline]
+    fn swing(&self, t: f64, w: f64) -> (f64, f64) {
+        if !self.linear {
+            return (self.sigma * w, 0.0);
+        }
+        let (big, dbig) = linear_swing(self.swimmer, self.stroke, t);
+        (big + self.sigma * w, dbig)
+    }
+}
+
+/// Θ(t) = θ_lin(t) - θ_lin(0) and Θ'(t), from the linearised equation Θ' = κ (α/2 - θ_lin).
+#[inline]
+fn linear_swing(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> (f64, f64) {
+    let big = linearised::swing_since_start(swimmer, stroke, t);
+    let kappa = linearised::KAPPA_PER_GAMMA * swimmer.gamma;
+    (big, kappa * (0.5 * stroke.eval(t).0 - linearised::theta(swimmer, stroke, t)))
+}
+
+/// One period of w with ln μ: what Newton's iterations carry (state (w, ln μ)).
+pub struct PeriodMap<'a>(pub Frame<'a>);
+
+impl System<2> for PeriodMap<'_> {
+    #[inline]
+    fn rhs(&self, t: f64, y: &SVector<f64, 2>) -> SVector<f64, 2> {
+        let f = &self.0;
+        let (alpha, _) = f.stroke.eval(t);
+        let (u, du) = f.swing(t, y[0]);
+        let (c, dc) = f.swimmer.rotation(alpha, f.theta0 + u);
+        SVector::<f64, 2>::new((c - du) / f.sigma, dc)
+    }
+}
+
+/// The final period: (w, ln μ) and the quadratures of Eq. 3 and 5, in the layout of `ix`;
+/// 8 components, or 12 with the plain positions that samples need.
+pub struct FullPeriod<'a>(pub Frame<'a>);
+
+/// Indices into the state of `FullPeriod`.
+pub mod ix {
+    pub const U: usize = 0;
+    pub const LOG_MU: usize = 1;
+    /// The net displacement of the centre of rotation (x', y') and of the hinge (`Rates::centre_net`).
+    pub const XC: usize = 2;
+    pub const YC: usize = 3;
+    pub const XH: usize = 4;
+    pub const YH: usize = 5;
+    pub const WORK: usize = 6;
+    pub const HINGE_WORK: usize = 7;
+    /// With samples only: the positions x', y' and the hinge's.
+    pub const X: usize = 8;
+    pub const Y: usize = 9;
+    pub const HX: usize = 10;
+    pub const HY: usize = 11;
+}
+
+impl FullPeriod<'_> {
+    /// θ - θ0 at t, for the samples.
+    pub fn swing(&self, t: f64, w: f64) -> f64 {
+        self.0.swing(t, w).0
+    }
+
+    #[inline]
+    fn head(&self, t: f64, w: f64) -> ([f64; 8], Rates) {
+        let f = &self.0;
+        let (alpha, alpha_dot) = f.stroke.eval(t);
+        let (u, du) = f.swing(t, w);
+        let r = f.swimmer.rates_about(alpha, alpha_dot, f.theta0, u);
+        ([(r.theta_dot - du) / f.sigma, r.theta_dot_theta, r.centre_net[0], r.centre_net[1], r.hinge_net[0], r.hinge_net[1], r.power, r.hinge_power], r)
+    }
+}
+
+impl System<8> for FullPeriod<'_> {
+    #[inline]
+    fn rhs(&self, t: f64, y: &SVector<f64, 8>) -> SVector<f64, 8> {
+        SVector::<f64, 8>::from(self.head(t, y[ix::U]).0)
+    }
+}
+
+impl System<12> for FullPeriod<'_> {
+    #[inline]
+    fn rhs(&self, t: f64, y: &SVector<f64, 12>) -> SVector<f64, 12> {
+        let (h, r) = self.head(t, y[ix::U]);
+        SVector::<f64, 12>::from([h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], r.centre[0], r.centre[1], r.hinge[0], r.hinge[1]])
+    }
+}
+
+/// Newton's method on the period map F(θ0) = θ(2π; θ0) - θ0, F' = μ - 1, with its
+/// safeguards: a fixed-point step where Newton would step badly (μ near or above one, or a
+/// step over a radian), a push off an unstable cycle (buoyant arm down), θ0 kept within half
+/// a turn of the stroke's equilibrium. The error estimate of θ0 is the Newton step
+/// |F| / (1 - μ), conditioning included. The θ-only system carries the iterations until θ0
+/// is expected to close the cycle (Newton converges quadratically, |F_next| ≈ c s² for a step
+/// s, with c learnt on the way); then `full_next` asks for the full system's period, which is
+/// both the last check and the result. Independent of the integrator (the benches drive it
+/// with `ode_solvers`).
+#[derive(Debug, Clone)]
+pub struct PeriodNewton {
+    /// Where the next period starts.
+    pub theta0: f64,
+    /// Whether the next period should be the full system's.
+    pub full_next: bool,
+    /// The error estimate of the θ0 of the last period taken.
+    pub error: f64,
+    curvature: f64,
+    last_step: Option<f64>,
+    kicks: usize,
+}
+
+impl PeriodNewton {
+    pub fn new(theta0: f64, stroke: &Stroke) -> Self {
+        PeriodNewton { theta0: normalise_theta(theta0, stroke), full_next: false, error: f64::INFINITY, curvature: 10.0, last_step: None, kicks: 0 }
+    }
+
+    /// Takes F = θ(2π) - θ0 and ln μ of the period that started at `theta0` (run with the full
+    /// system if `full`); returns true when that period closes the cycle, else moves `theta0`.
+    pub fn update(&mut self, f: f64, log_mu: f64, full: bool, opts: &CycleOptions, stroke: &Stroke) -> bool {
+        let stable = log_mu < 0.0;
+        let one_minus_mu = -log_mu.exp_m1();
+        let newton = if stable { f / one_minus_mu } else { f64::INFINITY };
+        self.error = newton.abs();
+        if let Some(s) = self.last_step.filter(|s| *s != 0.0) {
+            self.curvature = (f.abs() / (s * s)).clamp(1e-3, 1e3);
+        }
+        self.last_step = None;
+        let tol = opts.theta_tolerance(self.theta0);
+        if stable && newton.abs() <= tol {
+            if full {
+                return true;
+            }
+            self.theta0 += newton;
+            self.full_next = true;
+            return false;
+        }
+        self.full_next = false;
+        if newton.abs() <= 1.0 {
+            self.theta0 += newton;
+            self.last_step = Some(newton);
+            self.full_next = self.curvature * newton * newton <= 0.01 * tol * one_minus_mu;
+        } else if !stable && f.abs() < 0.1 && self.kicks < 3 {
+            // Near an unstable cycle (buoyant arm down): push off it and let the flow carry.
+            self.theta0 += 0.5;
+            self.kicks += 1;
+        } else {
+            self.theta0 += f;
+        }
+        self.theta0 = normalise_theta(self.theta0, stroke);
+        false
+    }
+}
+
+/// The tolerance factor of a sampled final period: dense output is one order below the
+/// steps' own accuracy, so the steps are made that much more accurate for the samples to
+/// meet the contract (measured by benches/accuracy.py).
+pub const SAMPLE_TIGHTENING: f64 = 0.03;
+
+/// The scale σ of what the linear theory leaves of θ's swing: at most the swing itself, and
+/// at most 1/κ (the lag α/2 - θ at large γ); at most a radian.
+pub fn rest_scale(swimmer: &Swimmer, stroke: &Stroke) -> f64 {
+    let kappa = linearised::KAPPA_PER_GAMMA * swimmer.gamma;
+    linearised::swing(swimmer, stroke).min(1.0 / kappa).min(1.0)
+}
+
+/// One period of the θ-only system from θ0: F = θ(2π) - θ0, ln μ, and the work done.
+pub fn period_map(swimmer: &Swimmer, stroke: &Stroke, theta0: f64, sigma: f64, o: &Options) -> (f64, f64, Stats, f64, Option<Failure>) {
+    let sys = PeriodMap(Frame { swimmer, stroke, theta0, sigma, linear: true });
+    let sol = integrate(&sys, 0.0, SVector::<f64, 2>::zeros(), TAU, o, |_| {});
+    (sigma * sol.y[0], sol.y[1], sol.stats, sol.first_step, sol.failure)
+}
+
+/// The final period from θ0, in the layout of `ix` (the first 8), and the samples at `times`
+/// from dense output (each skipped once `cancel` is set).
+pub fn final_period(
+    swimmer: &Swimmer,
+    stroke: &Stroke,
+    theta0: f64,
+    sigma: f64,
+    o: &Options,
+    times: &[f64],
+    cancel: &dyn Fn() -> bool,
+) -> ([f64; 8], Samples, Stats, Option<Failure>) {
+    let sys = FullPeriod(Frame { swimmer, stroke, theta0, sigma, linear: true });
+    if times.is_empty() {
+        let sol = integrate(&sys, 0.0, SVector::<f64, 8>::zeros(), TAU, o, |_| {});
+        return (sol.y.into(), Samples::default(), sol.stats, sol.failure);
+    }
+    let mut s = Samples::default();
+    let n = times.len();
+    let mut record = |t: f64, y: &SVector<f64, 12>| {
+        let (alpha, alpha_dot) = stroke.eval(t);
+        let u = sys.swing(t, y[ix::U]);
+        s.t.push(t);
+        s.alpha.push(alpha);
+        s.theta.push(theta0 + u);
+        s.x.push(y[ix::X]);
+        s.y.push(y[ix::Y]);
+        s.hinge_x.push(y[ix::HX]);
+        s.hinge_y.push(y[ix::HY]);
+        s.power.push(swimmer.rates_about(alpha, alpha_dot, theta0, u).power);
+    };
+    let y0 = SVector::<f64, 12>::zeros();
+    let mut next = 0;
+    while next < n && times[next] <= 0.0 {
+        record(times[next], &y0);
+        next += 1;
+    }
+    let sol = integrate(&sys, 0.0, y0, TAU, o, |step| {
+        while next < n && times[next] <= step.t {
+            if next % 4096 == 0 && cancel() {
+                next = n;
+                break;
+            }
+            let y = if times[next] == step.t { *step.y } else { step.dense(times[next]) };
+            record(times[next], &y);
+            next += 1;
+        }
+    });
+    let mut head = [0.0; 8];
+    head.copy_from_slice(&sol.y.as_slice()[..8]);
+    (head, s, sol.stats, sol.failure)
+}
+
+/// The limit cycle by shooting with Dormand-Prince. Not converged (with why) when the period
+/// map does not settle within `max_periods`, an integration fails or the cycle is unstable.
+pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &dyn Fn() -> bool) -> LimitCycle {
+    let sigma = rest_scale(swimmer, stroke);
+    let mut o = opts.integration;
+    let mut work = Work::default();
+    let guess = opts.theta_guess.unwrap_or_else(|| linearised::theta(swimmer, stroke, 0.0));
+    let mut newton = PeriodNewton::new(guess, stroke);
+    let times = sample_times(opts.samples);
+    let sampled = |o: &Options| if times.is_empty() { *o } else { Options { rtol: o.rtol * SAMPLE_TIGHTENING, atol: o.atol * SAMPLE_TIGHTENING, ..*o } };
+    let fail = |work: Work, status: Status, message: String, theta0: f64| {
+        let mut c = LimitCycle::failed(swimmer, stroke, opts.samples, Integrator::Dopri5, work, status, message);
+        c.last_iterate = Some(LastIterate { theta0, dx: f64::NAN, dy: f64::NAN, efficiency: f64::NAN });
+        c
+    };
+    while work.periods < opts.max_periods {
+        if cancel() {
+            return fail(work, Status::NotConverged, "interrupted".into(), newton.theta0);
+        }
+        let start = newton.theta0;
+        let run_full = newton.full_next || work.periods + 1 == opts.max_periods;
+        work.periods += 1;
+        work.iterations += 1;
+        if run_full {
+            let (y, samples, st, failure) = final_period(swimmer, stroke, start, sigma, &sampled(&o), &times, cancel);
+            work.stats += st;
+            if let Some(f) = failure {
+                return fail(work, Status::IntegrationFailed, format!("integration of period {} failed: {f}", work.periods), start);
+            }
+            let (f, log_mu) = (sigma * y[ix::U], y[ix::LOG_MU]);
+            if newton.update(f, log_mu, true, opts, stroke) {
+                return finish(swimmer, stroke, start, newton.error, &y, samples, work);
+            }
+            if work.periods == opts.max_periods {
+                let c = finish(swimmer, stroke, start, newton.error, &y, samples, work);
+                let why = if log_mu >= 0.0 {
+                    (Status::Unstable, format!("the cycle found is not stable (ln μ = {log_mu:e} >= 0)"))
+                } else {
+                    (Status::NotConverged, not_settled(opts, newton.error, start))
+                };
+                return c.reject(why.0, why.1);
+            }
+        } else {
+            let (f, log_mu, st, first_step, failure) = period_map(swimmer, stroke, start, sigma, &o);
+            work.stats += st;
+            if let Some(fl) = failure {
+                return fail(work, Status::IntegrationFailed, format!("integration of period {} failed: {fl}", work.periods), start);
+            }
+            if first_step.is_finite() {
+                o.first_step = Some(first_step);
+            }
+            newton.update(f, log_mu, false, opts, stroke);
+        }
+    }
+    fail(work, Status::NotConverged, not_settled(opts, newton.error, newton.theta0), newton.theta0)
+}
+
+fn not_settled(opts: &CycleOptions, error: f64, theta0: f64) -> String {
+    format!(
+        "the period map did not converge in {} periods (estimated error in θ0 {error:.1e} > tolerance {:.1e})",
+        opts.max_periods,
+        opts.theta_tolerance(theta0)
+    )
+}
+
+/// The converged cycle from the final period that started at `start`.
+fn finish(swimmer: &Swimmer, stroke: &Stroke, start: f64, error: f64, y: &[f64; 8], mut samples: Samples, work: Work) -> LimitCycle {
+    // Report θ0 within half a turn of equilibrium, as collocation does; the samples follow.
+    let theta0 = normalise_theta(start, stroke);
+    let shift = theta0 - start;
+    if shift != 0.0 {
+        samples.theta.iter_mut().for_each(|v| *v += shift);
+    }
+    let totals = Totals {
+        theta0,
+        residual: error,
+        dx: y[ix::XC],
+        dy: y[ix::YC],
+        hinge_dx: y[ix::XH],
+        hinge_dy: y[ix::YH],
+        work: y[ix::WORK],
+        hinge_work: y[ix::HINGE_WORK],
+        log_mu: y[ix::LOG_MU],
+    };
+    let c = LimitCycle::from_totals(swimmer, totals, samples, Integrator::Dopri5, work);
+    if totals.log_mu >= 0.0 {
+        let m = format!("the cycle found is not stable (ln μ = {:e} >= 0)", totals.log_mu);
+        return c.reject(Status::Unstable, m);
+    }
+    c
+}
