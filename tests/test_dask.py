@@ -56,7 +56,7 @@ def test_core_takes_any_float64_convertible_array():
         for k in ("theta0", "efficiency", "status", "message_code"):
             assert np.array_equal(out[k], ref[k]), k
     for bad, match in ((np.array([True, False, True]), "alpha0 must be a 1-D array of real numbers"),
-                       (np.ones((3, 1)), "alpha0 must be 1-D"), (np.array(["1", "2", "3"]), "alpha0"),
+                       (np.ones((3, 1)), "alpha0 must be a 1-D array of real numbers, got 2-D"), (np.array(["1", "2", "3"]), "alpha0"),
                        (np.ones(3, complex), "alpha0")):
         with pytest.raises((TypeError, ValueError), match=match):
             _core.map_points(bad, g, "sinusoid", [], **KW)

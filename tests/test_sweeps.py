@@ -17,8 +17,8 @@ from test_maps import MAP_POINTS
 A0 = np.linspace(0.5, 6.0, 4)
 G = np.geomspace(0.1, 10.0, 3)
 D = np.array([0.3, 0.5, 1.0])
-COLUMNS = ("theta0", "residual", "dx", "dy", "mean_speed", "mean_power", "efficiency", "floquet", "periods", "nfev",
-           "status")
+COLUMNS = ("theta0", "residual", "dx", "dy", "mean_speed", "mean_power", "efficiency", "floquet", "floquet_exponent",
+           "periods", "nfev", "status", "integrator")
 
 
 def same(x, y):
@@ -30,7 +30,10 @@ def same(x, y):
 
 def assert_point(s, index, cycle):
     for k in COLUMNS:
-        assert same(getattr(s, k)[index], getattr(cycle, k)), (k, index)
+        want = getattr(cycle, k)
+        if k == "integrator":
+            want = ("dopri5", "collocation").index(want)
+        assert same(getattr(s, k)[index], want), (k, index)
     assert s.message[index] == cycle.message
 
 
@@ -104,7 +107,7 @@ def test_fourier_families():
 def test_memory_per_point_and_quantities(cube):
     assert cube.nbytes / cube.status.size <= 150  # all nine floats, counters, status, message code
     s = twolink.sweep(alpha0=A0, gamma=G, quantities=["efficiency", "mean_speed"], progress=False)
-    assert set(s.data) == {"efficiency", "mean_speed", "periods", "nfev", "status", "message_code"}
+    assert set(s.data) == {"efficiency", "mean_speed", "periods", "nfev", "status", "integrator", "message_code"}
     assert s.nbytes / s.status.size <= 40
     with pytest.raises(AttributeError, match="no column 'dx'"):
         s.dx

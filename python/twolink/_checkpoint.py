@@ -30,17 +30,20 @@ from pathlib import Path
 
 import numpy as np
 
-from ._columns import COLUMNS, INTS, STATUS_CODES
+from ._columns import CODES, COLUMNS, INTEGRATORS, INTS, STATUS_CODES
 
 _FLUSH_MIN = 0.5  # seconds between checkpoint writes, at least
 _FLUSH_FRACTION = 0.02  # ... and at least this fraction of the elapsed time
 _FLUSH_COST = 20.0  # ... and at least this multiple of the last write's duration
 _STALE = 3600.0  # seconds after which a temporary file is a hard kill's leftover, not a write
 
-MAP_FORMAT = "twolink.EfficiencyMap/1"
-FILE_FORMAT = "twolink.checkpoint/1"
-DIR_FORMAT = "twolink.checkpoint-dir/1"
-PART_FORMAT = "twolink.checkpoint-part/1"
+# /2: the columns floquet_exponent and integrator (files of /1 are refused by name).
+MAP_FORMAT = "twolink.EfficiencyMap/2"
+FILE_FORMAT = "twolink.checkpoint/2"
+DIR_FORMAT = "twolink.checkpoint-dir/2"
+PART_FORMAT = "twolink.checkpoint-part/2"
+OLD_FORMATS = ("twolink.EfficiencyMap/1", "twolink.checkpoint/1", "twolink.checkpoint-dir/1",
+               "twolink.checkpoint-part/1")
 
 
 def encode(cols: dict) -> dict:
@@ -62,15 +65,16 @@ def decode(d: dict, shape, done=None) -> dict:
         v = d[k]
         if v.shape != tuple(shape):
             raise ValueError(f"column {k} has shape {v.shape}, expected {tuple(shape)}")
-        want = "U" if k == "message" else ("int8" if k == "status" else ("int64" if k in INTS else "float64"))
+        want = "U" if k == "message" else ("int8" if k in CODES else ("int64" if k in INTS else "float64"))
         if (v.dtype.kind != "U") if want == "U" else (v.dtype != np.dtype(want)):
             raise ValueError(f"column {k} has dtype {v.dtype}, expected {want}")
-        bad = ~np.isin(v, STATUS_CODES) if k == "status" else None
+        codes = {"status": STATUS_CODES, "integrator": range(len(INTEGRATORS))}.get(k)
+        bad = ~np.isin(v, codes) if codes is not None else None
         if bad is not None and done is not None:
             bad &= done
         if bad is not None and bad.any():
             bad = v[bad].ravel()[0]
-            raise ValueError(f"column status holds {bad}, not a status code {STATUS_CODES}")
+            raise ValueError(f"column {k} holds {bad}, not one of its codes {tuple(codes)}")
         if k in INTS and (v[done] if done is not None else v).min(initial=0) < 0:
             raise ValueError(f"column {k} holds negative counts")
         out[k] = v.astype(object) if k == "message" else v
@@ -143,6 +147,9 @@ def read_npz(path: Path, what: str) -> dict:
                          "delete it to start again") from None
     if "format" in d:
         d["format"] = str(d["format"])
+        if d["format"] in OLD_FORMATS:
+            raise ValueError(f"{what} {path} was written by an older twolink ({d['format']}, without the columns "
+                             "floquet_exponent and integrator); delete it and compute it again")
     return d
 
 

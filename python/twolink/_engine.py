@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import _core
-from ._columns import FLOATS, INTS
+from ._columns import CODES, FLOATS, INTS
 from ._validate import integer
 from .strokes import Fourier, Sinusoid
 
@@ -78,10 +78,11 @@ class State:
     kept as ``message_code`` (int32) into ``messages``, the distinct strings seen so far."""
 
     def __init__(self, n: int, floats=FLOATS):
-        self.numeric = tuple(floats) + INTS + ("status",)
+        self.numeric = tuple(floats) + INTS + CODES
         self.cols = {k: np.full(n, np.nan) for k in floats}
         self.cols.update({k: np.zeros(n, dtype=np.int64) for k in INTS})
         self.cols["status"] = np.full(n, -1, dtype=np.int8)
+        self.cols["integrator"] = np.full(n, -1, dtype=np.int8)
         self.cols["message_code"] = np.zeros(n, dtype=np.int32)
         self.table = MessageTable()
         self.done = np.zeros(n, dtype=bool)

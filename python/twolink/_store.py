@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._columns import INTS, STATUS_CODES
+from ._columns import INTEGRATORS, INTS, STATUS_CODES
 from ._engine import CHUNK, MessageTable, bar, run
 
 FORMAT = "twolink.sweep/1"
@@ -85,6 +85,7 @@ def _columns(floats):
     cols = {k: ("float64", np.nan) for k in floats}
     cols.update({k: ("int64", -1) for k in INTS})
     cols["status"] = ("int8", -1)  # -1: not a status; a chunk never written reads as it
+    cols["integrator"] = ("int8", -1)  # 0 = dopri5, 1 = collocation
     cols["message_code"] = ("int32", -1)
     return cols
 
@@ -192,9 +193,11 @@ def _verified(root, chunks: _Chunks, floats, messages: int) -> np.ndarray:
             r = chunks.region(c)
             st = root["status"][r]
             code = root["message_code"][r]
+            how = root["integrator"][r]
             for a in arrays:
                 a[r]
-            if not np.isin(st, STATUS_CODES).all() or code.min() < 0 or code.max() >= messages:
+            if (not np.isin(st, STATUS_CODES).all() or not np.isin(how, range(len(INTEGRATORS))).all()
+                    or code.min() < 0 or code.max() >= messages):
                 raise ValueError("status or message codes out of range")
             flags[c] = True
         except ValueError:  # a checksum mismatch, a torn flag: recompute this chunk
@@ -220,7 +223,7 @@ class _StoreSink:
                                [stop - start])
         buf, left = self.pending[c]
         off = unit.index - start
-        for k in self.floats + INTS + ("status",):
+        for k in self.floats + INTS + ("status", "integrator"):
             buf[k][off] = cols[k]
         buf["message_code"][off] = self.table.codes_of(cols)
         left[0] -= off.size

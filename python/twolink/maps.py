@@ -73,10 +73,12 @@ class EfficiencyMap:
     theta0: np.ndarray
     mean_power: np.ndarray
     floquet: np.ndarray
+    floquet_exponent: np.ndarray
     residual: np.ndarray
     periods: np.ndarray
     nfev: np.ndarray
     status: np.ndarray
+    integrator: np.ndarray
     message: np.ndarray = field(repr=False)
     settings: dict = field(default_factory=dict)
 
@@ -157,8 +159,8 @@ class EfficiencyMap:
         except ImportError:
             raise ImportError("EfficiencyMap.to_xarray needs xarray: pip install 'twolink[xarray]'") from None
         dims = ("alpha0", "gamma")
-        names = ("efficiency", "mean_speed", "dx", "dy", "theta0", "mean_power", "floquet", "residual",
-                 "periods", "nfev", "status", "message")
+        names = ("efficiency", "mean_speed", "dx", "dy", "theta0", "mean_power", "floquet", "floquet_exponent",
+                 "residual", "periods", "nfev", "status", "integrator", "message")
         data = {k: (dims, getattr(self, k)) for k in names}
         data["converged"] = (dims, self.converged)
         attrs = {k: (json.dumps(v) if isinstance(v, (dict, list)) else v) for k, v in self.settings.items()}
@@ -167,6 +169,7 @@ class EfficiencyMap:
         ds["mean_speed"].attrs.update(long_name="mean speed", units="L sigma")
         ds["alpha0"].attrs.update(long_name="stroke amplitude alpha0", units="rad")
         ds["gamma"].attrs.update(long_name="buoyancy ratio gamma = m g l/(eta L^3 sigma)", units="1")
+        ds["integrator"].attrs.update(long_name="integrator used", flag_values=[0, 1], flag_meanings="dopri5 collocation")
         return ds
 
     def __repr__(self) -> str:

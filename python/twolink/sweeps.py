@@ -487,5 +487,6 @@ def slice_map(source, **selection):
     cols = {k: (sub[k].values if k in sub else np.full(shape, np.nan)) for k in FLOATS}
     return EfficiencyMap(alpha0=sub["alpha0"].values.astype(np.float64), gamma=sub["gamma"].values.astype(np.float64),
                          periods=sub["periods"].values, nfev=sub["nfev"].values, status=sub["status"].values,
+                         integrator=sub["integrator"].values,
                          message=messages[sub["message_code"].values],
                          settings={**flat, "selection": picked, "version": settings.get("version")}, **cols)
