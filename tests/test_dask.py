@@ -213,3 +213,13 @@ def test_client_killed_mid_run_resumes_from_checkpoint(cli_cluster, tmp_path, mo
     assert count.points == total - done  # only what was not saved
     monkeypatch.undo()
     assert_same(resumed, twolink.efficiency_map(a, g, rtol=rtol, integrator="dopri5", progress=False))
+
+
+def test_sweep_into_a_store_from_dask_workers(cli_cluster, tmp_path):
+    pytest.importorskip("zarr")
+    _, client = cli_cluster
+    kw = dict(alpha0=A0, gamma=G, drag_ratio=[0.4, 0.6], progress=False)
+    ds = twolink.sweep(**kw, store=tmp_path / "s.zarr", chunk=4, executor=client.get_executor(), threads=1)
+    s = twolink.sweep(**kw)
+    for k in ("efficiency", "theta0", "floquet_exponent", "status", "integrator", "message_code"):
+        assert np.array_equal(ds[k].values, getattr(s, k), equal_nan=True), k

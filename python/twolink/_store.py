@@ -33,8 +33,19 @@ from ._columns import INTEGRATORS, INTS, STATUS_CODES
 from ._engine import CHUNK, MessageTable, bar, run
 
 FORMAT = "twolink.sweep/1"
-_WINDOW_PER_WORKER = 4  # executor tasks in flight (bounds the columns held, not yet written)
-_MAX_WINDOW = 256
+_WINDOW_PER_WORKER = 4  # executor tasks in flight per worker thread
+_IN_FLIGHT = 500_000_000  # bytes of tasks in flight at most (inputs and columns, ~200 bytes a point)
+
+
+def _workers(executor) -> int:
+    """Worker threads behind an executor: a Dask client's, a pool's, or this machine's cores."""
+    client = getattr(executor, "_client", None)
+    try:
+        if client is not None:
+            return max(1, sum(client.nthreads().values()))
+    except Exception:  # not a Dask client after all
+        pass
+    return getattr(executor, "_max_workers", None) or os.cpu_count() or 1
 
 
 def _zarr():
@@ -168,9 +179,8 @@ def run_store(path, grid, floats, settings, *, executor, threads, progress, chun
         cache: dict = {}
         units = (u for c in todo for u in grid.units(*chunks.range(int(c)), cache))
         window = None
-        if executor is not None:
-            workers = getattr(executor, "_max_workers", None) or os.cpu_count() or 1
-            window = min(_MAX_WINDOW, _WINDOW_PER_WORKER * workers)
+        if executor is not None:  # enough tasks to keep every worker busy, within _IN_FLIGHT bytes
+            window = max(2, min(_WINDOW_PER_WORKER * _workers(executor), _IN_FLIGHT // (math.prod(cs) * 200)))
         sink = _StoreSink(root, chunks, floats, table)
         pbar = bar(progress, total, have, f"sweep → {path.name}")
         try:

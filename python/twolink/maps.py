@@ -29,7 +29,7 @@ from ._validate import TWO_PI, drag_ratio as _check_ratio, integer, integrator a
 __all__ = ["EfficiencyMap", "Peak", "efficiency_map", "checkpoint_status"]
 
 _KINEMATICS = "closed_form"
-_MAX_PERIODS = 60  # as `limit_cycle`'s default, so every point equals its `limit_cycle`
+_MAX_PERIODS = _core.DEFAULTS["max_periods"]  # as `limit_cycle`'s, so every point equals its `limit_cycle`
 # Memory of a map: the columns being assembled and the result (~100 bytes), coordinates and
 # indices of the missing points (24), messages as strings (8); and one local block in Rust.
 _BYTES_PER_POINT = 140

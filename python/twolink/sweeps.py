@@ -33,8 +33,9 @@ from .strokes import Fourier, Sinusoid
 __all__ = ["sweep", "open_sweep", "limit_cycles", "Sweep"]
 
 #: The arguments of `limit_cycle` a sweep takes, and their defaults (as `limit_cycle`'s).
-DEFAULTS = {"drag_ratio": 0.5, "rtol": 1e-8, "atol": 1e-10, "max_periods": 60, "kinematics": "closed_form",
-            "integrator": "auto"}
+_D = _core.DEFAULTS
+DEFAULTS = {"drag_ratio": _D["paper_drag_ratio"], "rtol": _D["rtol"], "atol": _D["atol"], "max_periods": _D["max_periods"],
+            "kinematics": "closed_form", "integrator": "auto"}
 _POINT_AXES = ("alpha0", "gamma")  # vary fastest: the points of one call of the Rust sweep
 _COEFFICIENT = re.compile(r"^(c0|[ab][1-9][0-9]?)$")
 _STORE_CHUNK = 16384  # points per chunk of a store: ~1.5 MB of columns, a few files per chunk
