@@ -365,7 +365,8 @@ def test_drag_ratio_one_is_allowed():
 @pytest.mark.parametrize("name", ["rtol", "atol"])
 @pytest.mark.parametrize("bad", [0, 0.0, -1e-8, math.nan, math.inf])
 def test_bad_tolerances(name, bad):
-    _raises(ValueError, name, lambda: twolink.limit_cycle(2.0, 1.0, **{name: bad}), "> 0")
+    _raises(ValueError, name, lambda: twolink.limit_cycle(2.0, 1.0, **{name: bad}),
+            ">= 1e-14" if name == "rtol" else "> 0")
 
 
 @pytest.mark.parametrize("name", ["gamma", "drag_ratio", "rtol", "atol"])

@@ -1,5 +1,13 @@
-"""Argument checks shared by the public functions: bad input raises a TypeError or a
-ValueError that names the argument and its allowed range."""
+"""Argument checks shared by every public function and the command line: bad input raises a
+TypeError (wrong kind of value) or a ValueError (right kind, out of range) worded one way,
+
+    NAME must be ALLOWED, got VALUE
+
+Accepted as real numbers: Python and numpy integers and floats, 0-d numpy arrays of them and
+other `numbers.Real`; refused: bool, complex, str, None, arrays where a scalar is expected,
+non-finite values and integers too large for a float. Arrays (`reals`, `broadcast`) follow
+numpy's broadcasting rules; functions that take them return floats for scalar input.
+"""
 
 from __future__ import annotations
 
@@ -11,67 +19,221 @@ import numpy as np
 TWO_PI = 2.0 * math.pi
 
 
-def real(name: str, value, *, lo: float | None = None, hi: float | None = None,
-         lo_open: bool = True, hi_open: bool = True, allowed: str | None = None) -> float:
-    """A finite real number, optionally within (lo, hi) (closed ends on request)."""
-    kind = type(value)
-    if kind is not float and kind is not int:  # the common cases skip the ABC checks
-        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-            raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
-    x = float(value)
-    if (math.isfinite(x) and (lo is None or (x > lo if lo_open else x >= lo))
-            and (hi is None or (x < hi if hi_open else x <= hi))):
-        return x
-    desc = allowed or _interval(lo, hi, lo_open, hi_open)
-    if not math.isfinite(x):
-        raise ValueError(f"{name} must be finite{' ' + desc if desc else ''}, got {x}")
-    raise ValueError(f"{name} must be {desc}, got {x}")
+# --- how values and ranges are printed --------------------------------------------------------
+
+def _number(x) -> str:
+    """A number as a reader wants it: 2π and π by name, otherwise up to 6 significant digits
+    (so -3e-09 stays -3e-09 instead of rounding to -0.000000)."""
+    if isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_)):
+        s = str(int(x))
+        return s if len(s) <= 20 else f"{s[:8]}… ({len(s)} digits)"
+    x = float(x)
+    for value, label in ((TWO_PI, "2π"), (math.pi, "π"), (-math.pi, "-π")):
+        if x == value:
+            return label
+    return f"{x:.6g}"
 
 
-def _interval(lo, hi, lo_open, hi_open) -> str:
+def _shown(value) -> str:
+    """VALUE in a message: numbers as `_number`, anything else by type and a short repr."""
+    if isinstance(value, (bool, np.bool_)):
+        return f"{value!r} (bool)"
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return _number(value)
+    if isinstance(value, np.ndarray):
+        return f"an array of shape {value.shape} and dtype {value.dtype}"
+    text = repr(value)
+    if len(text) > 60:
+        text = text[:57] + "..."
+    return f"{text} ({type(value).__name__})"
+
+
+def interval(lo=None, hi=None, lo_open=True, hi_open=True) -> str:
+    """The range (lo, hi) in words: '> 0', 'in (0, 2π)', '<= 1' or '' (no bound)."""
     if lo is None and hi is None:
         return ""
     if hi is None:
-        return f"> {lo:g}" if lo_open else f">= {lo:g}"
+        return f"{'>' if lo_open else '>='} {_number(lo)}"
     if lo is None:
-        return f"< {hi:g}" if hi_open else f"<= {hi:g}"
-    hs = "2π" if hi == TWO_PI else f"{hi:g}"
-    return f"in {'(' if lo_open else '['}{lo:g}, {hs}{')' if hi_open else ']'}"
+        return f"{'<' if hi_open else '<='} {_number(hi)}"
+    return f"in {'(' if lo_open else '['}{_number(lo)}, {_number(hi)}{')' if hi_open else ']'}"
+
+
+def _allowed(kind: str, lo, hi, lo_open, hi_open, allowed) -> str:
+    if allowed is not None:
+        return allowed
+    rng = interval(lo, hi, lo_open, hi_open)
+    return f"{kind} {rng}" if rng else kind
+
+
+# --- scalars ----------------------------------------------------------------------------------
+
+def _scalar(value):
+    """The value itself, or the item of a 0-d array; arrays of higher rank are left as they are."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        return value[()]
+    return value
+
+
+def real(name: str, value, *, lo: float | None = None, hi: float | None = None,
+         lo_open: bool = True, hi_open: bool = True, allowed: str | None = None) -> float:
+    """A finite real number, optionally within (lo, hi) (closed ends on request), as a float.
+    ``allowed`` replaces the generated description of the range in messages."""
+    desc = _allowed("a finite real number", lo, hi, lo_open, hi_open, allowed)
+    v = _scalar(value)
+    kind = type(v)
+    if kind is not float and kind is not int:  # the common cases skip the ABC checks
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+            raise TypeError(f"{name} must be {desc}, got {_shown(value)}")
+    try:
+        x = float(v)
+    except OverflowError:  # an integer beyond the largest float
+        raise ValueError(f"{name} must be {desc}, got {_number(v)}") from None
+    if (math.isfinite(x) and (lo is None or (x > lo if lo_open else x >= lo))
+            and (hi is None or (x < hi if hi_open else x <= hi))):
+        return x
+    raise ValueError(f"{name} must be {desc}, got {_number(x)}")
 
 
 def positive(name: str, value) -> float:
-    return real(name, value, lo=0.0, allowed="finite and > 0")
+    """A finite real number > 0."""
+    return real(name, value, lo=0.0)
+
+
+def optional_real(name: str, value, **bounds) -> float | None:
+    """None, or `real` with the same bounds."""
+    return None if value is None else real(name, value, **bounds)
 
 
 def integer(name: str, value, *, lo: int = 0, hi: int | None = None) -> int:
-    if type(value) is not int:
-        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-            raise TypeError(f"{name} must be an integer, got {type(value).__name__}")
-    v = int(value)
-    if v < lo or (hi is not None and v > hi):
-        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
-        raise ValueError(f"{name} must be an integer {rng}, got {v}")
-    return v
+    """An integer within [lo, hi] (Python or numpy integer, or a 0-d integer array)."""
+    desc = f"an integer {interval(lo, hi, False, False)}"
+    v = _scalar(value)
+    if type(v) is not int:
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Integral):
+            raise TypeError(f"{name} must be {desc}, got {_shown(value)}")
+    n = int(v)
+    if n < lo or (hi is not None and n > hi):
+        raise ValueError(f"{name} must be {desc}, got {_number(n)}")
+    return n
+
+
+def optional_integer(name: str, value, **bounds) -> int | None:
+    return None if value is None else integer(name, value, **bounds)
+
+
+def choice(name: str, value, options: tuple[str, ...]) -> str:
+    """One of the strings ``options``."""
+    desc = "one of " + ", ".join(repr(o) for o in options)
+    if not isinstance(value, str):
+        raise TypeError(f"{name} must be {desc}, got {_shown(value)}")
+    if value not in options:
+        raise ValueError(f"{name} must be {desc}, got {value!r}")
+    return value
+
+
+# --- arrays -----------------------------------------------------------------------------------
+
+def reals(name: str, value, *, lo: float | None = None, hi: float | None = None, lo_open: bool = True,
+          hi_open: bool = True, ndim: int | None = None, allowed: str | None = None) -> np.ndarray:
+    """A float64 array of finite real numbers (any shape, or exactly ``ndim`` dimensions), each
+    within (lo, hi). Refuses bool, complex, str and object arrays, and None."""
+    desc = _allowed("finite real numbers", lo, hi, lo_open, hi_open, allowed)
+    if ndim == 1:
+        desc = f"a 1-D sequence of {desc}"
+    elif ndim == 0:
+        desc = f"a {desc[:-1] if desc.endswith('s') else desc}"
+    if value is None or isinstance(value, (bool, np.bool_, str, bytes)):
+        raise TypeError(f"{name} must be {desc}, got {_shown(value)}")
+    try:
+        arr = np.asarray(value)
+    except (ValueError, TypeError) as e:  # ragged sequences and the like
+        raise TypeError(f"{name} must be {desc}, got {_shown(value)} ({e})") from None
+    if arr.dtype == object:  # e.g. Python ints beyond int64 or mixed sequences
+        try:
+            arr = np.array([real(name, v) for v in arr.ravel()], dtype=float).reshape(arr.shape)
+        except TypeError:
+            raise TypeError(f"{name} must be {desc}, got {_shown(value)}") from None
+        except ValueError:
+            raise ValueError(f"{name} must be {desc}, got {_shown(value)} with a value beyond the "
+                             "float range") from None
+    elif arr.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must be {desc}, got {_shown(arr) if arr.ndim else _shown(value)}")
+    if ndim is not None and arr.ndim != ndim:
+        raise ValueError(f"{name} must be {desc}, got an array of shape {arr.shape}")
+    arr = arr.astype(np.float64, copy=False)
+    bad = ~np.isfinite(arr)
+    if lo is not None:
+        bad |= ~(arr > lo) if lo_open else ~(arr >= lo)
+    if hi is not None:
+        bad |= ~(arr < hi) if hi_open else ~(arr <= hi)
+    if bad.any():
+        first = arr[bad].ravel()[0]
+        index = tuple(int(i) for i in np.argwhere(bad)[0])
+        where = "" if arr.ndim == 0 else f" at index {index[0] if arr.ndim == 1 else index}"
+        raise ValueError(f"{name} must be {desc}, got {_number(first)}{where}")
+    return arr
+
+
+def broadcast(**named: np.ndarray) -> tuple[tuple[int, ...], bool, list[np.ndarray]]:
+    """Checked arrays broadcast to one shape (numpy's rules): (shape, all-scalar?, the arrays
+    as contiguous 1-D float64 copies in that shape's order). ValueError naming every argument's
+    shape when they do not broadcast."""
+    arrays = list(named.values())
+    try:
+        out = np.broadcast_arrays(*arrays)
+    except ValueError:
+        shapes = ", ".join(f"{n} {a.shape}" for n, a in named.items())
+        raise ValueError(f"the arguments must broadcast to one shape (numpy's rules), got {shapes}") from None
+    scalar = all(a.ndim == 0 for a in arrays)
+    shape = out[0].shape if out else ()
+    return shape, scalar, [np.ascontiguousarray(a.ravel(), dtype=np.float64) for a in out]
+
+
+def shaped(shape, scalar: bool, values):
+    """Flat results (one array, or a tuple of them) back in the broadcast shape; floats for
+    scalar input."""
+    if isinstance(values, tuple):
+        return tuple(shaped(shape, scalar, v) for v in values)
+    values = np.asarray(values, dtype=float)
+    return float(values.reshape(-1)[0]) if scalar else values.reshape(shape)
+
+
+# --- the model's arguments --------------------------------------------------------------------
+
+#: Closed bounds of rtol: below 1e-14 round-off makes the tolerance unreachable.
+RTOL_MIN = 1e-14
+
+
+def alpha0(value, name: str = "alpha0") -> float:
+    """A stroke amplitude α0 in (0, 2π)."""
+    return real(name, value, lo=0.0, hi=TWO_PI)
+
+
+def gamma(value) -> float:
+    """The buoyancy ratio γ, finite and > 0."""
+    return positive("gamma", value)
 
 
 def drag_ratio(value) -> float:
+    """The drag ratio η∥/η⊥ in (0, 1]."""
     return real("drag_ratio", value, lo=0.0, hi=1.0, hi_open=False)
 
 
 def tolerances(rtol, atol) -> tuple[float, float]:
-    r = positive("rtol", rtol)
-    if r < 1e-14:
-        raise ValueError(f"rtol must be at least 1e-14 (round-off limits what is reachable), got {r}")
+    """Integration tolerances: rtol >= 1e-14 (round-off limits what is reachable), atol > 0."""
+    r = real("rtol", rtol, lo=RTOL_MIN, lo_open=False,
+             allowed=f"a finite real number >= {RTOL_MIN:g} (round-off limits what is reachable)")
     return r, positive("atol", atol)
 
 
+KINEMATICS = ("closed_form", "rft")
+INTEGRATORS = ("auto", "dopri5", "collocation")
+
+
 def kinematics(value) -> str:
-    if value not in ("closed_form", "rft"):
-        raise ValueError(f"kinematics must be 'closed_form' or 'rft', got {value!r}")
-    return value
+    return choice("kinematics", value, KINEMATICS)
 
 
 def integrator(value) -> str:
-    if value not in ("auto", "dopri5", "collocation"):
-        raise ValueError(f"integrator must be 'auto', 'dopri5' or 'collocation', got {value!r}")
-    return value
+    return choice("integrator", value, INTEGRATORS)

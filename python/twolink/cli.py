@@ -8,8 +8,12 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import re
 import sys
 from pathlib import Path
+
+from . import _validate as check
 
 DEFAULT_ALPHA0 = "0.05:6:120"
 DEFAULT_GAMMA = "0.1:10:120:log"
@@ -17,7 +21,7 @@ DEFAULT_GAMMA = "0.1:10:120:log"
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit status 2
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())}\n")
 
 
 def _float(text: str) -> float:
@@ -30,25 +34,36 @@ def _float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
 
 
-def _positive(text: str) -> float:
-    x = _float(text)
-    if not (math.isfinite(x) and x > 0):
-        raise argparse.ArgumentTypeError(f"must be finite and > 0, got {text!r}")
-    return x
+def _checked(name: str, parse, validate):
+    """An argparse type: ``parse`` the text, then ``validate`` it (a `twolink._validate` check,
+    the library's own), its ValueError/TypeError becoming argparse's one-line message."""
+    def convert(text: str):
+        try:
+            return validate(parse(text))
+        except (ValueError, TypeError) as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+
+    convert.__name__ = name
+    return convert
 
 
-def _threads(text: str) -> int:
+def _int(text: str) -> int:
     try:
-        n = int(text)
+        return int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
-    return n
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
 
 
-def _count(text: str) -> int:
-    return _threads(text)
+def _integer(name: str, lo: int = 1, hi: int | None = None):
+    return _checked(name, _int, lambda n: check.integer(name, n, lo=lo, hi=hi))
+
+
+_gamma = _checked("gamma", _float, check.gamma)
+_alpha0 = _checked("alpha0", _float, check.alpha0)
+_drag_ratio = _checked("drag_ratio", _float, check.drag_ratio)
+_rtol = _checked("rtol", _float, lambda x: check.tolerances(x, 1.0)[0])
+_atol = _checked("atol", _float, lambda x: check.positive("atol", x))
+_threads = _integer("threads", 1, 65536)
 
 
 def grid(text: str, *, allow_log: bool = True):
@@ -74,18 +89,28 @@ def grid(text: str, *, allow_log: bool = True):
     return np.linspace(start, stop, n)
 
 
-def _alpha_grid(text: str):
-    return grid(text, allow_log=False)
+def _values(name: str, parse, **bounds):
+    """An argparse type for a grid or list of values of ``name``, each checked by `reals`."""
+    def convert(text: str):
+        try:
+            return check.reals(name, parse(text), **bounds)
+        except (ValueError, TypeError) as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+
+    convert.__name__ = name
+    return convert
 
 
-def _list(text: str):
-    return [_float(t) for t in text.split(",") if t.strip()]
+_alpha_grid = _values("alpha0", lambda text: grid(text, allow_log=False), lo=0.0, hi=check.TWO_PI)
+_gamma_grid = _values("gamma", grid, lo=0.0)
+_alpha_list = _values("alpha0", lambda text: [_float(t) for t in text.split(",") if t.strip()],
+                      lo=0.0, hi=check.TWO_PI)
 
 
 def _common_tolerances(p):
-    p.add_argument("--drag-ratio", type=_positive, default=0.5, help="drag ratio η∥/η⊥ in (0, 1] (default 0.5)")
-    p.add_argument("--rtol", type=_positive, default=1e-8, help="relative tolerance (default 1e-8)")
-    p.add_argument("--atol", type=_positive, default=1e-10, help="absolute tolerance (default 1e-10)")
+    p.add_argument("--drag-ratio", type=_drag_ratio, default=0.5, help="drag ratio η∥/η⊥ in (0, 1] (default 0.5)")
+    p.add_argument("--rtol", type=_rtol, default=1e-8, help="relative tolerance (default 1e-8)")
+    p.add_argument("--atol", type=_atol, default=1e-10, help="absolute tolerance (default 1e-10)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -101,7 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "and the data, and print a summary.")
     m.add_argument("--alpha0", type=_alpha_grid, default=DEFAULT_ALPHA0, metavar="START:STOP:N",
                    help=f"stroke amplitudes α0 in (0, 2π) (default {DEFAULT_ALPHA0})")
-    m.add_argument("--gamma", type=grid, default=DEFAULT_GAMMA, metavar="START:STOP:N[:log]",
+    m.add_argument("--gamma", type=_gamma_grid, default=DEFAULT_GAMMA, metavar="START:STOP:N[:log]",
                    help=f"buoyancy ratios γ > 0 (default {DEFAULT_GAMMA})")
     _common_tolerances(m)
     m.add_argument("--threads", type=_threads, default=None, help="worker threads (default: every core)")
@@ -117,14 +142,14 @@ def build_parser() -> argparse.ArgumentParser:
     f2 = sub.add_parser("fig2", help="the paper's Fig. 2: connection fields, curls, C_θ",
                         description="Draw the connection vector fields of x' and y' over their curls, and the "
                         "contours of C_θ with the equilibrium line.")
-    f2.add_argument("--gamma", type=_positive, default=1.0, help="γ (default 1)")
+    f2.add_argument("--gamma", type=_gamma, default=1.0, help="γ (default 1)")
     f2.add_argument("--out", type=Path, default=Path("fig2.png"), metavar="FIG", help="figure file (default fig2.png)")
     f2.set_defaults(func=cmd_fig2)
 
     f3 = sub.add_parser("fig3", help="the paper's Fig. 3: exact limit cycles against linearised ellipses",
                         description="Draw exact limit cycles (solid) and the linearised ellipses (dashed).")
-    f3.add_argument("--gamma", type=_positive, default=1 / 6, help="γ (default 1/6)")
-    f3.add_argument("--alpha0", type=_list, default=None, metavar="A,B,...",
+    f3.add_argument("--gamma", type=_gamma, default=1 / 6, help="γ (default 1/6)")
+    f3.add_argument("--alpha0", type=_alpha_list, default=None, metavar="A,B,...",
                     help="stroke amplitudes (default 1.2 to 3.1)")
     f3.add_argument("--out", type=Path, default=Path("fig3.png"), metavar="FIG", help="figure file (default fig3.png)")
     f3.set_defaults(func=cmd_fig3)
@@ -132,16 +157,16 @@ def build_parser() -> argparse.ArgumentParser:
     for name, helptext in (("swimmer", "the swimmer drawn at n instants along its path"),
                            ("animate", "a GIF of the swimmer over one or more periods")):
         s = sub.add_parser(name, help=helptext, description=helptext[0].upper() + helptext[1:] + ".")
-        s.add_argument("--alpha0", type=_positive, default=3.0, help="stroke amplitude α0 (default 3)")
-        s.add_argument("--gamma", type=_positive, default=0.3, help="γ (default 0.3)")
-        s.add_argument("--drag-ratio", type=_positive, default=0.5, help="drag ratio (default 0.5)")
+        s.add_argument("--alpha0", type=_alpha0, default=3.0, help="stroke amplitude α0 (default 3)")
+        s.add_argument("--gamma", type=_gamma, default=0.3, help="γ (default 0.3)")
+        s.add_argument("--drag-ratio", type=_drag_ratio, default=0.5, help="drag ratio (default 0.5)")
         if name == "swimmer":
-            s.add_argument("--n", type=_count, default=8, help="instants drawn (default 8)")
+            s.add_argument("--n", type=_integer("n", 1, 1000), default=8, help="instants drawn (default 8)")
             s.add_argument("--out", type=Path, default=Path("swimmer.png"), metavar="FIG")
             s.set_defaults(func=cmd_swimmer)
         else:
-            s.add_argument("--periods", type=_count, default=2, help="periods shown (default 2)")
-            s.add_argument("--fps", type=_count, default=20, help="frames per second (default 20)")
+            s.add_argument("--periods", type=_integer("periods", 1, 1000), default=2, help="periods shown (default 2)")
+            s.add_argument("--fps", type=_integer("fps", 1, 100), default=20, help="frames per second (default 20)")
             s.add_argument("--out", type=Path, default=Path("swimmer.gif"), metavar="GIF")
             s.set_defaults(func=cmd_animate)
 
@@ -153,20 +178,49 @@ def build_parser() -> argparse.ArgumentParser:
 
     op = sub.add_parser("optimize", help="the Fourier stroke of best efficiency or speed at one γ",
                         description="Optimise a Fourier stroke at one γ, starting from the best sinusoid.")
-    op.add_argument("--gamma", type=_positive, default=0.3, help="γ (default 0.3)")
+    op.add_argument("--gamma", type=_gamma, default=0.3, help="γ (default 0.3)")
     op.add_argument("--objective", choices=("efficiency", "speed"), default="efficiency")
-    op.add_argument("--harmonics", type=_count, default=3, help="Fourier harmonics K (default 3)")
-    op.add_argument("--drag-ratio", type=_positive, default=0.5, help="drag ratio (default 0.5)")
+    op.add_argument("--harmonics", type=_integer("harmonics", 1, 16), default=3, help="Fourier harmonics K (default 3)")
+    op.add_argument("--drag-ratio", type=_drag_ratio, default=0.5, help="drag ratio (default 0.5)")
     op.add_argument("--out", type=Path, default=None, metavar="FIG", help="also draw the gait here")
-    op.add_argument("--maxiter", type=_count, default=None, help="Nelder-Mead iterations per local search (default 400·K + 400)")
+    op.add_argument("--maxiter", type=_integer("maxiter", 1), default=None, help="Nelder-Mead iterations per local search (default 400·K + 400)")
     op.set_defaults(func=cmd_optimize)
     return p
 
 
 def _save(fig, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=150, bbox_inches="tight")
     print(f"wrote {path}")
+
+
+def writable(path: Path, option: str, suffixes: tuple[str, ...] = ()) -> Path:
+    """Check, before any work, that ``path`` can be written: the right suffix, not a
+    directory, in a writable directory (made here, as `mkdir -p`, if it does not exist yet);
+    ValueError naming ``option`` otherwise."""
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise ValueError(f"{option} must end in {', '.join(suffixes[:-1]) + ' or ' if len(suffixes) > 1 else ''}"
+                         f"{suffixes[-1]}, got {str(path)!r}")
+    if path.is_dir():
+        raise ValueError(f"{option} must be a file path, got {str(path)!r}, which is a directory")
+    parent = path.parent
+    existing = next((p for p in (parent, *parent.parents) if p.exists()), Path("."))
+    if not existing.is_dir():
+        raise ValueError(f"{option} must be in a directory, got {str(path)!r}, but {str(existing)!r} is a file")
+    if not os.access(existing, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise ValueError(f"{option} must be writable, got {str(path)!r} (permission denied)")
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"{option}: cannot make the directory {str(parent)!r} ({e.strerror or e})") from None
+    return path
+
+
+def _directory(path: Path, option: str) -> Path:
+    """An output directory: an existing writable one, or one that can be made."""
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"{option} must be a directory, got {str(path)!r}, which is a file")
+    writable(path / "fig2.png", option)
+    return path
 
 
 _FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
@@ -174,10 +228,8 @@ _FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 def cmd_map(args) -> int:
     """`twolink map`: the efficiency map (Fig. 4), its figure, its data and a summary."""
-    if args.out.suffix.lower() not in _FIGURE_SUFFIXES:
-        raise ValueError(f"--out must end in .png, .pdf or .svg, got {str(args.out)!r}")
-    if args.data.suffix.lower() != ".npz":
-        raise ValueError(f"--data must end in .npz, got {str(args.data)!r}")
+    writable(args.out, "--out", _FIGURE_SUFFIXES)
+    writable(args.data, "--data", (".npz",))
     from .maps import efficiency_map
 
     partial = args.data.with_name(args.data.name + ".partial")
@@ -219,6 +271,7 @@ def cmd_map(args) -> int:
 
 def cmd_fig2(args) -> int:
     """`twolink fig2`: the connection fields over their curls, and C_θ (the paper's Fig. 2)."""
+    writable(args.out, "--out", _FIGURE_SUFFIXES)
     from .plot.geometry import connection
 
     _save(connection(gamma=args.gamma), args.out)
@@ -227,6 +280,7 @@ def cmd_fig2(args) -> int:
 
 def cmd_fig3(args) -> int:
     """`twolink fig3`: exact limit cycles against the linearised ellipses (the paper's Fig. 3)."""
+    writable(args.out, "--out", _FIGURE_SUFFIXES)
     from .plot.geometry import FIG3_ALPHA0, limit_cycles
 
     alpha0 = FIG3_ALPHA0 if args.alpha0 is None else args.alpha0
@@ -249,6 +303,7 @@ def _swimming_cycle(args):
 
 def cmd_swimmer(args) -> int:
     """`twolink swimmer`: the two links at n instants of one period along the path."""
+    writable(args.out, "--out", _FIGURE_SUFFIXES)
     from .plot.drawing import swimmer
 
     c = _swimming_cycle(args)
@@ -262,8 +317,7 @@ def cmd_animate(args) -> int:
     """`twolink animate`: a GIF of the swimmer over one or more periods."""
     from .plot.drawing import animate
 
-    if args.out.suffix.lower() != ".gif":
-        raise ValueError(f"--out must end in .gif, got {str(args.out)!r}")
+    writable(args.out, "--out", (".gif",))
     c = _swimming_cycle(args)
     if c is None:
         return 1
@@ -283,6 +337,7 @@ FIGURES_GIF = {"periods": 2, "fps": 20}
 def cmd_figures(args) -> int:
     """`twolink figures DIR`: Fig. 2, Fig. 3, the swimmer (PNG and GIF) and Fig. 4 on a small
     grid, written into DIR."""
+    out = _directory(args.dir, "DIR")  # made now if it does not exist
     import matplotlib
 
     if "matplotlib.pyplot" not in sys.modules:  # files only: no GUI backend needed
@@ -295,7 +350,6 @@ def cmd_figures(args) -> int:
     from .plot.geometry import connection, limit_cycles
     from .plot.drawing import animate, swimmer
 
-    out = args.dir
     _save(connection(), out / "fig2.png")
     _save(limit_cycles(), out / "fig3.png")
     c = limit_cycle(FIGURES_SWIMMER["alpha0"], FIGURES_SWIMMER["gamma"])
@@ -317,8 +371,8 @@ def cmd_optimize(args) -> int:
     start): coefficients, E (percent) and ŝ of both, and the gait drawn to --out."""
     import time
 
-    if args.out is not None and args.out.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise ValueError(f"--out must end in .png, .pdf or .svg, got {str(args.out)!r}")
+    if args.out is not None:
+        writable(args.out, "--out", _FIGURE_SUFFIXES)
     from .optimize import optimize_stroke
 
     began = time.perf_counter()
@@ -349,19 +403,49 @@ def cmd_optimize(args) -> int:
     return 0
 
 
+#: A value that starts with '-' and is a number or a grid, e.g. -1, -.5, -1:2:3, -inf.
+_NEGATIVE = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
+def _value_options(parser: argparse.ArgumentParser) -> set[str]:
+    """The option strings, over the parser and its subcommands, that take one value."""
+    found = set()
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                found |= _value_options(sub)
+        elif action.option_strings and action.nargs is None:
+            found.update(action.option_strings)
+    return found
+
+
+def _join_negative_values(argv: list[str], options: set[str]) -> list[str]:
+    """``--alpha0 -1:2:3`` as ``--alpha0=-1:2:3``: argparse takes a value that starts with '-'
+    for an option unless it looks like a plain negative number."""
+    out, i = [], 0
+    while i < len(argv):
+        if argv[i] in options and i + 1 < len(argv) and _NEGATIVE.match(argv[i + 1]):
+            out.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+        else:
+            out.append(argv[i])
+            i += 1
+    return out
+
+
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(_join_negative_values(argv, _value_options(parser)))
     if args.command is None:
         parser.print_help()
         return 0
-    if getattr(args, "drag_ratio", 0.5) > 1:
-        parser.exit(2, f"twolink {args.command}: error: argument --drag-ratio: must be in (0, 1], got {args.drag_ratio}\n")
     try:
         return args.func(args) or 0
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except (ValueError, TypeError) as e:
-        print(f"twolink {args.command}: error: {e}", file=sys.stderr)
+    except Exception as e:  # every failure is one line and exit status 2, never a traceback
+        kind = "" if isinstance(e, (ValueError, TypeError)) else f"{type(e).__name__}: "
+        print(f"twolink {args.command}: error: {kind}{' '.join(str(e).split())}", file=sys.stderr)
         return 2

@@ -9,7 +9,7 @@ import numpy as np
 
 from . import _core
 from ._validate import drag_ratio as _check_ratio, integer, integrator as _check_integrator, kinematics as _check_kinematics
-from ._validate import positive, real, tolerances
+from ._validate import TWO_PI, positive, real, reals, tolerances
 from .strokes import Sinusoid, Stroke, as_stroke
 
 _EMPTY = np.empty(0)
@@ -86,7 +86,7 @@ class LimitCycle:
     def trajectory(self, t) -> dict[str, np.ndarray]:
         """The state over one period at the times t (sorted, in [0, 2π]) from dense output:
         theta, x, y (x', y'), hinge_x, hinge_y, work, hinge_work."""
-        t = np.ascontiguousarray(np.asarray(t, dtype=float).ravel())
+        t = np.ascontiguousarray(reals("t", t, lo=0.0, hi=TWO_PI, lo_open=False, hi_open=False).ravel())
         return _core.trajectory(self.stroke.kind, self.stroke.coefficients(), self.gamma, self.theta0, t,
                                 drag_ratio=self.drag_ratio, kinematics_name=self.kinematics,
                                 rtol=self.rtol, atol=self.atol)
@@ -97,11 +97,12 @@ class LimitCycle:
         from .geometry import enclosed_area
         return enclosed_area(self)
 
-    def stokes_displacement(self, nodes: int = 64) -> tuple[float, float]:
+    def stokes_displacement(self, nodes: int | None = None, **tolerances) -> tuple[float, float]:
         """(Δx', Δy') as the area integrals of the curls over the enclosed region (Stokes's
-        theorem, 2-D Gauss-Legendre with `nodes` per direction; `twolink.geometry`)."""
+        theorem; adaptive to ``rtol``, ``atol`` keywords, or a fixed rule with `nodes`;
+        `twolink.geometry.stokes_displacement`)."""
         from .geometry import stokes_displacement
-        return stokes_displacement(self, nodes=nodes)
+        return stokes_displacement(self, nodes=nodes, **tolerances)
 
     def __repr__(self) -> str:
         return (f"LimitCycle({self.stroke!r}, gamma={self.gamma:g}, theta0={self.theta0:.6g}, "

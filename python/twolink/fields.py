@@ -16,84 +16,70 @@ from __future__ import annotations
 import numpy as np
 
 from . import _core
-from ._validate import drag_ratio as _check_ratio, positive
+from ._validate import broadcast, choice, reals, shaped
 
 FRAMES = ("rotation", "hinge")
 
 
-def _angles(**named):
-    """The named angle arguments as float arrays broadcast to one shape; TypeError for
-    non-real input, ValueError for non-finite values or shapes that do not broadcast."""
-    arrays = []
-    for name, value in named.items():
-        if isinstance(value, (bool, np.bool_, str, bytes)):
-            raise TypeError(f"{name} must be a real number or an array of them, got {type(value).__name__}")
-        try:
-            arr = np.asarray(value)
-        except Exception as e:  # ragged sequences and the like
-            raise TypeError(f"{name} must be a real number or an array of them: {e}") from None
-        if not (np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)):
-            raise TypeError(f"{name} must be real (integer or float), got an array of dtype {arr.dtype}")
-        arr = arr.astype(float)
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name} must be finite, got {arr[~np.isfinite(arr)].ravel()[0]}")
-        arrays.append(arr)
-    try:
-        out = np.broadcast_arrays(*arrays)
-    except ValueError:
-        shapes = ", ".join(f"{n} {a.shape}" for n, a in zip(named, arrays))
-        raise ValueError(f"the shapes do not broadcast: {shapes}") from None
-    scalar = all(a.ndim == 0 for a in arrays)
-    return out[0].shape, scalar, [np.ascontiguousarray(a.ravel(), dtype=np.float64) for a in out]
+def _fields(kernel, alpha, theta, drag_ratio, gamma=None):
+    """``kernel(alpha, theta, *scalars)`` over the broadcast of α, θ, the drag ratio (and γ):
+    the core takes one drag ratio (and γ) per call, so it is called once per distinct value."""
+    named = {"alpha": reals("alpha", alpha), "theta": reals("theta", theta),
+             "drag_ratio": reals("drag_ratio", drag_ratio, lo=0.0, hi=1.0, hi_open=False)}
+    if gamma is not None:
+        named["gamma"] = reals("gamma", gamma, lo=0.0)
+    shape, scalar, (a, t, *params) = broadcast(**named)
+    if a.size == 0:
+        out = kernel(a, t, *(0.5 for _ in params))
+    else:
+        key = np.stack(params, axis=1)
+        unique, inverse = np.unique(key, axis=0, return_inverse=True)
+        inverse = inverse.ravel()
+        parts = None
+        for j, values in enumerate(unique):
+            sel = np.nonzero(inverse == j)[0]
+            got = kernel(np.ascontiguousarray(a[sel]), np.ascontiguousarray(t[sel]), *map(float, values))
+            got = got if isinstance(got, tuple) else (got,)
+            if parts is None:
+                parts = tuple(np.empty(a.size) for _ in got)
+            for p, g in zip(parts, got):
+                p[sel] = g
+        out = parts if len(parts) > 1 else parts[0]
+    return shaped(shape, scalar, out)
 
 
-def _shape(shape, scalar, values):
-    if scalar:
-        return tuple(float(v[0]) for v in values) if isinstance(values, tuple) else float(values[0])
-    if isinstance(values, tuple):
-        return tuple(v.reshape(shape) for v in values)
-    return values.reshape(shape)
-
-
-def connection(alpha, theta, frame: str = "rotation", drag_ratio: float = 0.5):
+def connection(alpha, theta, frame: str = "rotation", drag_ratio=0.5):
     """The rows (A_x, A_y) of the local connection at (α, θ), with ẋ = A_x α̇, ẏ = A_y α̇.
 
     frame="rotation": the centre of buoyant rotation (x', y'), paper Eq. 5:
         A_x' = -sin θ · b(α), A_y' = cos θ · b(α), b = a + r'.
     frame="hinge": the hinge (x, y), the α̇ part of Eq. 3 (the drift r C_θ comes on top):
         A_x = -sin θ · a(α), A_y = cos θ · a(α).
-    alpha, theta: hinge angle and medial-line orientation (radians), broadcast together.
+    alpha, theta: hinge angle and medial-line orientation (radians).
     drag_ratio: η∥/η⊥ in (0, 1]; 1/2 is the paper's (then a, r are Eq. 3-4).
-    Returns a pair of arrays of the broadcast shape (floats for scalar input), in L per radian.
+    α, θ and the drag ratio broadcast together. Returns a pair of arrays of the broadcast
+    shape (floats for scalar input), in L per radian.
     """
-    if not isinstance(frame, str):
-        raise TypeError(f"frame must be a string, 'rotation' or 'hinge', got {type(frame).__name__}")
-    if frame not in FRAMES:
-        raise ValueError(f"frame must be 'rotation' or 'hinge', got {frame!r}")
-    ratio = _check_ratio(drag_ratio)
-    shape, scalar, (a, t) = _angles(alpha=alpha, theta=theta)
-    return _shape(shape, scalar, _core.connection(a, t, frame, ratio))
+    frame = choice("frame", frame, FRAMES)
+    return _fields(lambda a, t, r: _core.connection(a, t, frame, r), alpha, theta, drag_ratio)
 
 
-def curl(alpha, theta, drag_ratio: float = 0.5):
+def curl(alpha, theta, drag_ratio=0.5):
     """The curls of the rows of the rotation-frame connection (the constraint curvature
     functions): (cos θ · b(α), sin θ · b(α)) = (-∂A_x'/∂θ, -∂A_y'/∂θ).
 
     Over a loop traversed counter-clockwise in the (α, θ) plane (α across, θ up), Δx' and Δy'
     are the area integrals of these over the enclosed region (Stokes's theorem, MODEL.md).
-    Returns a pair of arrays of the broadcast shape (floats for scalar input), in L per rad².
+    α, θ and the drag ratio broadcast together. Returns a pair of arrays of the broadcast
+    shape (floats for scalar input), in L per rad².
     """
-    ratio = _check_ratio(drag_ratio)
-    shape, scalar, (a, t) = _angles(alpha=alpha, theta=theta)
-    return _shape(shape, scalar, _core.curl(a, t, ratio))
+    return _fields(_core.curl, alpha, theta, drag_ratio)
 
 
-def buoyant_rotation(alpha, theta, gamma, drag_ratio: float = 0.5):
+def buoyant_rotation(alpha, theta, gamma, drag_ratio=0.5):
     """C_θ(α, θ) = γ k(α) sin(α/2 - θ), the rotation rate of the medial line under the buoyant
     couple (paper Eq. 3: k = 3 (3 + cos α)/(3 - cos α) at the paper's drag ratio), in radians
     per 1/σ. gamma: γ = m g l / (η⊥ L³ σ), finite and > 0. Zero on the equilibrium θ = α/2.
+    α, θ, γ and the drag ratio broadcast together (floats for scalar input).
     """
-    g = positive("gamma", gamma)
-    ratio = _check_ratio(drag_ratio)
-    shape, scalar, (a, t) = _angles(alpha=alpha, theta=theta)
-    return _shape(shape, scalar, _core.buoyant_rotation(a, t, g, ratio))
+    return _fields(lambda a, t, r, g: _core.buoyant_rotation(a, t, g, r), alpha, theta, drag_ratio, gamma)

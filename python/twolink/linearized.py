@@ -25,64 +25,100 @@ import math
 import numpy as np
 
 from . import geometry
-from ._validate import TWO_PI, drag_ratio as _check_ratio, positive, real
+from ._validate import TWO_PI, broadcast, reals, shaped
 from .strokes import Sinusoid
 
 #: The small-stroke rotation rate per unit γ, C_θ ≈ 6γ (α/2 - θ) (Eq. 6).
 K_PER_GAMMA = 6.0
 
 
-def _alpha0(alpha0) -> float:
-    return real("alpha0", alpha0, lo=0.0, hi=TWO_PI)
+def _alpha0(value) -> np.ndarray:
+    return reals("alpha0", value, lo=0.0, hi=TWO_PI)
 
 
-def rate(gamma) -> float:
-    """k = 6γ, the linearised relaxation rate of θ towards α/2 (Eq. 6), per 1/σ."""
-    return K_PER_GAMMA * positive("gamma", gamma)
+def _gamma(value) -> np.ndarray:
+    return reals("gamma", value, lo=0.0)
+
+
+def _ratio(value) -> np.ndarray:
+    return reals("drag_ratio", value, lo=0.0, hi=1.0, hi_open=False)
+
+
+def _times(value) -> np.ndarray:
+    return reals("t", value)
+
+
+def _rate(g):
+    return K_PER_GAMMA * g
+
+
+def _area(a0, k):
+    return math.pi * a0 * a0 * k / (8 * (1 + k * k))
+
+
+def _theta(t, a0, k):
+    return a0 / 4 + a0 * k / (4 * (1 + k * k)) * (k * np.sin(t) - np.cos(t))
+
+
+def _b1(e):
+    return (1 / e + 1 - 2 * e) / 8
+
+
+def rate(gamma):
+    """k = 6γ, the linearised relaxation rate of θ towards α/2 (Eq. 6), per 1/σ.
+    Broadcasts over γ (a float for a scalar)."""
+    shape, scalar, (g,) = broadcast(gamma=_gamma(gamma))
+    return shaped(shape, scalar, _rate(g))
 
 
 def theta(t, alpha0, gamma):
     """θ(t) of the linearised limit cycle for α = α0/2 (1 + sin t) (paper Eq. 7), radians.
-    t: time(s) in 1/σ, array-like (a float for a scalar)."""
-    a0, k = _alpha0(alpha0), rate(gamma)
-    tt = np.asarray(t, dtype=float)
-    th = a0 / 4 + a0 * k / (4 * (1 + k * k)) * (k * np.sin(tt) - np.cos(tt))
-    return float(th) if th.ndim == 0 else th
+    t: time(s) in 1/σ. Broadcasts over t, α0 and γ (a float for scalars)."""
+    shape, scalar, (tt, a0, g) = broadcast(t=_times(t), alpha0=_alpha0(alpha0), gamma=_gamma(gamma))
+    return shaped(shape, scalar, _theta(tt, a0, _rate(g)))
 
 
 def alpha(t, alpha0):
-    """α(t) = α0/2 (1 + sin t), the paper's stroke, radians."""
-    a0 = _alpha0(alpha0)
-    al = a0 / 2 * (1 + np.sin(np.asarray(t, dtype=float)))
-    return float(al) if al.ndim == 0 else al
+    """α(t) = α0/2 (1 + sin t), the paper's stroke, radians. Broadcasts over t and α0."""
+    shape, scalar, (tt, a0) = broadcast(t=_times(t), alpha0=_alpha0(alpha0))
+    return shaped(shape, scalar, a0 / 2 * (1 + np.sin(tt)))
 
 
-def area(alpha0, gamma) -> float:
+def area(alpha0, gamma):
     """Area enclosed by the linearised cycle in (α, θ): π α0² k / (8 (1 + k²)), k = 6γ, rad²;
-    largest at γ = 1/6."""
-    a0, k = _alpha0(alpha0), rate(gamma)
-    return math.pi * a0 * a0 * k / (8 * (1 + k * k))
+    largest at γ = 1/6. Broadcasts over α0 and γ."""
+    shape, scalar, (a0, g) = broadcast(alpha0=_alpha0(alpha0), gamma=_gamma(gamma))
+    return shaped(shape, scalar, _area(a0, _rate(g)))
 
 
-def b1(drag_ratio=0.5) -> float:
-    """b'(0), the slope of b(α) = a(α) + r'(α) at α = 0: (1/ε + 1 - 2ε)/8 (1/4 for ε = 1/2)."""
-    e = _check_ratio(drag_ratio)
-    return (1 / e + 1 - 2 * e) / 8
+def b1(drag_ratio=0.5):
+    """b'(0), the slope of b(α) = a(α) + r'(α) at α = 0: (1/ε + 1 - 2ε)/8 (1/4 for ε = 1/2).
+    Broadcasts over the drag ratio ε."""
+    shape, scalar, (e,) = broadcast(drag_ratio=_ratio(drag_ratio))
+    return shaped(shape, scalar, _b1(e))
 
 
-def displacement(alpha0, gamma, *, drag_ratio: float = 0.5, nodes: int = geometry.NODES) -> tuple[float, float]:
+def displacement(alpha0, gamma, *, drag_ratio=0.5, rtol: float = geometry.RTOL, atol: float = geometry.ATOL,
+                 nodes: int | None = None):
     """(Δx', Δy') per period of the linearised cycle: the area integrals of the curls
-    cos θ·b(α), sin θ·b(α) over the ellipse of Eq. 7 (2-D Gauss-Legendre). Matches the exact
-    cycle's displacement with a relative error O(α0²)."""
-    a0 = _alpha0(alpha0)
-    g = positive("gamma", gamma)
-    return geometry.loop_displacement(Sinusoid(a0), lambda t: np.asarray(theta(t, a0, g)),
-                                      drag_ratio=drag_ratio, nodes=nodes)
+    cos θ·b(α), sin θ·b(α) over the ellipse of Eq. 7 (`twolink.geometry.loop_displacement`:
+    adaptive quadrature to rtol, atol; ``nodes`` for a fixed Gauss-Legendre rule instead).
+    Matches the exact cycle's displacement with a relative error O(α0²). Broadcasts over α0,
+    γ and the drag ratio: a pair of floats for scalars, else a pair of arrays."""
+    shape, scalar, (a0, g, e) = broadcast(alpha0=_alpha0(alpha0), gamma=_gamma(gamma),
+                                          drag_ratio=_ratio(drag_ratio))
+    dx, dy = np.empty(a0.size), np.empty(a0.size)
+    for i, (a, k, r) in enumerate(zip(a0, _rate(g), e)):
+        dx[i], dy[i] = geometry.loop_displacement(Sinusoid(a), lambda t, a=a, k=k: _theta(t, a, k), drag_ratio=r, rtol=rtol, atol=atol,
+                                                  nodes=nodes)
+    return shaped(shape, scalar, (dx, dy))
 
 
-def displacement_leading(alpha0, gamma, *, drag_ratio: float = 0.5) -> tuple[float, float]:
+def displacement_leading(alpha0, gamma, *, drag_ratio=0.5):
     """The leading small-α0 order of `displacement`: Δx' ≈ b1 A α0/2 (order α0³) and
-    Δy' ≈ b1 A α0² (1/8 + k²/(32 (1 + k²))) (order α0⁴), A = `area`, k = 6γ."""
-    a0, k = _alpha0(alpha0), rate(gamma)
-    s = b1(drag_ratio) * area(a0, gamma)
-    return s * a0 / 2, s * a0 * a0 * (1 / 8 + k * k / (32 * (1 + k * k)))
+    Δy' ≈ b1 A α0² (1/8 + k²/(32 (1 + k²))) (order α0⁴), A = `area`, k = 6γ. Broadcasts."""
+    shape, scalar, (a0, g, e) = broadcast(alpha0=_alpha0(alpha0), gamma=_gamma(gamma),
+                                          drag_ratio=_ratio(drag_ratio))
+    k = _rate(g)
+    s = _b1(e) * _area(a0, k)
+    return shaped(shape, scalar, (s * a0 / 2, s * a0 * a0 * (1 / 8 + k * k / (32 * (1 + k * k)))))

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _core
-from ._validate import TWO_PI, real
+from ._validate import alpha0 as _alpha0, real, reals
 
 
 class Stroke:
@@ -19,9 +19,11 @@ class Stroke:
         raise NotImplementedError
 
     def __call__(self, t):
-        """α(t) and α̇(t) at the times t (array-like)."""
-        t = np.asarray(t, dtype=float)
+        """α(t) and α̇(t) at the times t (finite, any shape; floats for a scalar t)."""
+        t = reals("t", t)
         a, ad = _core.stroke_eval(self.kind, self.coefficients(), np.ascontiguousarray(t.ravel()))
+        if t.ndim == 0:
+            return float(a[0]), float(ad[0])
         return a.reshape(t.shape), ad.reshape(t.shape)
 
     def range(self) -> tuple[float, float]:
@@ -42,7 +44,7 @@ class Sinusoid(Stroke):
     kind: str = field(default="sinusoid", init=False, repr=False)
 
     def __post_init__(self):
-        object.__setattr__(self, "alpha0", real("alpha0", self.alpha0, lo=0.0, hi=TWO_PI))
+        object.__setattr__(self, "alpha0", _alpha0(self.alpha0))
 
     def coefficients(self) -> list[float]:
         return [self.alpha0]
@@ -61,8 +63,8 @@ class Fourier(Stroke):
     kind: str = field(default="fourier", init=False, repr=False)
 
     def __post_init__(self):
-        a = tuple(float(v) for v in np.atleast_1d(np.asarray(self.a, dtype=float)))
-        b = tuple(float(v) for v in np.atleast_1d(np.asarray(self.b, dtype=float)))
+        a = tuple(float(v) for v in np.atleast_1d(_coefficients("a", self.a)))
+        b = tuple(float(v) for v in np.atleast_1d(_coefficients("b", self.b)))
         if len(a) != len(b):
             raise ValueError(f"stroke: a and b must have the same length, got {len(a)} and {len(b)}")
         object.__setattr__(self, "c0", real("c0", self.c0))
@@ -82,8 +84,17 @@ class Fourier(Stroke):
         return Fourier(self.c0 * f, [v * f for v in self.a], [v * f for v in self.b])
 
 
+def _coefficients(name: str, value) -> np.ndarray:
+    """Fourier coefficients: a real number or a 1-D sequence of them."""
+    arr = reals(name, value, allowed="finite real numbers (a number or a 1-D sequence)")
+    if arr.ndim > 1:
+        raise ValueError(f"{name} must be a number or a 1-D sequence of finite real numbers, "
+                         f"got an array of shape {arr.shape}")
+    return arr
+
+
 def as_stroke(value, name: str = "alpha0") -> Stroke:
     """A Stroke from a Stroke or a number α0 (the paper's sinusoid)."""
     if isinstance(value, Stroke):
         return value
-    return Sinusoid(real(name, value, lo=0.0, hi=TWO_PI))
+    return Sinusoid(_alpha0(value, name))

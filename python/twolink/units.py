@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import TWO_PI, positive
+from ._validate import TWO_PI, choice, positive, reals
 
 #: L/R at and below which the slender-body drag ratio η∥/η⊥ exceeds 1 (ln(L/R) <= 3/2):
 #: refused, since the model takes η∥ <= η⊥ (and below e^{1/2}, η∥ would be negative).
@@ -36,9 +36,9 @@ _SCALES = {
     "speed": lambda L, s, e: L * s,
     "rate": lambda L, s, e: s,
     "force": lambda L, s, e: e * L * L * s,
-    "torque": lambda L, s, e: e * L ** 3 * s,
-    "energy": lambda L, s, e: e * L ** 3 * s,
-    "power": lambda L, s, e: e * L ** 3 * s * s,
+    "torque": lambda L, s, e: e * L * L * L * s,
+    "energy": lambda L, s, e: e * L * L * L * s,
+    "power": lambda L, s, e: e * L * L * L * s * s,
 }
 #: Quantities `Physical.to_si` and `Physical.from_si` convert.
 QUANTITIES = tuple(_SCALES)
@@ -108,9 +108,13 @@ class Physical:
         ratio = eta_par / eta_perp
         if not 0.0 < ratio <= 1.0:  # guaranteed by the aspect check; kept as the model's contract
             raise ValueError(f"radius: the drag ratio η∥/η⊥ must be in (0, 1], got {ratio}")
-        gamma = self.mass * self.g * self.offset / (eta_perp * self.length ** 3 * self.frequency)
+        # In logarithms: the products overflow or underflow long before γ itself does.
+        log_gamma = (math.log(self.mass) + math.log(self.g) + math.log(self.offset)
+                     - math.log(eta_perp) - 3.0 * math.log(self.length) - math.log(self.frequency))
+        gamma = math.exp(log_gamma) if log_gamma < 709.0 else math.inf
         if not (math.isfinite(gamma) and gamma > 0.0):
-            raise ValueError(f"the inputs give gamma = m g l / (η⊥ L³ σ) = {gamma}, which must be finite and > 0")
+            raise ValueError(f"gamma = m g l / (η⊥ L³ σ) must be finite and > 0, but these inputs give "
+                             f"e^{log_gamma:.6g} (check the units of mass, g, offset, length and frequency)")
         object.__setattr__(self, "eta_perp", eta_perp)
         object.__setattr__(self, "eta_par", eta_par)
         object.__setattr__(self, "drag_ratio", ratio)
@@ -133,11 +137,13 @@ class Physical:
 
     def scale(self, quantity: str) -> float:
         """The SI value of one model unit of ``quantity`` (one of `QUANTITIES`)."""
-        try:
-            f = _SCALES[quantity]
-        except (KeyError, TypeError):
-            raise ValueError(f"quantity must be one of {', '.join(QUANTITIES)}, got {quantity!r}") from None
-        return f(self.length, self.frequency, self.eta_perp)
+        f = _SCALES[choice("quantity", quantity, QUANTITIES)]
+        with np.errstate(over="ignore", under="ignore"):
+            value = f(self.length, self.frequency, self.eta_perp)
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f"the SI unit of {quantity} is {value:g} for this swimmer, out of the float range "
+                             "(its length, frequency or viscosity is extreme)")
+        return value
 
     def to_si(self, quantity: str, value):
         """A dimensionless ``value`` (number or array) of ``quantity`` in SI units."""
@@ -170,11 +176,7 @@ class Physical:
     def reynolds(self, speed=None):
         """Reynolds number Re = ρ U L / μ at the speed U [m/s] (default L σ, the speed scale
         of the stroke). The model assumes Re ≪ 1; at U = L σ that is ρ L² σ / μ ≪ 1."""
-        u = self.length * self.frequency if speed is None else speed
-        if speed is not None:
-            arr = np.asarray(speed, dtype=float)
-            if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-                raise ValueError(f"speed must be finite and >= 0 (m/s), got {speed!r}")
+        u = self.length * self.frequency if speed is None else reals("speed", speed, lo=0.0, lo_open=False)
         return _times(u, self.density * self.length / self.mu)
 
     def limit_cycle(self, alpha0, **kw):
@@ -194,21 +196,23 @@ class Physical:
         c = limit_cycle(alpha0, self.gamma, drag_ratio=self.drag_ratio, **kw)
         _, alpha_dot = c.stroke(np.linspace(0.0, TWO_PI, 512))
         stroke_speed = self.speed(float(np.max(np.abs(alpha_dot))))
+        # Scaled directly, not through to_si: a cycle that did not converge has NaN figures.
+        speed = c.mean_speed * self.scale("speed")
         si = {
-            "dx": self.displacement(c.dx),
-            "dy": self.displacement(c.dy),
-            "mean_speed": self.speed(c.mean_speed),
-            "mean_power": self.power(c.mean_power),
-            "work": self.energy(c.work),
+            "dx": c.dx * self.scale("length"),
+            "dy": c.dy * self.scale("length"),
+            "mean_speed": speed,
+            "mean_power": c.mean_power * self.scale("power"),
+            "work": c.work * self.scale("energy"),
             "period": self.period,
             "efficiency": c.efficiency,
-            "reynolds": self.reynolds(abs(self.speed(c.mean_speed))) if math.isfinite(c.mean_speed) else math.nan,
+            "reynolds": self.reynolds(abs(speed)) if math.isfinite(speed) else math.nan,
             "reynolds_stroke": self.reynolds(stroke_speed),
         }
         return c, si
 
 
-def physical(mu, length, radius, mass, g, offset, frequency, *, density: float = 1000.0) -> Physical:
+def physical(mu, length, radius, mass, g, offset, frequency, density: float = 1000.0) -> Physical:
     """The swimmer of `Physical` from SI inputs: viscosity μ [Pa s], link length L [m], link
     radius R [m], buoyant-arm mass m [kg], gravity g [m/s²], centre-of-buoyancy offset l [m],
     angular stroke frequency σ [rad/s]; fluid density ρ [kg/m³] for Reynolds numbers.
@@ -224,8 +228,9 @@ def physical(mu, length, radius, mass, g, offset, frequency, *, density: float =
 
 
 def _times(value, factor: float):
-    if isinstance(value, (bool, np.bool_)):
-        raise TypeError(f"value must be a real number or an array of them, got {type(value).__name__}")
-    arr = np.asarray(value, dtype=float)
-    out = arr * factor
+    arr = reals("value", value)
+    with np.errstate(over="ignore"):
+        out = arr * factor
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"value must give a finite SI value, got {value!r} × {factor:g} beyond the float range")
     return float(out) if arr.ndim == 0 else out

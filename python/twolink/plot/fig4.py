@@ -7,6 +7,8 @@ import matplotlib.pyplot as plt
 from matplotlib import patheffects
 from matplotlib.ticker import MaxNLocator
 
+from .. import linearized
+
 
 def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True, figsize=(8.5, 7.0),
                    title: str | None = None):
@@ -15,11 +17,16 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
     Main panel: E = P_tow/⟨P⟩ in percent as labelled contours over a colour gradient of the
     mean speed ŝ (L σ), γ on a log x-axis, α0 vertical; local maxima of E marked. Top panel: E
     and ŝ against γ at the α0 of the best efficiency, with the linearised enclosed area
-    π α0² k / (8 (1 + k²)), k = 6γ (the paper's Eq. 7; scaled to the E curve). Side panel: E
+    (`twolink.linearized.area`, the paper's Eq. 7; scaled to the E curve). Side panel: E
     and ŝ against α0 at the γ of the best efficiency. Non-converged points are masked (blank).
 
     levels: contour levels of E in percent (default: about 8 chosen by matplotlib).
     """
+    from ..maps import EfficiencyMap
+
+    if not isinstance(m, EfficiencyMap):
+        raise TypeError(f"m must be a twolink.EfficiencyMap (from twolink.efficiency_map or EfficiencyMap.load), "
+                        f"got {type(m).__name__}")
     a, g = np.asarray(m.alpha0), np.asarray(m.gamma)
     ok = m.converged
     e = np.ma.masked_where(~ok | ~np.isfinite(m.efficiency), 100.0 * m.efficiency)
@@ -71,8 +78,7 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
 def _top_panel(ax, g, e, s, alpha0):
     """E and ŝ against γ at one α0, with the linearised enclosed area (Eq. 7) scaled to E."""
     ax.plot(g, e, "C3-", lw=1.4, label="E (%)")
-    k = 6.0 * g
-    area = np.pi * alpha0**2 * k / (8.0 * (1.0 + k**2))
+    area = linearized.area(alpha0, g)
     if e.count() and e.max() > 0:
         ax.plot(g, area / area.max() * e.max(), "k--", lw=1.0, label="linearised area (scaled)")
     ax.set_ylabel("E (%)", color="C3")
