@@ -22,12 +22,12 @@ output, independent of the time integration of x' and y'. For the paper's sinuso
 bisection on the falling branch.
 
 The quadrature is error-controlled by default: adaptive Gauss-Kronrod (7, 15) in t over the
-rising branch, bisecting the intervals whose error estimate |K15 - G7| is above their share
-of atol + rtol·|value|, and Gauss-Legendre across each strip. A fixed node count is not
-enough: at small drag ratios ε, b(α) has a peak of height ~ 1/√ε and width ~ √ε at α = π
-(the links fold back on each other, and the swimmer moves by pushing one along the other),
-so a fixed 64×64 rule gives (-0.93, -29.9) for the cycle at α0 = 5.6, γ = 0.3, ε = 1e-3,
-whose time integral is (0.68, -0.11).
+rising branch, bisecting the intervals that hold most of the estimated error |K15 - G7| until
+its sum is within atol + rtol·|value|, and Gauss-Legendre across each strip. A fixed node count is not
+enough: at small drag ratios ε, b(α) has a peak of height ≈ 1/(32 ε) and half-width ≈ 7√ε
+just below α = π (the folded links: a shape change there moves the swimmer most), which a
+fixed rule does not resolve: 64×64 nodes give (-0.93, -29.9) for the cycle at α0 = 5.6,
+γ = 0.3, ε = 1e-3, whose time integral is (0.68, -0.11).
 """
 
 from __future__ import annotations
