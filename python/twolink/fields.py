@@ -21,12 +21,15 @@ from ._validate import broadcast, choice, reals, shaped
 FRAMES = ("rotation", "hinge")
 
 
-def _fields(kernel, alpha, theta, drag_ratio, gamma=None):
+_NO_GAMMA = object()
+
+
+def _fields(kernel, alpha, theta, drag_ratio, gamma=_NO_GAMMA):
     """``kernel(alpha, theta, *scalars)`` over the broadcast of α, θ, the drag ratio (and γ):
     the core takes one drag ratio (and γ) per call, so it is called once per distinct value."""
     named = {"alpha": reals("alpha", alpha), "theta": reals("theta", theta),
              "drag_ratio": reals("drag_ratio", drag_ratio, lo=0.0, hi=1.0, hi_open=False)}
-    if gamma is not None:
+    if gamma is not _NO_GAMMA:
         named["gamma"] = reals("gamma", gamma, lo=0.0)
     shape, scalar, (a, t, *params) = broadcast(**named)
     if a.size == 0:

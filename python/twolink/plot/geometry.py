@@ -14,7 +14,7 @@ from matplotlib.lines import Line2D
 
 from ..strokes import Stroke
 from .. import linearized
-from .._validate import drag_ratio as _check_ratio, integer, positive, real
+from .._validate import alpha0 as _alpha0, drag_ratio as _check_ratio, integer, positive, real, reals
 from ..cycle import limit_cycle as _limit_cycle
 from ..fields import buoyant_rotation, connection as _connection, curl as _curl
 
@@ -117,8 +117,12 @@ def limit_cycles(gamma: float = 1 / 6, alpha0=FIG3_ALPHA0, *, drag_ratio: float 
     """
     g = positive("gamma", gamma)
     ratio = _check_ratio(drag_ratio)
-    items = list(alpha0) if isinstance(alpha0, (list, tuple)) else list(np.atleast_1d(np.asarray(alpha0, dtype=float)))
-    amps = [a if isinstance(a, Stroke) else real("alpha0", a, lo=0.0, hi=2 * math.pi) for a in items]
+    if isinstance(alpha0, Stroke):
+        alpha0 = [alpha0]
+    if isinstance(alpha0, (list, tuple)) and any(isinstance(a, Stroke) for a in alpha0):
+        amps = [a if isinstance(a, Stroke) else _alpha0(a) for a in alpha0]
+    else:
+        amps = list(np.atleast_1d(reals("alpha0", alpha0, lo=0.0, hi=2 * math.pi)))
     if not amps:
         raise ValueError("alpha0 must hold at least one amplitude")
     n = integer("samples", samples, lo=8, hi=1_000_000)

@@ -1,0 +1,159 @@
+"""The command line's failures (issue 11): every one is a single line on stderr and exit status
+2, never a traceback; output paths are checked before any work starts; values that start
+with '-' parse, and out-of-range ones get the library's range message."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from twolink import cli
+
+SMALL = ["--alpha0", "1:2:2", "--gamma", "0.5:1:2", "--no-progress"]
+
+
+def run(argv, capsys):
+    try:
+        rc = cli.main(argv)
+    except SystemExit as e:  # argparse's errors
+        rc = e.code
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def assert_one_line(rc, err, *says):
+    assert rc == 2, err
+    assert err.count("\n") == 1 and err.startswith("twolink"), err
+    assert "Traceback" not in err
+    for s in says:
+        assert s in err, err
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    """Fail the test if a map or an optimisation starts."""
+    import twolink.maps
+    import twolink.optimize
+
+    def refuse(*a, **k):
+        raise AssertionError("work started before the arguments were checked")
+
+    monkeypatch.setattr(twolink.maps, "efficiency_map", refuse)
+    monkeypatch.setattr(twolink.optimize, "optimize_stroke", refuse)
+
+
+@pytest.mark.parametrize("option", ["--data", "--out"])
+def test_output_path_that_is_a_directory_is_refused_before_work(tmp_path, capsys, no_work, option):
+    suffix = ".npz" if option == "--data" else ".png"
+    target = tmp_path / f"here{suffix}"
+    target.mkdir()
+    other = "--out" if option == "--data" else "--data"
+    rc, _, err = run(["map", *SMALL, option, str(target), other, str(tmp_path / f"x{'.png' if other == '--out' else '.npz'}")],
+                     capsys)
+    assert_one_line(rc, err, option, "is a directory")
+
+
+@pytest.mark.parametrize("option", ["--data", "--out"])
+def test_output_path_below_a_file_is_refused_before_work(tmp_path, capsys, no_work, option):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    path = blocker / ("d.npz" if option == "--data" else "f.png")
+    rc, _, err = run(["map", *SMALL, option, str(path)], capsys)
+    assert_one_line(rc, err, option, "is a file")
+
+
+def test_missing_output_directories_are_made_before_work(tmp_path, capsys, no_work):
+    data = tmp_path / "new" / "deeper" / "d.npz"
+    rc, _, err = run(["map", *SMALL, "--data", str(data), "--out", str(tmp_path / "f.png")], capsys)
+    assert rc == 2 and "work started" in err  # the check passed; the (refused) work came next
+    assert data.parent.is_dir()
+
+
+@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() == 0, reason="root may write anywhere")
+def test_unwritable_directory_is_refused_before_work(tmp_path, capsys, no_work):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        rc, _, err = run(["map", *SMALL, "--data", str(ro / "d.npz")], capsys)
+    finally:
+        ro.chmod(0o700)
+    assert_one_line(rc, err, "--data", "writable")
+
+
+def test_figures_dir_that_is_a_file(tmp_path, capsys):
+    f = tmp_path / "f"
+    f.write_text("x")
+    rc, _, err = run(["figures", str(f)], capsys)
+    assert_one_line(rc, err, "DIR must be a directory")
+
+
+@pytest.mark.parametrize("sub, argv", [
+    ("animate", ["--out", "DIR"]),
+    ("swimmer", ["--out", "DIR"]),
+    ("fig2", ["--out", "DIR"]),
+    ("optimize", ["--out", "DIR"]),
+])
+def test_every_subcommand_checks_its_output_first(tmp_path, capsys, no_work, sub, argv):
+    d = tmp_path / ("x.gif" if sub == "animate" else "x.png")
+    d.mkdir()
+    rc, _, err = run([sub, *[str(d) if a == "DIR" else a for a in argv]], capsys)
+    assert_one_line(rc, err, "--out", "is a directory")
+
+
+@pytest.mark.parametrize("argv", [["--alpha0", "-1:2:3"], ["--alpha0=-1:2:3"], ["--alpha0", "-.5:2:3"]])
+def test_negative_grid_parses_and_gets_the_range_error(capsys, argv):
+    rc, _, err = run(["map", *argv], capsys)
+    assert_one_line(rc, err, "--alpha0", "alpha0 must be finite real numbers in (0, 2π)")
+    assert "expected one argument" not in err
+
+
+@pytest.mark.parametrize("sub, argv, says", [
+    ("swimmer", ["--gamma", "-0.5"], "gamma must be a finite real number > 0, got -0.5"),
+    ("swimmer", ["--alpha0", "-3"], "alpha0 must be a finite real number in (0, 2π), got -3"),
+    ("map", ["--drag-ratio", "-1"], "drag_ratio must be a finite real number in (0, 1], got -1"),
+    ("map", ["--rtol", "-inf"], "rtol must be"),
+    ("map", ["--threads", "-2"], "threads must be an integer in [1, 65536], got -2"),
+    ("map", ["--threads", str(10 ** 30)], "threads must be an integer in [1, 65536]"),
+    ("fig2", ["--gamma", "1e400"], "gamma must be a finite real number > 0, got inf"),
+    ("fig3", ["--alpha0", "1,nan"], "alpha0 must be finite real numbers in (0, 2π), got nan at index 1"),
+    ("animate", ["--fps", "0"], "fps must be an integer in [1, 100], got 0"),
+    ("optimize", ["--harmonics", "99"], "harmonics must be an integer in [1, 16], got 99"),
+    ("optimize", ["--objective", "nope"], "invalid choice"),
+])
+def test_bad_values_get_the_librarys_wording(capsys, sub, argv, says):
+    rc, _, err = run([sub, *argv], capsys)
+    assert_one_line(rc, err, says)
+
+
+def test_optimize_at_a_gamma_where_nothing_converges_is_one_line(capsys):
+    # Was a RuntimeError traceback.
+    rc, _, err = run(["optimize", "--gamma", "1e-300"], capsys)
+    assert_one_line(rc, err, "RuntimeError", "gamma=1e-300")
+
+
+def test_any_failure_inside_a_command_is_one_line(tmp_path, capsys, monkeypatch):
+    def boom(args):
+        raise OSError("disk full\nsecond line")
+
+    monkeypatch.setattr(cli, "cmd_fig2", boom)
+    parser = cli.build_parser
+    monkeypatch.setattr(cli, "build_parser", lambda: _with(parser(), "fig2", boom))
+    rc, _, err = run(["fig2", "--out", str(tmp_path / "f.png")], capsys)
+    assert_one_line(rc, err, "OSError: disk full second line")
+
+
+def _with(parser, sub, func):
+    for action in parser._actions:
+        if hasattr(action, "choices") and isinstance(action.choices, dict) and sub in action.choices:
+            action.choices[sub].set_defaults(func=func)
+    return parser
+
+
+def test_no_traceback_from_a_real_process(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "twolink", "map", "--alpha0", "-1:2:3"], capture_output=True,
+                       text=True, timeout=60, env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.count("\n") == 1, r.stderr
