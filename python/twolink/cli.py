@@ -1,7 +1,8 @@
 """The command line: `twolink SUBCOMMAND ...` (also `python -m twolink`).
 
-One small function per subcommand; the work is done by the library. A bad option value is
-one line of error and exit status 2.
+One small function per subcommand; the work is done by the library. Values are checked by
+the library's own checks (`twolink._validate`) as they are parsed, output paths before any
+work starts, and every failure is one line on stderr and exit status 2 (130 on Ctrl-C).
 """
 
 from __future__ import annotations

@@ -164,15 +164,15 @@ def _strip_integrals(stroke, partner, theta, ratio, t, rules):
 
 def _loop_integrals(stroke: Stroke, theta: Callable, ratio: float, rtol, atol, nodes, which) -> np.ndarray:
     """(area, Δx', Δy') of the loop; the components ``which`` are error-controlled."""
+    r = real("rtol", rtol, lo=1e-15, lo_open=False, hi=1e-2, hi_open=False)
+    a = positive("atol", atol)
+    n = None if nodes is None else _nodes(nodes)
     t_lo, t_hi, partner = _branches(stroke)
-    if nodes is not None:  # a fixed rule, as asked
-        n = _nodes(nodes)
+    if n is not None:  # a fixed rule, as asked
         x, w = np.polynomial.legendre.leggauss(n)
         half = 0.5 * (t_hi - t_lo)
         (f,) = _strip_integrals(stroke, partner, theta, ratio, t_lo + half * (x + 1), [n])
         return (w * half) @ f
-    r = real("rtol", rtol, lo=1e-15, lo_open=False, hi=1e-2, hi_open=False)
-    a = positive("atol", atol)
     which = list(which)
 
     def rule(lo, hi):
