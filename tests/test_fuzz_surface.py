@@ -449,7 +449,7 @@ def _bad_call(draw, specs, pools):
 
 
 @settings(derandomize=True, max_examples=300, deadline=None, suppress_health_check=list(HealthCheck))
-@given(_bad_call([s for s in SURFACE if s.owner in ("surface", "cycle.py", "maps.py")], POOLS))
+@given(_bad_call([s for s in SURFACE if s.owner != "optimize.py"], POOLS))  # optimize: see SURFACE_KNOWN
 def test_hypothesis_surface_combinations_are_refused(call):
     spec, bad = call
     got = attempt(spec, bad)

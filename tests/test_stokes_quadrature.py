@@ -101,3 +101,10 @@ def test_gauss_kronrod_rule():
         assert geometry.GK_WEIGHTS @ x ** k == pytest.approx(exact, abs=1e-15)
         if k <= 13:
             assert geometry.G7_WEIGHTS @ x ** k == pytest.approx(exact, abs=1e-15)
+
+
+def test_issue_9_reproducer_at_default_settings():
+    # limit_cycle(5.6, 0.3, drag_ratio=1e-3, samples=...).stokes_displacement() was (-0.93, -29.9).
+    c = twolink.limit_cycle(5.6, 0.3, drag_ratio=1e-3, samples=500)
+    assert c.stokes_displacement() == pytest.approx((c.dx, c.dy), abs=1e-6)
+    assert c.stokes_displacement() == pytest.approx((0.68055634, -0.11141955), abs=1e-7)

@@ -26,6 +26,15 @@ def test_python_and_numpy_scalars_and_0d_arrays_are_numbers(value):
     assert Sinusoid(value).alpha0 == 2.0
 
 
+@pytest.mark.parametrize("value", [3, np.int64(3), np.uint8(3), np.array(3), np.array(3, dtype=np.int16)])
+def test_integer_arguments_take_numpy_integers_and_0d_arrays(value):
+    assert _validate.integer("samples", value) == 3 and type(_validate.integer("samples", value)) is int
+    for bad, exc in ((3.0, TypeError), (np.array(3.0), TypeError), (True, TypeError), (np.array([3]), TypeError),
+                     (2 ** 80, ValueError)):
+        with pytest.raises(exc, match="^samples must be an integer"):
+            _validate.integer("samples", bad, lo=0, hi=10)
+
+
 @pytest.mark.parametrize("value, exc", [
     (True, TypeError), (np.bool_(False), TypeError), (1 + 0j, TypeError), (np.complex128(1), TypeError),
     ("1.0", TypeError), (b"1", TypeError), (None, TypeError), ([1.0], TypeError), (np.array([1.0]), TypeError),
