@@ -323,15 +323,15 @@ def _raises(exc, name, call, allowed=None):
         assert allowed in msg, msg
 
 
-@pytest.mark.parametrize("bad", [0, 0.0, TAU, 7.0, -1, -1e-300, math.nan, math.inf, -math.inf])
+@pytest.mark.parametrize("bad", [0, 0.0, 1e-5, TAU, 7.0, -1, -1e-300, 1e-300, math.nan, math.inf, -math.inf])
 def test_bad_alpha0(bad):
-    _raises(ValueError, "alpha0", lambda: twolink.limit_cycle(bad, 1.0), "(0, 2π)")
-    _raises(ValueError, "alpha0", lambda: twolink.Sinusoid(bad), "(0, 2π)")
+    _raises(ValueError, "alpha0", lambda: twolink.limit_cycle(bad, 1.0), "in [0.0001, 2π)")
+    _raises(ValueError, "alpha0", lambda: twolink.Sinusoid(bad), "in [0.0001, 2π)")
     # The core checks too (the sweep and direct callers of _core rely on it).
     _raises(ValueError, "alpha0", lambda: _core.limit_cycle("sinusoid", [float(bad)], 1.0, drag_ratio=0.5,
                                                             kinematics_name="closed_form", rtol=1e-8, atol=1e-10,
                                                             samples=0, theta_guess=None, max_periods=60),
-            "(0, 2π)")
+            "in [1e-4, 2π)")
     _raises(ValueError, "alpha0", lambda: _core.map_points(np.array([2.0, float(bad)]), np.array([1.0, 1.0]),
                                                            "sinusoid", [], drag_ratio=0.5, kinematics_name="closed_form",
                                                            rtol=1e-8, atol=1e-10, max_periods=60))
@@ -342,9 +342,9 @@ def test_alpha0_of_the_wrong_type(bad):
     _raises(TypeError, "alpha0", lambda: twolink.limit_cycle(bad, 1.0))
 
 
-@pytest.mark.parametrize("bad", [0, 0.0, -1.0, math.nan, math.inf])
+@pytest.mark.parametrize("bad", [0, 0.0, -1.0, 1e-7, 2e3, 1e300, math.nan, math.inf])
 def test_bad_gamma(bad):
-    _raises(ValueError, "gamma", lambda: twolink.limit_cycle(2.0, bad), "> 0")
+    _raises(ValueError, "gamma", lambda: twolink.limit_cycle(2.0, bad), "in [1e-06, 1000]")
     _raises(ValueError, "gamma", lambda: _core.map_points(np.array([2.0]), np.array([float(bad)]), "sinusoid", [],
                                                           drag_ratio=0.5, kinematics_name="closed_form",
                                                           rtol=1e-8, atol=1e-10, max_periods=60))
@@ -352,10 +352,10 @@ def test_bad_gamma(bad):
                                                           float(bad), 0.5, "closed_form"))
 
 
-@pytest.mark.parametrize("bad", [0, 0.0, -0.5, 1.0 + 1e-12, 2.0, math.nan, math.inf])
+@pytest.mark.parametrize("bad", [0, 0.0, 1e-20, 9e-4, -0.5, 1.0 + 1e-12, 2.0, math.nan, math.inf])
 def test_bad_drag_ratio(bad):
-    _raises(ValueError, "drag_ratio", lambda: twolink.limit_cycle(2.0, 1.0, drag_ratio=bad), "(0, 1]")
-    _raises(ValueError, "drag_ratio", lambda: _core.rft_velocity(1.0, 0.0, 1.0, 1.0, float(bad)), "(0, 1]")
+    _raises(ValueError, "drag_ratio", lambda: twolink.limit_cycle(2.0, 1.0, drag_ratio=bad), "in [0.001, 1]")
+    _raises(ValueError, "drag_ratio", lambda: _core.rft_velocity(1.0, 0.0, 1.0, 1.0, float(bad)), "in [1e-3, 1]")
 
 
 def test_drag_ratio_one_is_allowed():
@@ -363,9 +363,12 @@ def test_drag_ratio_one_is_allowed():
 
 
 @pytest.mark.parametrize("name", ["rtol", "atol"])
-@pytest.mark.parametrize("bad", [0, 0.0, -1e-8, math.nan, math.inf])
+@pytest.mark.parametrize("bad", [0, 0.0, -1e-8, 1.0, 1e300, math.nan, math.inf])
 def test_bad_tolerances(name, bad):
-    _raises(ValueError, name, lambda: twolink.limit_cycle(2.0, 1.0, **{name: bad}), "> 0")
+    """The valid tolerances are those on which the accuracy contract holds (issue 9): rtol = 1
+    converged with E off 20×, rtol = atol = 1e300 were accepted."""
+    _raises(ValueError, name, lambda: twolink.limit_cycle(2.0, 1.0, **{name: bad}),
+            "in [1e-13, 0.001]" if name == "rtol" else "in [1e-300, 0.001]")
 
 
 @pytest.mark.parametrize("name", ["gamma", "drag_ratio", "rtol", "atol"])
@@ -387,6 +390,8 @@ def test_bad_samples(bad, exc):
 
 def test_other_bad_options():
     _raises(ValueError, "theta_guess", lambda: twolink.limit_cycle(2.0, 1.0, theta_guess=math.nan))
+    # Was accepted, returning θ0 = 1e15 and E = 1.4e-24 as converged (issue 9).
+    _raises(ValueError, "theta_guess", lambda: twolink.limit_cycle(2.0, 1.0, theta_guess=1e15))
     _raises(ValueError, "kinematics", lambda: twolink.limit_cycle(2.0, 1.0, kinematics="exact"))
     _raises(ValueError, "max_periods", lambda: twolink.limit_cycle(2.0, 1.0, max_periods=1))
 

@@ -8,7 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _core
-from ._validate import integer, integrator as _check_integrator, kinematics as _check_kinematics, real
+from ._validate import TWO_PI, drag_ratio as _check_ratio, gamma as _check_gamma, integer, integrator as _check_integrator
+from ._validate import kinematics as _check_kinematics, real, reals, tolerances
 from .strokes import Sinusoid, Stroke, as_stroke
 
 _EMPTY = np.empty(0)
@@ -89,7 +90,7 @@ class LimitCycle:
     def trajectory(self, t) -> dict[str, np.ndarray]:
         """The state over one period at the times t (sorted, in [0, 2π]) from dense output:
         theta, x, y (x', y'), hinge_x, hinge_y, work, hinge_work."""
-        t = np.ascontiguousarray(np.asarray(t, dtype=float).ravel())
+        t = np.ascontiguousarray(reals("t", t, lo=0.0, hi=TWO_PI, lo_open=False, hi_open=False).ravel())
         return _core.trajectory(self.stroke.kind, self.stroke.coefficients(), self.gamma, self.theta0, t,
                                 drag_ratio=self.drag_ratio, kinematics_name=self.kinematics,
                                 rtol=self.rtol, atol=self.atol)
@@ -100,11 +101,12 @@ class LimitCycle:
         from .geometry import enclosed_area
         return enclosed_area(self)
 
-    def stokes_displacement(self, nodes: int = 64) -> tuple[float, float]:
+    def stokes_displacement(self, nodes: int | None = None, **tolerances) -> tuple[float, float]:
         """(Δx', Δy') as the area integrals of the curls over the enclosed region (Stokes's
-        theorem, 2-D Gauss-Legendre with `nodes` per direction; `twolink.geometry`)."""
+        theorem; adaptive to ``rtol``, ``atol`` keywords, or a fixed rule with `nodes`;
+        `twolink.geometry.stokes_displacement`)."""
         from .geometry import stokes_displacement
-        return stokes_displacement(self, nodes=nodes)
+        return stokes_displacement(self, nodes=nodes, **tolerances)
 
     def __repr__(self) -> str:
         return (f"LimitCycle({self.stroke!r}, gamma={self.gamma:g}, theta0={self.theta0:.6g}, "
@@ -155,9 +157,9 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _D["paper_drag_ratio"], rt
     diagnosis only); bad input raises ValueError or TypeError naming the argument.
     """
     stroke = as_stroke(alpha0)
-    g = real("gamma", gamma)
-    ratio = real("drag_ratio", drag_ratio)
-    r, a = real("rtol", rtol), real("atol", atol)
+    g = _check_gamma(gamma)
+    ratio = _check_ratio(drag_ratio)
+    r, a = tolerances(rtol, atol)
     n = integer("samples", samples, lo=0, hi=_D["max_samples"])
     mp = integer("max_periods", max_periods, lo=2, hi=100_000)
     guess = None if theta_guess is None else real("theta_guess", theta_guess)
