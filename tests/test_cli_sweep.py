@@ -42,7 +42,7 @@ def test_sweep_then_plot_a_slice(tmp_path, capsys):
     (["plot", "{tmp}/none.zarr", "--out", "x.png"], "is not a sweep store"),
     (["sweep", "--alpha0", "0.5:6:3", "--gamma", "1", "--store", "{tmp}/file.txt"], "not a twolink sweep store"),
     (["sweep", "--alpha0", "0.5:6:3", "--gamma", "1", "--drag-ratio", "0.5,2", "--store", "{tmp}/b.zarr"],
-     r"drag_ratio must be in \(0, 1\]"),
+     r"drag_ratio must be .*got 2"),
 ])
 def test_errors_are_one_line(tmp_path, capsys, argv, match):
     store = tmp_path / "s.zarr"

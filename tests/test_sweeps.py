@@ -132,7 +132,7 @@ def test_limit_cycles_at_scattered_points():
     assert twolink.limit_cycles([2.0, 1.0, 2.0], 0.5).shape == (3,)  # any order, repeats allowed
     with pytest.raises(ValueError, match="broadcast"):
         twolink.limit_cycles([1.0, 2.0], [0.1, 0.2, 0.3])
-    with pytest.raises(ValueError, match=r"alpha0 must be finite in \(0, 2π\)"):
+    with pytest.raises(ValueError, match=r"alpha0 must be .*2π\).*got nan"):
         twolink.limit_cycles([1.0, np.nan], 0.3)
     with pytest.raises(TypeError, match="unexpected argument 'samples'"):
         twolink.limit_cycles(1.0, 0.3, samples=3)
@@ -146,7 +146,7 @@ def test_limit_cycles_at_scattered_points():
     (dict(alpha0=A0[::-1], gamma=G), ValueError, "alpha0 must be strictly increasing"),
     (dict(alpha0=A0, gamma=[[1.0]]), ValueError, "gamma must be a scalar or a non-empty 1-D array"),
     (dict(alpha0=A0, gamma=[]), ValueError, "gamma must be a scalar or a non-empty 1-D array"),
-    (dict(alpha0=A0, gamma=G, drag_ratio=[0.5, 1.5]), ValueError, r"drag_ratio must be in \(0, 1\]"),
+    (dict(alpha0=A0, gamma=G, drag_ratio=[0.5, 1.5]), ValueError, r"drag_ratio must be .*, got 1.5"),
     (dict(alpha0=A0, gamma=G, integrator=["dopri5", "dopri5"]), ValueError, "distinct"),
     (dict(alpha0=A0, gamma=G, stroke="fourier", c0=0.0, b1=1.0), ValueError, "within"),
     (dict(alpha0=A0, gamma=G, quantities=["speed"]), ValueError, "quantities must be"),

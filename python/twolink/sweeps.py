@@ -26,8 +26,8 @@ import numpy as np
 from . import _core
 from ._columns import FLOATS
 from ._engine import BLOCK, CHUNK, TILE, Group, State, Unit, bar, check_memory, run, threads_arg
-from ._validate import TWO_PI, drag_ratio as _check_ratio, integer, integrator as _check_integrator
-from ._validate import kinematics as _check_kinematics, positive, real, tolerances
+from . import _validate as v_
+from ._validate import integer, real, tolerances
 from .strokes import Fourier, Sinusoid
 
 __all__ = ["sweep", "open_sweep", "limit_cycles", "Sweep"]
@@ -204,21 +204,10 @@ def _stroke_family(stroke, arguments):
 
 
 def _scalar(name, value):
-    if name == "alpha0":
-        return real(name, value, lo=0.0, hi=TWO_PI, allowed="finite in (0, 2π)")
-    if name == "gamma":
-        return positive(name, value)
-    if name == "drag_ratio":
-        return _check_ratio(value)
-    if name in ("rtol", "atol"):
-        return positive(name, value)
-    if name == "max_periods":
-        return integer(name, value, lo=2, hi=100_000)
-    if name == "kinematics":
-        return _check_kinematics(value)
-    if name == "integrator":
-        return _check_integrator(value)
-    return real(name, value)  # a Fourier coefficient
+    check = {"alpha0": v_.alpha0, "gamma": v_.gamma, "drag_ratio": v_.drag_ratio, "rtol": v_.rtol, "atol": v_.atol,
+             "kinematics": v_.kinematics, "integrator": v_.integrator,
+             "max_periods": lambda x: integer("max_periods", x, lo=2, hi=100_000)}.get(name)
+    return check(value) if check is not None else real(name, value)  # else a Fourier coefficient
 
 
 def _axis(name, value) -> np.ndarray:
@@ -414,16 +403,8 @@ def limit_cycles(alpha0, gamma, *, threads: int | None = None, progress: bool = 
         a, g = np.broadcast_arrays(np.asarray(alpha0), np.asarray(gamma))
     except ValueError as e:
         raise ValueError(f"alpha0 and gamma must broadcast together ({e})") from None
-    for name, x in (("alpha0", a), ("gamma", g)):
-        if x.dtype == bool or x.dtype.kind not in "iuf":
-            raise TypeError(f"{name} must be real numbers, got dtype {x.dtype}")
-    af, gf = a.astype(np.float64).ravel(), g.astype(np.float64).ravel()
-    bad_a = ~(np.isfinite(af) & (af > 0) & (af < TWO_PI))
-    if bad_a.any():
-        raise ValueError(f"alpha0 must be finite in (0, 2π), got {af[np.argmax(bad_a)]}")
-    bad_g = ~(np.isfinite(gf) & (gf > 0))
-    if bad_g.any():
-        raise ValueError(f"gamma must be finite and > 0, got {gf[np.argmax(bad_g)]}")
+    af = v_.reals("alpha0", a, **v_.ALPHA0_RANGE).ravel()
+    gf = v_.reals("gamma", g, **v_.GAMMA_RANGE).ravel()
     for name in arguments:
         if name not in DEFAULTS:
             raise TypeError(f"limit_cycles() got an unexpected argument {name!r}; the others are {', '.join(DEFAULTS)}")
