@@ -221,5 +221,5 @@ def test_sweep_into_a_store_from_dask_workers(cli_cluster, tmp_path):
     kw = dict(alpha0=A0, gamma=G, drag_ratio=[0.4, 0.6], progress=False)
     ds = twolink.sweep(**kw, store=tmp_path / "s.zarr", chunk=4, executor=client.get_executor(), threads=1)
     s = twolink.sweep(**kw)
-    for k in ("efficiency", "theta0", "floquet_exponent", "status", "integrator", "message_code"):
+    for k in ("efficiency", "theta0", "floquet_exponent", "status", "integrator_used", "message_code"):
         assert np.array_equal(ds[k].values, getattr(s, k), equal_nan=True), k

@@ -4,13 +4,12 @@ interrupted and resumed bitwise, damaged chunks detected and recomputed or refus
 
 import concurrent.futures as cf
 import json
-import os
 
 import numpy as np
 import pytest
 
 import twolink
-from twolink import _core, _store, sweeps
+from twolink import _store, sweeps
 
 from test_maps import MAP_POINTS
 
@@ -18,7 +17,7 @@ A0 = np.linspace(0.5, 6.0, 4)
 G = np.geomspace(0.1, 10.0, 3)
 D = np.array([0.3, 0.5, 1.0])
 COLUMNS = ("theta0", "residual", "dx", "dy", "mean_speed", "mean_power", "efficiency", "floquet", "floquet_exponent",
-           "periods", "nfev", "status", "integrator")
+           "periods", "nfev", "status", "integrator_used")
 
 
 def same(x, y):
@@ -30,8 +29,8 @@ def same(x, y):
 
 def assert_point(s, index, cycle):
     for k in COLUMNS:
-        want = getattr(cycle, k)
-        if k == "integrator":
+        want = getattr(cycle, k.removesuffix("_used"))
+        if k == "integrator_used":
             want = ("dopri5", "collocation").index(want)
         assert same(getattr(s, k)[index], want), (k, index)
     assert s.message[index] == cycle.message
@@ -62,7 +61,7 @@ def test_efficiency_map_is_the_2d_case():
     s = twolink.sweep(alpha0=A0, gamma=G, progress=False)
     m = twolink.efficiency_map(A0, G, progress=False)
     for k in COLUMNS:
-        assert same(getattr(s, k), getattr(m, k)), k
+        assert same(getattr(s, k), getattr(m, k.removesuffix("_used"))), k
     assert (s.message == m.message).all()
 
 
@@ -107,7 +106,7 @@ def test_fourier_families():
 def test_memory_per_point_and_quantities(cube):
     assert cube.nbytes / cube.status.size <= 150  # all nine floats, counters, status, message code
     s = twolink.sweep(alpha0=A0, gamma=G, quantities=["efficiency", "mean_speed"], progress=False)
-    assert set(s.data) == {"efficiency", "mean_speed", "periods", "nfev", "status", "integrator", "message_code"}
+    assert set(s.data) == {"efficiency", "mean_speed", "periods", "nfev", "status", "integrator_used", "message_code"}
     assert s.nbytes / s.status.size <= 40
     with pytest.raises(AttributeError, match="no column 'dx'"):
         s.dx
@@ -240,6 +239,18 @@ def test_damaged_chunk_is_detected_refused_and_recomputed(cube, tmp_path, monkey
     assert count.points == 12
     monkeypatch.undo()
     assert_store_equals(ds, cube)
+
+
+def test_store_with_named_and_integer_axes(tmp_path):
+    kw = dict(alpha0=[1.0, 2.0], gamma=[0.3, 1.0], integrator=["dopri5", "collocation"], max_periods=[30, 60],
+              progress=False)
+    ds = twolink.sweep(**kw, store=tmp_path / "s.zarr", chunk=3)
+    s = twolink.sweep(**kw)
+    assert_store_equals(ds, s)
+    assert list(ds["integrator"].values) == ["dopri5", "collocation"] and list(ds["max_periods"].values) == [30, 60]
+    assert (ds["integrator_used"].sel(integrator="collocation").values == 1).all()
+    m = sweeps.slice_map(ds, integrator="collocation", max_periods=60)
+    assert same(m.efficiency, s.efficiency[:, :, 1, 1]) and m.settings["integrator"] == "collocation"
 
 
 def test_store_refuses_other_directories(tmp_path):

@@ -205,7 +205,7 @@ class _Throttle:
 class _Checkpoint:
     """Where finished points go; `add` notes them and writes when due, `flush` writes now."""
 
-    def __init__(self, path: Path, state: _State):
+    def __init__(self, path: Path, state):
         self.path = path
         self.state = state
         self.pending: list[np.ndarray] = []

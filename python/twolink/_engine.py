@@ -8,7 +8,6 @@ Used by `efficiency_map` (a 2-D grid), `sweep` (any number of axes) and `limit_c
 from __future__ import annotations
 
 import concurrent.futures as cf
-import math
 import os
 import warnings
 from typing import NamedTuple

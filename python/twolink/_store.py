@@ -96,7 +96,7 @@ def _columns(floats):
     cols = {k: ("float64", np.nan) for k in floats}
     cols.update({k: ("int64", -1) for k in INTS})
     cols["status"] = ("int8", -1)  # -1: not a status; a chunk never written reads as it
-    cols["integrator"] = ("int8", -1)  # 0 = dopri5, 1 = collocation
+    cols["integrator_used"] = ("int8", -1)  # the core's ``integrator`` column: 0 = dopri5, 1 = collocation
     cols["message_code"] = ("int32", -1)
     return cols
 
@@ -203,7 +203,7 @@ def _verified(root, chunks: _Chunks, floats, messages: int) -> np.ndarray:
             r = chunks.region(c)
             st = root["status"][r]
             code = root["message_code"][r]
-            how = root["integrator"][r]
+            how = root["integrator_used"][r]
             for a in arrays:
                 a[r]
             if (not np.isin(st, STATUS_CODES).all() or not np.isin(how, range(len(INTEGRATORS))).all()
@@ -233,8 +233,9 @@ class _StoreSink:
                                [stop - start])
         buf, left = self.pending[c]
         off = unit.index - start
-        for k in self.floats + INTS + ("status", "integrator"):
+        for k in self.floats + INTS + ("status",):
             buf[k][off] = cols[k]
+        buf["integrator_used"][off] = cols["integrator"]
         buf["message_code"][off] = self.table.codes_of(cols)
         left[0] -= off.size
         if left[0] == 0:

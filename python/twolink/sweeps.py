@@ -247,7 +247,8 @@ def _axis(name, value) -> np.ndarray:
 class Sweep:
     """Limit cycles over an N-D grid: arrays of shape ``shape``, one dimension per axis in
     ``dims`` (coordinates ``coords``). Columns as `EfficiencyMap`'s (units of `LimitCycle`);
-    messages as ``message_code`` (int32) into ``messages``; ``message`` gives the strings."""
+    messages as ``message_code`` (int32) into ``messages``; ``message`` gives the strings;
+    ``integrator_used`` (int8) is 0 where Dormand-Prince gave the point, 1 collocation."""
 
     dims: tuple
     coords: dict
@@ -374,9 +375,15 @@ def sweep(*, threads: int | None = None, progress: bool = True, executor: cf.Exe
     return _result(grid, state, settings)
 
 
+def _named(cols: dict) -> dict:
+    """The columns as a sweep names them: the core's ``integrator`` (which one gave the
+    point) is ``integrator_used``, since ``integrator`` may be an axis (the one asked for)."""
+    return {("integrator_used" if k == "integrator" else k): v for k, v in cols.items()}
+
+
 def _result(grid: Grid, state: State, settings: dict) -> Sweep:
     order = [grid.layout.index(d) for d in grid.dims]  # layout -> the order given (views)
-    data = {k: v.reshape(grid.shape).transpose(order) for k, v in state.cols.items()}
+    data = {k: v.reshape(grid.shape).transpose(order) for k, v in _named(state.cols).items()}
     return Sweep(dims=grid.dims, coords={d: grid.coords[d] for d in grid.dims}, data=data,
                  messages=tuple(state.table.messages), settings=settings)
 
@@ -426,7 +433,7 @@ def limit_cycles(alpha0, gamma, *, threads: int | None = None, progress: bool = 
         if pbar is not None:
             pbar.close()
     shape = a.shape
-    data = {k: c.reshape(shape) for k, c in state.cols.items()}
+    data = {k: c.reshape(shape) for k, c in _named(state.cols).items()}
     data.update(alpha0=af.reshape(shape), gamma=gf.reshape(shape))
     return Sweep(dims=tuple(f"dim_{i}" for i in range(len(shape))), coords={}, data=data,
                  messages=tuple(state.table.messages), settings={"arguments": v, "version": _core.__version__})
@@ -469,6 +476,6 @@ def slice_map(source, **selection):
     cols = {k: (sub[k].values if k in sub else np.full(shape, np.nan)) for k in FLOATS}
     return EfficiencyMap(alpha0=sub["alpha0"].values.astype(np.float64), gamma=sub["gamma"].values.astype(np.float64),
                          periods=sub["periods"].values, nfev=sub["nfev"].values, status=sub["status"].values,
-                         integrator=sub["integrator"].values,
+                         integrator=sub["integrator_used"].values,
                          message=messages[sub["message_code"].values],
                          settings={**flat, "selection": picked, "version": settings.get("version")}, **cols)
