@@ -24,8 +24,8 @@ def limit_cycle(
     integrator_name: str = "auto",
 ) -> dict[str, Any]: ...
 def map_points(
-    alpha0: _F,
-    gamma: _F,
+    alpha0: npt.ArrayLike,  # any float64-convertible 1-D array (unaligned, strided, other byte order)
+    gamma: npt.ArrayLike,
     family_kind: str,
     family_coeffs: list[float],
     *,
@@ -39,7 +39,7 @@ def map_points(
     on_chunk: Callable[[int, dict[str, Any]], object] | None = None,
     on_progress: Callable[[int], object] | None = None,
     integrator_name: str = "auto",
-) -> dict[str, Any]: ...
+) -> dict[str, Any]: ...  # float64 figures, int64 periods/nfev, int8 status/integrator, int32 message_code, messages
 def trajectory(
     stroke_kind: str,
     stroke_coeffs: list[float],
