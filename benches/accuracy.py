@@ -128,9 +128,14 @@ def ratios(c, ref, p: dict) -> dict:
     if c.t.size:
         idx = np.rint(c.t / TAU * (REF_SAMPLES - 1)).astype(int)
         worst = 0.0
+        # Positions against the largest distance from the start (x', y' as a vector: the
+        # contract is the same in any rotated frame), θ against max(1, |θ|), P against max P.
+        reach = {"x": np.hypot(ref.x, ref.y).max(), "hinge_x": np.hypot(ref.hinge_x, ref.hinge_y).max()}
+        reach["y"], reach["hinge_y"] = reach["x"], reach["hinge_x"]
+        reach["power"] = np.abs(ref.power).max()
         for name in ("theta", "x", "y", "hinge_x", "hinge_y", "power"):
             want = getattr(ref, name)[idx]
-            scale = np.maximum(1.0, np.abs(want)) if name == "theta" else np.abs(getattr(ref, name)).max()
+            scale = np.maximum(1.0, np.abs(want)) if name == "theta" else reach[name]
             worst = max(worst, float(np.max(np.abs(getattr(c, name) - want) / (rtol * scale + atol))))
         out["samples"] = worst
     return out

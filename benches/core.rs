@@ -16,13 +16,15 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Samplin
 use nalgebra::SVector;
 use ode_solvers::{Dopri5, OutputType};
 
-use twolink::limit_cycle::{initial_guess, ix, Integrator, Period, PeriodNewton, Rotation};
-use twolink::stepper::{integrate, Options, Solution, System};
+use twolink::cycle::Integrator;
+use twolink::shooting::{self, ix, Frame, FullPeriod, PeriodIntegrator, PeriodMap};
+use twolink::stepper::{integrate, Failure, Options, Solution, Stats, System};
 use twolink::sweep::{sweep, with_threads, Progress, StrokeFamily, SweepSettings};
 use twolink::{limit_cycle, CycleOptions, Kinematics, LimitCycle, Stroke, Swimmer};
 
 const RTOL: f64 = 1e-8;
 const ATOL: f64 = 1e-10;
+
 const ALPHA0: f64 = 2.0;
 /// The paper's range has its efficiency peaks near γ = 0.3; at γ = 10 the rotation is stiff.
 const GAMMAS: [f64; 2] = [0.3, 10.0];
@@ -109,84 +111,49 @@ fn ode_period<const N: usize, S: System<N>>(sys: S, y0: SVector<f64, N>, h: f64,
     OdeRun { y: y.last().copied().unwrap_or(y0), stats, first_step }
 }
 
-/// What the ode_solvers limit cycle gives back: enough to check it against twolink's.
-struct OdeCycle {
-    theta0: f64,
-    residual: f64,
-    dx: f64,
-    dy: f64,
-    work: f64,
-    floquet: f64,
-    periods: usize,
-    nfev: u32,
-    converged: bool,
-}
+/// ode_solvers' Dopri5 as the period integrator of twolink's own shooting driver
+/// (`shooting::solve_with`: Newton on the period map with its safeguards, the full 8-state
+/// period once θ0 is expected to close the cycle), each period started with the previous one's
+/// first step as twolink does, so the two differ only in the integrator.
+struct OdeSolvers;
 
-/// `twolink::limit_cycle`'s Dormand-Prince path on top of ode_solvers: the same driver
-/// (`PeriodNewton`: Newton on the period map with its safeguards, the full 8-state period run
-/// once θ0 is expected to close the cycle), each period started with the previous one's first
-/// step, so the two differ only in the integrator.
-fn ode_limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> OdeCycle {
-    let mut h = 0.0;
-    let mut newton = PeriodNewton::new(opts.theta_guess.unwrap_or_else(|| initial_guess(swimmer, stroke)), stroke);
-    let (mut periods, mut nfev) = (0, 0);
-    let mut full: Option<SVector<f64, 8>> = None;
-    let mut start = newton.theta0;
-    let (mut converged, mut failed) = (false, false);
-    let final_period = |theta0: f64, h: f64| {
-        let mut y0 = SVector::<f64, 8>::zeros();
-        y0[ix::THETA] = theta0;
-        y0[ix::DTHETA] = 1.0;
-        ode_period(Period { swimmer, stroke }, y0, h, OutputType::Sparse)
-    };
-    while periods < opts.max_periods {
-        start = newton.theta0;
-        let run_full = newton.full_next || periods + 1 == opts.max_periods;
-        let (theta1, mu, ok) = if run_full {
-            let run = final_period(start, h);
-            nfev += run.stats.map_or(0, |s| s.num_eval);
-            full = Some(run.y);
-            (run.y[ix::THETA], run.y[ix::DTHETA], run.stats.is_some())
-        } else {
-            let run = ode_period(Rotation { swimmer, stroke }, SVector::<f64, 2>::new(start, 1.0), h, OutputType::Sparse);
-            nfev += run.stats.map_or(0, |s| s.num_eval);
-            full = None;
-            if run.first_step.is_finite() {
-                h = run.first_step;
-            }
-            (run.y[0], run.y[1], run.stats.is_some())
-        };
-        periods += 1;
-        if !ok {
-            failed = true;
-            break;
-        }
-        if newton.update(theta1, mu, run_full, opts) {
-            converged = true;
-            break;
-        }
+impl PeriodIntegrator for OdeSolvers {
+    fn period<const N: usize, S: System<N>>(&self, sys: &S, o: &Options) -> Solution<N> {
+        let run = ode_period(Borrowed(sys), SVector::<f64, N>::zeros(), o.first_step.unwrap_or(0.0), OutputType::Sparse);
+        let stats = run.stats.map_or(Stats::default(), |s| Stats { nfev: s.num_eval as usize, accepted: s.accepted_steps as usize, rejected: s.rejected_steps as usize });
+        let failure = if run.stats.is_none() { Some(Failure::TooManySteps { t: f64::NAN }) } else { None };
+        Solution { y: run.y, t: TAU, stats, first_step: run.first_step, failure }
     }
-    let theta0 = newton.theta0;
-    let y = match full {
-        Some(y) => y,
-        None => {
-            start = theta0;
-            let run = final_period(theta0, h);
-            nfev += run.stats.map_or(0, |s| s.num_eval);
-            periods += 1;
-            failed |= run.stats.is_none();
-            run.y
-        }
-    };
-    let residual = y[ix::THETA] - start;
-    let floquet = if y[ix::DTHETA].abs() < 1e-200 { 0.0 } else { y[ix::DTHETA] };
-    converged &= !failed && (0.0..1.0).contains(&floquet) && residual.abs() <= opts.periodic_tolerance(start);
-    OdeCycle { theta0: start, residual, dx: y[ix::XC], dy: y[ix::YC], work: y[ix::WORK], floquet, periods, nfev, converged }
 }
 
-/// One period of twolink's stepper on θ and its variational equation.
+/// A borrowed twolink system (ode_solvers takes its system by value).
+struct Borrowed<'a, S>(&'a S);
+
+impl<const N: usize, S: System<N>> System<N> for Borrowed<'_, S> {
+    #[inline]
+    fn rhs(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N> {
+        self.0.rhs(t, y)
+    }
+}
+
+/// twolink's shooting driver on ode_solvers' Dopri5.
+fn ode_limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> LimitCycle {
+    shooting::solve_with(&OdeSolvers, swimmer, stroke, opts, &|| false)
+}
+
+/// θ and ln μ from θ0 over a period: the system Newton's iterations carry.
+fn period_map<'a>(swimmer: &'a Swimmer, stroke: &'a Stroke, theta0: f64) -> PeriodMap<'a> {
+    PeriodMap(Frame { swimmer, stroke, theta0, sigma: shooting::rest_scale(swimmer, stroke), linear: true })
+}
+
+/// The full 8-state period from θ0.
+fn full_period<'a>(swimmer: &'a Swimmer, stroke: &'a Stroke, theta0: f64) -> FullPeriod<'a> {
+    FullPeriod(Frame { swimmer, stroke, theta0, sigma: shooting::rest_scale(swimmer, stroke), linear: true })
+}
+
+/// One period of twolink's stepper on θ and ln μ.
 fn twolink_period(swimmer: &Swimmer, stroke: &Stroke, theta0: f64) -> Solution<2> {
-    integrate(&Rotation { swimmer, stroke }, 0.0, SVector::<f64, 2>::new(theta0, 1.0), TAU, &options(), |_| {})
+    integrate(&period_map(swimmer, stroke, theta0), 0.0, SVector::<f64, 2>::zeros(), TAU, &options(), |_| {})
 }
 
 /// Prints the work per period and per limit cycle of both integrators, how their answers
@@ -200,17 +167,18 @@ fn report_work() {
         let auto = limit_cycle(&sw, &st, &cycle_options());
         assert!(auto.converged(), "{}", auto.message);
         let o = ode_limit_cycle(&sw, &st, &dopri5_options());
-        assert!(o.converged, "ode_solvers cycle at γ = {gamma} did not converge");
+        assert!(o.converged(), "ode_solvers cycle at γ = {gamma} did not converge: {}", o.message);
 
         // One period on the cycle, step by step: h·|λ| at each step's midpoint.
         let (mut steps, mut h_lambda_sum, mut h_lambda_max, mut lambda_integral) = (0usize, 0.0, 0.0f64, 0.0);
         let (mut lambda_min, mut lambda_max) = (f64::INFINITY, f64::NEG_INFINITY);
         let (mut h_min, mut h_max) = (f64::INFINITY, 0.0f64);
-        let rotation = Rotation { swimmer: &sw, stroke: &st };
-        let sol = integrate(&rotation, 0.0, SVector::<f64, 2>::new(c.theta0, 1.0), TAU, &options(), |s| {
+        let rotation = period_map(&sw, &st, c.theta0);
+        let sol = integrate(&rotation, 0.0, SVector::<f64, 2>::zeros(), TAU, &options(), |s| {
             let h = s.t - s.t_old;
             let tm = 0.5 * (s.t + s.t_old);
-            let lambda = sw.rotation(st.eval(tm).0, s.dense(tm)[0]).1;
+            // ∂C_θ/∂θ at the step's midpoint: the rate of ln μ there.
+            let lambda = rotation.rhs(tm, &s.dense(tm))[1];
             steps += 1;
             h_lambda_sum += h * lambda.abs();
             h_lambda_max = h_lambda_max.max(h * lambda.abs());
@@ -220,38 +188,29 @@ fn report_work() {
             h_min = h_min.min(h);
             h_max = h_max.max(h);
         });
-        let ode1 = ode_period(Rotation { swimmer: &sw, stroke: &st }, SVector::<f64, 2>::new(c.theta0, 1.0), 0.0, OutputType::Sparse);
+        let ode1 = ode_period(period_map(&sw, &st, c.theta0), SVector::<f64, 2>::zeros(), 0.0, OutputType::Sparse);
         let ode1_stats = ode1.stats.expect("ode_solvers period");
         let theta_only = integrate(&Theta { swimmer: &sw, stroke: &st }, 0.0, SVector::<f64, 1>::new(c.theta0), TAU, &options(), |_| {});
-        let full = {
-            let mut y0 = SVector::<f64, 8>::zeros();
-            y0[ix::THETA] = c.theta0;
-            y0[ix::DTHETA] = 1.0;
-            integrate(&Period { swimmer: &sw, stroke: &st }, 0.0, y0, TAU, &options(), |_| {})
-        };
+        let full = integrate(&full_period(&sw, &st, c.theta0), 0.0, SVector::<f64, 8>::zeros(), TAU, &options(), |_| {});
 
         eprintln!("\n== (α0, γ) = ({ALPHA0}, {gamma}), rtol {RTOL:e}, atol {ATOL:e} ==");
-        eprintln!("one period of θ + variational (from θ0 on the cycle, automatic first step):");
+        eprintln!("one period of θ and ln μ (from θ0 on the cycle, automatic first step):");
         eprintln!("  twolink      nfev {:5}  accepted {:4}  rejected {:3}", sol.stats.nfev, sol.stats.accepted, sol.stats.rejected);
         eprintln!(
             "  ode_solvers  nfev {:5}  accepted {:4}  rejected {:3}  (|Δθ(2π)| between them {:.1e})",
             ode1_stats.num_eval,
             ode1_stats.accepted_steps,
             ode1_stats.rejected_steps,
-            (ode1.y[0] - sol.y[0]).abs()
+            (ode1.y[0] - sol.y[0]).abs() * shooting::rest_scale(&sw, &st)
         );
         eprintln!("  twolink θ only: nfev {}; full 8-state: nfev {}", theta_only.stats.nfev, full.stats.nfev);
         eprintln!("limit cycle (Newton periods + final 8-state period):");
-        eprintln!(
-            "  twolink      nfev {:5}  periods {}  θ0 {:.12}  Δy' {:.10e}  E {:.8e}  μ {:.3e}  residual {:.1e}",
-            c.stats.nfev, c.periods, c.theta0, c.dy, c.efficiency, c.floquet, c.residual
-        );
-        let ode_speed = (o.dx * o.dx + o.dy * o.dy).sqrt() / TAU;
-        let ode_eff = sw.towing_power(ode_speed) / (o.work / TAU);
-        eprintln!(
-            "  ode_solvers  nfev {:5}  periods {}  θ0 {:.12}  Δy' {:.10e}  E {:.8e}  μ {:.3e}  residual {:.1e}",
-            o.nfev, o.periods, o.theta0, o.dy, ode_eff, o.floquet, o.residual
-        );
+        for (name, r) in [("twolink    ", &c), ("ode_solvers", &o)] {
+            eprintln!(
+                "  {name}  nfev {:5}  periods {}  θ0 {:.12}  Δy' {:.10e}  E {:.8e}  ln μ {:.3}  residual {:.1e}",
+                r.stats.nfev, r.periods, r.theta0, r.dy, r.efficiency, r.floquet_exponent, r.residual
+            );
+        }
         if o.periods != c.periods {
             eprintln!("  WARNING: ode_limit_cycle took {} periods, limit_cycle {}: the bench no longer mirrors limit_cycle", o.periods, c.periods);
         }
@@ -263,14 +222,14 @@ fn report_work() {
                 auto.theta0,
                 auto.dy,
                 auto.efficiency,
-                auto.floquet.ln()
+                auto.floquet_exponent
             );
         }
         eprintln!(
             "stiffness along the cycle: λ = ∂C_θ/∂θ in [{lambda_min:.2}, {lambda_max:.2}], ∫λ dt = {lambda_integral:.2} \
              (ln μ = {:.2}); steps h in [{h_min:.4}, {h_max:.4}], h|λ| mean {:.2}, max {:.2} \
              (DOPRI5 is stable for h|λ| < {DOPRI5_STABILITY}); stability alone needs ≥ {:.0} steps = {:.0} evaluations",
-            sol.y[1].ln(),
+            sol.y[1],
             h_lambda_sum / steps as f64,
             h_lambda_max,
             -lambda_integral / DOPRI5_STABILITY,
@@ -289,12 +248,12 @@ fn rhs(c: &mut Criterion) {
     let theta = Theta { swimmer, stroke };
     let y1 = SVector::<f64, 1>::new(0.6);
     g.bench_function("theta", |b| b.iter(|| theta.rhs(black_box(t), black_box(&y1))));
-    let rot = Rotation { swimmer, stroke };
-    let y2 = SVector::<f64, 2>::new(0.6, 0.9);
-    g.bench_function("theta_variational", |b| b.iter(|| rot.rhs(black_box(t), black_box(&y2))));
-    let period = Period { swimmer, stroke };
+    let rot = period_map(swimmer, stroke, 0.6);
+    let y2 = SVector::<f64, 2>::new(0.01, -0.9);
+    g.bench_function("theta_log_mu", |b| b.iter(|| rot.rhs(black_box(t), black_box(&y2))));
+    let period = full_period(swimmer, stroke, 0.6);
     let mut y8 = SVector::<f64, 8>::repeat(0.1);
-    y8[ix::THETA] = 0.6;
+    y8[ix::U] = 0.01;
     g.bench_function("full_8_state", |b| b.iter(|| period.rhs(black_box(t), black_box(&y8))));
     g.finish();
 }
@@ -310,16 +269,14 @@ fn period(c: &mut Criterion) {
         });
         g.bench_with_input(BenchmarkId::new("ode_solvers", gamma), &theta0, |b, &th| {
             b.iter(|| {
-                let y0 = SVector::<f64, 2>::new(black_box(th), 1.0);
-                ode_period(Rotation { swimmer: &sw, stroke: &st }, y0, 0.0, OutputType::Sparse)
+                ode_period(period_map(&sw, &st, black_box(th)), SVector::<f64, 2>::zeros(), 0.0, OutputType::Sparse)
             })
         });
         if gamma == GAMMAS[0] {
             // The brief's alternative: dense output at dx = 2π (only the two ends recorded).
             g.bench_with_input(BenchmarkId::new("ode_solvers_dense_dx_2pi", gamma), &theta0, |b, &th| {
                 b.iter(|| {
-                    let y0 = SVector::<f64, 2>::new(black_box(th), 1.0);
-                    ode_period(Rotation { swimmer: &sw, stroke: &st }, y0, 0.0, OutputType::Dense)
+                    ode_period(period_map(&sw, &st, black_box(th)), SVector::<f64, 2>::zeros(), 0.0, OutputType::Dense)
                 })
             });
         }

@@ -1,10 +1,10 @@
 """The SciPy peer: what a Python user would write for the buoyant two-link swimmer.
 
-Written from MODEL.md alone, independently of the Rust core: the paper's closed form (Eq. 3-5
+Written from docs/model.md alone, independently of the Rust core: the paper's closed form (Eq. 3-5
 at the drag ratio η∥/η⊥ = 1/2) with scalar `math` calls, `scipy.integrate.solve_ivp` iterating
 the period map θ(0) ↦ θ(2π) to its fixed point (secant steps, a plain fixed-point step where
 the secant would step badly), then one period on the cycle for Δx', Δy' and the dissipated
-work. Also a general-drag-ratio resistive-force solve in numpy (the 3×3 system of MODEL.md,
+work. Also a general-drag-ratio resistive-force solve in numpy (the 3×3 system of docs/model.md,
 "Resistive-force theory") for cross-checks.
 
 Used by `benches/vs_scipy.py` (timing) and by `tests/test_core.py` (physics cross-checks).

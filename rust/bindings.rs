@@ -9,9 +9,9 @@ use std::time::{Duration, Instant};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use numpy::{IntoPyArray, PyReadonlyArray1};
-use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBool, PyDict};
 
 use crate::cycle::{self, CycleOptions, Integrator, LimitCycle};
 use crate::error::Error;
@@ -19,7 +19,7 @@ use crate::fields::{self, Frame};
 use crate::limit_cycle::limit_cycle_cancellable;
 use crate::model::{closed_form, rft_coefficients, rft_velocity as core_rft_velocity, Kinematics, Swimmer};
 use crate::shooting::{self, ix, FullPeriod};
-use crate::stepper::{integrate, Options};
+use crate::stepper::{integrate_through, Options};
 use crate::stroke::Stroke;
 use crate::sweep::{sweep, with_threads, Progress, StrokeFamily, SweepSettings};
 
@@ -67,6 +67,40 @@ fn float_vec(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
         .extract()
         .map_err(|_| PyValueError::new_err(format!("{name} must be a 1-D array of real numbers, got {}-D", converted.getattr("ndim").map(|d| d.to_string()).unwrap_or_default())))?;
     Ok(a.as_slice().map_err(|_| PyValueError::new_err(format!("{name} could not be read as a contiguous float64 array")))?.to_vec())
+}
+
+/// A float argument, named in its error: pyo3's own f64 conversion takes `True` as 1.0 and
+/// turns an int beyond the float range into an OverflowError.
+fn real(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+    if obj.is_instance_of::<PyBool>() {
+        return Err(PyTypeError::new_err(format!("{name} must be a real number, got bool")));
+    }
+    obj.extract::<f64>().map_err(|_| {
+        let kind = obj.get_type().name().map(|n| n.to_string()).unwrap_or_default();
+        PyTypeError::new_err(format!("{name} must be a real number within the range of a float, got {kind}"))
+    })
+}
+
+/// An integer argument, named in its error (no bool, no OverflowError); the range is checked
+/// where the value is used.
+fn int(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<i64> {
+    if obj.is_instance_of::<PyBool>() {
+        return Err(PyTypeError::new_err(format!("{name} must be an integer, got bool")));
+    }
+    obj.extract::<i64>().map_err(|_| {
+        let kind = obj.get_type().name().map(|n| n.to_string()).unwrap_or_default();
+        PyTypeError::new_err(format!("{name} must be an integer within 64 bits, got {kind}"))
+    })
+}
+
+/// A count argument (threads, chunk): an integer in [lo, hi], named in the error.
+fn count(name: &'static str, obj: &Bound<'_, PyAny>, lo: i64, hi: i64) -> PyResult<usize> {
+    let v = int(name, obj)?;
+    if (lo..=hi).contains(&v) {
+        Ok(v as usize)
+    } else {
+        Err(Error::invalid(name, format!("an integer in [{lo}, {hi}]"), v).into())
+    }
 }
 
 /// Arrays that must have one length, named in the error.
@@ -289,16 +323,23 @@ fn limit_cycle<'py>(
     py: Python<'py>,
     stroke_kind: &str,
     stroke_coeffs: Vec<f64>,
-    gamma: f64,
-    drag_ratio: f64,
+    gamma: &Bound<'py, PyAny>,
+    drag_ratio: &Bound<'py, PyAny>,
     kinematics_name: &str,
-    rtol: f64,
-    atol: f64,
-    samples: i64,
-    theta_guess: Option<f64>,
-    max_periods: i64,
+    rtol: &Bound<'py, PyAny>,
+    atol: &Bound<'py, PyAny>,
+    samples: &Bound<'py, PyAny>,
+    theta_guess: Option<&Bound<'py, PyAny>>,
+    max_periods: &Bound<'py, PyAny>,
     integrator_name: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let theta_guess = theta_guess.filter(|v| !v.is_none()).map(|v| real("theta_guess", v)).transpose()?;
+    let gamma = real("gamma", gamma)?;
+    let drag_ratio = real("drag_ratio", drag_ratio)?;
+    let rtol = real("rtol", rtol)?;
+    let atol = real("atol", atol)?;
+    let samples = int("samples", samples)?;
+    let max_periods = int("max_periods", max_periods)?;
     guarded("limit_cycle", || {
         let st = stroke(stroke_kind, &stroke_coeffs)?;
         let sw = Swimmer::new(gamma, drag_ratio)?.with_kinematics(kinematics(kinematics_name)?);
@@ -315,7 +356,7 @@ fn limit_cycle<'py>(
 /// `efficiency_map` (module level, plain arrays: picklable for any executor). `on_chunk(start,
 /// columns)` is called from this thread as chunks finish, `on_progress(done)` every poll.
 #[pyfunction]
-#[pyo3(signature = (alpha0, gamma, family_kind, family_coeffs, *, drag_ratio, kinematics_name, rtol, atol, max_periods, threads=None, chunk=16, on_chunk=None, on_progress=None, integrator_name="auto"))]
+#[pyo3(signature = (alpha0, gamma, family_kind, family_coeffs, *, drag_ratio, kinematics_name, rtol, atol, max_periods, threads=None, chunk=None, on_chunk=None, on_progress=None, integrator_name="auto"))]
 #[allow(clippy::too_many_arguments)]
 fn map_points<'py>(
     py: Python<'py>,
@@ -323,17 +364,23 @@ fn map_points<'py>(
     gamma: PyReadonlyArray1<'py, f64>,
     family_kind: &str,
     family_coeffs: Vec<f64>,
-    drag_ratio: f64,
+    drag_ratio: &Bound<'py, PyAny>,
     kinematics_name: &str,
-    rtol: f64,
-    atol: f64,
-    max_periods: i64,
-    threads: Option<usize>,
-    chunk: usize,
+    rtol: &Bound<'py, PyAny>,
+    atol: &Bound<'py, PyAny>,
+    max_periods: &Bound<'py, PyAny>,
+    threads: Option<&Bound<'py, PyAny>>,
+    chunk: Option<&Bound<'py, PyAny>>,
     on_chunk: Option<Bound<'py, PyAny>>,
     on_progress: Option<Bound<'py, PyAny>>,
     integrator_name: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let threads = threads.filter(|v| !v.is_none()).map(|v| count("threads", v, 1, 65536)).transpose()?;
+    let drag_ratio = real("drag_ratio", drag_ratio)?;
+    let rtol = real("rtol", rtol)?;
+    let atol = real("atol", atol)?;
+    let max_periods = int("max_periods", max_periods)?;
+    let chunk = chunk.filter(|v| !v.is_none()).map(|v| count("chunk", v, 1, 1 << 20)).transpose()?.unwrap_or(16);
     let (a0, g) = (slice("alpha0", &alpha0)?, slice("gamma", &gamma)?);
     if a0.len() != g.len() {
         return Err(PyValueError::new_err(format!("alpha0 and gamma must have the same length, got {} and {}", a0.len(), g.len())));
@@ -398,14 +445,19 @@ fn trajectory<'py>(
     py: Python<'py>,
     stroke_kind: &str,
     stroke_coeffs: Vec<f64>,
-    gamma: f64,
-    theta0: f64,
+    gamma: &Bound<'py, PyAny>,
+    theta0: &Bound<'py, PyAny>,
     times: &Bound<'py, PyAny>,
-    drag_ratio: f64,
+    drag_ratio: &Bound<'py, PyAny>,
     kinematics_name: &str,
-    rtol: f64,
-    atol: f64,
+    rtol: &Bound<'py, PyAny>,
+    atol: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let gamma = real("gamma", gamma)?;
+    let theta0 = real("theta0", theta0)?;
+    let drag_ratio = real("drag_ratio", drag_ratio)?;
+    let rtol = real("rtol", rtol)?;
+    let atol = real("atol", atol)?;
     guarded("trajectory", || {
         let st = stroke(stroke_kind, &stroke_coeffs)?;
         let sw = Swimmer::new(gamma, drag_ratio)?.with_kinematics(kinematics(kinematics_name)?);
@@ -424,7 +476,8 @@ fn trajectory<'py>(
                     out.push(y0.into());
                     next += 1;
                 }
-                let sol = integrate(&sys, 0.0, y0, std::f64::consts::TAU, &o, |step| {
+                let stops: Vec<f64> = ts.iter().copied().filter(|&t| t > 0.0).chain([std::f64::consts::TAU]).collect();
+                let sol = integrate_through(&sys, 0.0, y0, &stops, &o, |step| {
                     while next < ts.len() && ts[next] <= step.t {
                         if next % 4096 == 0 && watch.cancelled() {
                             next = ts.len();
@@ -472,8 +525,9 @@ fn connection<'py>(
     alpha: &Bound<'py, PyAny>,
     theta: &Bound<'py, PyAny>,
     frame: &str,
-    drag_ratio: f64,
+    drag_ratio: &Bound<'py, PyAny>,
 ) -> PyResult<(Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>)> {
+    let drag_ratio = real("drag_ratio", drag_ratio)?;
     check_ratio(drag_ratio)?;
     let fr = match frame {
         "rotation" => Frame::Rotation,
@@ -491,8 +545,9 @@ fn curl<'py>(
     py: Python<'py>,
     alpha: &Bound<'py, PyAny>,
     theta: &Bound<'py, PyAny>,
-    drag_ratio: f64,
+    drag_ratio: &Bound<'py, PyAny>,
 ) -> PyResult<(Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>)> {
+    let drag_ratio = real("drag_ratio", drag_ratio)?;
     check_ratio(drag_ratio)?;
     let (a, t) = (float_vec("alpha", alpha)?, float_vec("theta", theta)?);
     same_length(&["alpha", "theta"], &[a.len(), t.len()])?;
@@ -505,9 +560,11 @@ fn buoyant_rotation<'py>(
     py: Python<'py>,
     alpha: &Bound<'py, PyAny>,
     theta: &Bound<'py, PyAny>,
-    gamma: f64,
-    drag_ratio: f64,
+    gamma: &Bound<'py, PyAny>,
+    drag_ratio: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+    let gamma = real("gamma", gamma)?;
+    let drag_ratio = real("drag_ratio", drag_ratio)?;
     let sw = Swimmer::new(gamma, drag_ratio)?;
     let (a, t) = (float_vec("alpha", alpha)?, float_vec("theta", theta)?);
     same_length(&["alpha", "theta"], &[a.len(), t.len()])?;
@@ -516,7 +573,8 @@ fn buoyant_rotation<'py>(
 
 /// The shape coefficients a, r, r', b, k at an array of α.
 #[pyfunction]
-fn coefficients<'py>(py: Python<'py>, alpha: &Bound<'py, PyAny>, drag_ratio: f64, kinematics_name: &str) -> PyResult<Bound<'py, PyDict>> {
+fn coefficients<'py>(py: Python<'py>, alpha: &Bound<'py, PyAny>, drag_ratio: &Bound<'py, PyAny>, kinematics_name: &str) -> PyResult<Bound<'py, PyDict>> {
+    let drag_ratio = real("drag_ratio", drag_ratio)?;
     check_ratio(drag_ratio)?;
     let kin = kinematics(kinematics_name)?;
     let a = float_vec("alpha", alpha)?;
@@ -544,10 +602,12 @@ fn velocities<'py>(
     alpha: &Bound<'py, PyAny>,
     theta: &Bound<'py, PyAny>,
     alpha_dot: &Bound<'py, PyAny>,
-    gamma: f64,
-    drag_ratio: f64,
+    gamma: &Bound<'py, PyAny>,
+    drag_ratio: &Bound<'py, PyAny>,
     kinematics_name: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let gamma = real("gamma", gamma)?;
+    let drag_ratio = real("drag_ratio", drag_ratio)?;
     let sw = Swimmer::new(gamma, drag_ratio)?.with_kinematics(kinematics(kinematics_name)?);
     let (a, t, ad) = (float_vec("alpha", alpha)?, float_vec("theta", theta)?, float_vec("alpha_dot", alpha_dot)?);
     same_length(&["alpha", "theta", "alpha_dot"], &[a.len(), t.len(), ad.len()])?;
@@ -566,7 +626,12 @@ fn velocities<'py>(
 
 /// (ẋ, ẏ, θ̇) from the general 3×3 RFT solve (Eq. 1-2) at one point.
 #[pyfunction]
-fn rft_velocity(alpha: f64, theta: f64, alpha_dot: f64, gamma: f64, drag_ratio: f64) -> PyResult<(f64, f64, f64)> {
+fn rft_velocity(alpha: &Bound<'_, PyAny>, theta: &Bound<'_, PyAny>, alpha_dot: &Bound<'_, PyAny>, gamma: &Bound<'_, PyAny>, drag_ratio: &Bound<'_, PyAny>) -> PyResult<(f64, f64, f64)> {
+    let alpha = real("alpha", alpha)?;
+    let theta = real("theta", theta)?;
+    let alpha_dot = real("alpha_dot", alpha_dot)?;
+    let gamma = real("gamma", gamma)?;
+    let drag_ratio = real("drag_ratio", drag_ratio)?;
     Swimmer::new(gamma, drag_ratio)?;
     let v = core_rft_velocity(alpha, theta, alpha_dot, gamma, drag_ratio);
     Ok((v[0], v[1], v[2]))
@@ -580,6 +645,7 @@ fn stroke_eval<'py>(
     stroke_coeffs: Vec<f64>,
     t: &Bound<'py, PyAny>,
 ) -> PyResult<(Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>)> {
+
     let st = stroke(stroke_kind, &stroke_coeffs)?;
     let ts = float_vec("t", t)?;
     Ok(pair(py, ts.len(), |i| st.eval(ts[i])))
@@ -588,6 +654,7 @@ fn stroke_eval<'py>(
 /// The smallest and largest α of a stroke (validates it).
 #[pyfunction]
 fn stroke_range(stroke_kind: &str, stroke_coeffs: Vec<f64>) -> PyResult<(f64, f64)> {
+
     Ok(stroke(stroke_kind, &stroke_coeffs)?.range())
 }
 

@@ -11,7 +11,8 @@
 //!   D = ∫0^2π |e(θ(t)) - e(θ0)| |b(α) α̇| dt ≥ |Δ| (what the net displacement is the
 //!   remainder of: it shrinks with γ and with α0 as Δ does); mean_speed: s = D/2π;
 //! - work, mean_power, floquet_exponent (ln μ): s = |value|;
-//! - the sampled x', y', hinge and power: s = their largest magnitude over the period;
+//! - the sampled positions (x', y') and hinge (x, y): s = their largest distance from the
+//!   start over the period (as vectors); the sampled power: s = its largest value;
 //! - efficiency E = 2ε ŝ²/⟨P⟩ and floquet μ = exp(ln μ): the relative error that follows from
 //!   theirs (2 δŝ/ŝ + δP/P, and δ(ln μ)).
 //! Where the solver cannot vouch for that, the result is not converged, its figures are NaN

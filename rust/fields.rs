@@ -25,7 +25,7 @@ pub fn connection(alpha: f64, theta: f64, frame: Frame, ratio: f64) -> (f64, f64
     (-s * g, c * g)
 }
 
-/// The curls -∂A_x'/∂θ = cos θ · b(α) and -∂A_y'/∂θ = sin θ · b(α) (MODEL.md): over a loop
+/// The curls -∂A_x'/∂θ = cos θ · b(α) and -∂A_y'/∂θ = sin θ · b(α) (docs/model.md): over a loop
 /// traversed counter-clockwise in (α, θ), Δx' and Δy' are their integrals over the region.
 #[inline]
 pub fn curl(alpha: f64, theta: f64, ratio: f64) -> (f64, f64) {

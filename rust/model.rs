@@ -1,4 +1,4 @@
-//! The buoyant two-link swimmer (MODEL.md; Burton, Hatton, Choset & Hosoi 2010).
+//! The buoyant two-link swimmer (docs/model.md; Burton, Hatton, Choset & Hosoi 2010).
 //!
 //! Dimensionless: lengths in L, time in 1/σ, forces per length in η⊥ L σ. The body is
 //! symmetric about its medial line, so in the frame of that line the resistive-force system

@@ -19,7 +19,7 @@ use nalgebra::SVector;
 use crate::cycle::{normalise_theta, sample_times, CycleOptions, Integrator, LastIterate, LimitCycle, Samples, Status, Totals, Work};
 use crate::linearised;
 use crate::model::{Rates, Swimmer};
-use crate::stepper::{integrate, Failure, Options, Stats, System};
+use crate::stepper::{integrate, integrate_through, Failure, Options, Solution, Stats, System};
 use crate::stroke::Stroke;
 
 /// θ = θ0 + Θ(t) + σ w over one period (see the module doc): the frame both systems share.
@@ -184,10 +184,10 @@ impl PeriodNewton {
     }
 }
 
-/// The tolerance factor of a sampled final period: dense output is one order below the
-/// steps' own accuracy, so the steps are made that much more accurate for the samples to
-/// meet the contract (measured by benches/accuracy.py).
-pub const SAMPLE_TIGHTENING: f64 = 0.03;
+/// The tolerance factor of the final period: its quadratures (Δx', Δy', the work) add up the
+/// local errors of every step with nothing to damp them, and its samples are step ends; at a
+/// tenth of the tolerance they stay within the contract's K (measured by benches/accuracy.py).
+pub const FINAL_TIGHTENING: f64 = 0.1;
 
 /// The scale σ of what the linear theory leaves of θ's swing: at most the swing itself, and
 /// at most 1/κ (the lag α/2 - θ at large γ); at most a radian.
@@ -196,27 +196,35 @@ pub fn rest_scale(swimmer: &Swimmer, stroke: &Stroke) -> f64 {
     linearised::swing(swimmer, stroke).min(1.0 / kappa).min(1.0)
 }
 
-/// One period of the θ-only system from θ0: F = θ(2π) - θ0, ln μ, and the work done.
-pub fn period_map(swimmer: &Swimmer, stroke: &Stroke, theta0: f64, sigma: f64, o: &Options) -> (f64, f64, Stats, f64, Option<Failure>) {
-    let sys = PeriodMap(Frame { swimmer, stroke, theta0, sigma, linear: true });
-    let sol = integrate(&sys, 0.0, SVector::<f64, 2>::zeros(), TAU, o, |_| {});
-    (sigma * sol.y[0], sol.y[1], sol.stats, sol.first_step, sol.failure)
+/// How one period of a system is integrated, from the zero state over [0, 2π]: the crate's
+/// Dormand-Prince (`Dopri5`) or, for comparison, another integrator (the benches drive
+/// `solve_with` with ode_solvers' Dopri5, so both run the same Newton driver).
+pub trait PeriodIntegrator {
+    fn period<const N: usize, S: System<N>>(&self, sys: &S, o: &Options) -> Solution<N>;
 }
 
-/// The final period from θ0, in the layout of `ix` (the first 8), and the samples at `times`
-/// from dense output (each skipped once `cancel` is set).
-pub fn final_period(
-    swimmer: &Swimmer,
-    stroke: &Stroke,
-    theta0: f64,
-    sigma: f64,
+/// The crate's own Dormand-Prince 5(4) (`stepper`).
+pub struct Dopri5;
+
+impl PeriodIntegrator for Dopri5 {
+    fn period<const N: usize, S: System<N>>(&self, sys: &S, o: &Options) -> Solution<N> {
+        integrate(sys, 0.0, SVector::<f64, N>::zeros(), TAU, o, |_| {})
+    }
+}
+
+/// The final period from θ0, in the layout of `ix` (the first 8), and the samples at `times`,
+/// each the end of a step of the crate's own integrator (skipped once `cancel` says so).
+fn final_period<P: PeriodIntegrator>(
+    integ: &P,
+    frame: Frame<'_>,
     o: &Options,
     times: &[f64],
     cancel: &dyn Fn() -> bool,
 ) -> ([f64; 8], Samples, Stats, Option<Failure>) {
-    let sys = FullPeriod(Frame { swimmer, stroke, theta0, sigma, linear: true });
+    let (swimmer, stroke, theta0) = (frame.swimmer, frame.stroke, frame.theta0);
+    let sys = FullPeriod(frame);
     if times.is_empty() {
-        let sol = integrate(&sys, 0.0, SVector::<f64, 8>::zeros(), TAU, o, |_| {});
+        let sol: Solution<8> = integ.period(&sys, o);
         return (sol.y.into(), Samples::default(), sol.stats, sol.failure);
     }
     let mut s = Samples::default();
@@ -239,7 +247,8 @@ pub fn final_period(
         record(times[next], &y0);
         next += 1;
     }
-    let sol = integrate(&sys, 0.0, y0, TAU, o, |step| {
+    let stops: Vec<f64> = times.iter().copied().filter(|&t| t > 0.0 && t < TAU).chain([TAU]).collect();
+    let sol = integrate_through(&sys, 0.0, y0, &stops, o, |step| {
         while next < n && times[next] <= step.t {
             if next % 4096 == 0 && cancel() {
                 next = n;
@@ -258,13 +267,19 @@ pub fn final_period(
 /// The limit cycle by shooting with Dormand-Prince. Not converged (with why) when the period
 /// map does not settle within `max_periods`, an integration fails or the cycle is unstable.
 pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &dyn Fn() -> bool) -> LimitCycle {
+    solve_with(&Dopri5, swimmer, stroke, opts, cancel)
+}
+
+/// `solve` with the periods integrated by `integ` (samples always by the crate's own).
+pub fn solve_with<P: PeriodIntegrator>(integ: &P, swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &dyn Fn() -> bool) -> LimitCycle {
     let sigma = rest_scale(swimmer, stroke);
+    let frame = |theta0: f64| Frame { swimmer, stroke, theta0, sigma, linear: true };
     let mut o = opts.integration;
     let mut work = Work::default();
     let guess = opts.theta_guess.unwrap_or_else(|| linearised::theta(swimmer, stroke, 0.0));
     let mut newton = PeriodNewton::new(guess, stroke);
     let times = sample_times(opts.samples);
-    let sampled = |o: &Options| if times.is_empty() { *o } else { Options { rtol: o.rtol * SAMPLE_TIGHTENING, atol: o.atol * SAMPLE_TIGHTENING, ..*o } };
+    let tightened = |o: &Options| Options { rtol: o.rtol * FINAL_TIGHTENING, atol: o.atol * FINAL_TIGHTENING, ..*o };
     let fail = |work: Work, status: Status, message: String, theta0: f64| {
         let mut c = LimitCycle::failed(swimmer, stroke, opts.samples, Integrator::Dopri5, work, status, message);
         c.last_iterate = Some(LastIterate { theta0, dx: f64::NAN, dy: f64::NAN, efficiency: f64::NAN });
@@ -279,7 +294,7 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         work.periods += 1;
         work.iterations += 1;
         if run_full {
-            let (y, samples, st, failure) = final_period(swimmer, stroke, start, sigma, &sampled(&o), &times, cancel);
+            let (y, samples, st, failure) = final_period(integ, frame(start), &tightened(&o), &times, cancel);
             work.stats += st;
             if let Some(f) = failure {
                 return fail(work, Status::IntegrationFailed, format!("integration of period {} failed: {f}", work.periods), start);
@@ -298,15 +313,15 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
                 return c.reject(why.0, why.1);
             }
         } else {
-            let (f, log_mu, st, first_step, failure) = period_map(swimmer, stroke, start, sigma, &o);
-            work.stats += st;
-            if let Some(fl) = failure {
+            let sol: Solution<2> = integ.period(&PeriodMap(frame(start)), &o);
+            work.stats += sol.stats;
+            if let Some(fl) = sol.failure {
                 return fail(work, Status::IntegrationFailed, format!("integration of period {} failed: {fl}", work.periods), start);
             }
-            if first_step.is_finite() {
-                o.first_step = Some(first_step);
+            if sol.first_step.is_finite() {
+                o.first_step = Some(sol.first_step);
             }
-            newton.update(f, log_mu, false, opts, stroke);
+            newton.update(sigma * sol.y[0], sol.y[1], false, opts, stroke);
         }
     }
     fail(work, Status::NotConverged, not_settled(opts, newton.error, newton.theta0), newton.theta0)

@@ -154,9 +154,28 @@ pub fn integrate<const N: usize, S: System<N>>(
     y0: SVector<f64, N>,
     t1: f64,
     o: &Options,
+    on_step: impl FnMut(&Step<'_, N>),
+) -> Solution<N> {
+    integrate_through(sys, t0, y0, &[t1], o, on_step)
+}
+
+/// Integrates `sys` from (t0, y0) to the last of `stops` (increasing, after t0), landing a
+/// step exactly on each of them, so the state there is a step's error-controlled end value
+/// rather than dense output's (which is an order less accurate and not error-controlled).
+pub fn integrate_through<const N: usize, S: System<N>>(
+    sys: &S,
+    t0: f64,
+    y0: SVector<f64, N>,
+    stops: &[f64],
+    o: &Options,
     mut on_step: impl FnMut(&Step<'_, N>),
 ) -> Solution<N> {
     let mut stats = Stats::default();
+    let mut stops = stops.iter().copied().filter(|&s| s > t0).peekable();
+    let Some(&t1) = stops.clone().last().as_ref() else {
+        return Solution { y: y0, t: t0, stats, first_step: f64::NAN, failure: None };
+    };
+    let mut target = stops.next().unwrap_or(t1);
     let span = t1 - t0;
     let mut t = t0;
     let mut y = y0;
@@ -180,9 +199,9 @@ pub fn integrate<const N: usize, S: System<N>>(
         if h < 10.0 * f64::EPSILON * t.abs().max(1.0) {
             return Solution { y, t, stats, first_step, failure: Some(Failure::StepTooSmall { t }) };
         }
-        // Land exactly on t1, and do not leave a sliver of a step behind.
-        let last = t + 1.01 * h >= t1;
-        let h_try = if last { t1 - t } else { h };
+        // Land exactly on the next stop, and do not leave a sliver of a step behind.
+        let last = t + 1.01 * h >= target;
+        let h_try = if last { target - t } else { h };
 
         for s in 1..6 {
             let mut ys = y;
@@ -199,7 +218,7 @@ pub fn integrate<const N: usize, S: System<N>>(
                 y_new += kj * (h_try * B[j]);
             }
         }
-        let t_new = if last { t1 } else { t + h_try };
+        let t_new = if last { target } else { t + h_try };
         k[6] = sys.rhs(t_new, &y_new);
         stats.nfev += 6;
 
@@ -220,7 +239,11 @@ pub fn integrate<const N: usize, S: System<N>>(
             if stats.accepted == 1 {
                 first_step = h_try;
             }
-            h = h_next;
+            // A step cut short to land on a stop says little about the next: keep the larger.
+            h = if last { h_next.max(h) } else { h_next };
+            if last && t < t1 {
+                target = stops.next().unwrap_or(t1);
+            }
         } else {
             stats.rejected += 1;
             h = h_next;

@@ -55,7 +55,10 @@ impl Stroke {
             *range = (lo, hi);
         }
         if lo < -1e-12 || hi >= TAU {
-            return Err(Error::invalid("stroke", "a hinge angle α(t) within [0, 2π) at all times", format!("α ranging over [{lo:.6}, {hi:.6}]")));
+            return Err(Error::invalid("stroke", "a hinge angle α(t) within [0, 2π) at all times", format!("α ranging over [{lo:.6e}, {hi:.6e}]")));
+        }
+        if !(hi - lo >= ALPHA0_MIN) {
+            return Err(Error::invalid("stroke", format!("a swing of α (max - min) of at least {ALPHA0_MIN:e}, as for the sinusoid's α0"), hi - lo));
         }
         Ok(s)
     }

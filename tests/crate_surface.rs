@@ -1,5 +1,5 @@
 //! The crate's public surface (`use twolink::...`), checked against physics: the closed forms
-//! against an independent nalgebra resistive-force solve (MODEL.md, "Resistive-force theory"),
+//! against an independent nalgebra resistive-force solve (docs/model.md, "Resistive-force theory"),
 //! and the limit cycle through the public API.
 
 use std::f64::consts::{PI, TAU};
@@ -26,7 +26,7 @@ fn unit(phi: f64) -> Vector2<f64> {
     Vector2::new(-phi.sin(), phi.cos())
 }
 
-/// The RFT balance of both links, written here from MODEL.md: per link (direction u, normal
+/// The RFT balance of both links, written here from docs/model.md: per link (direction u, normal
 /// n = ẑ × u, ω = θ̇ ∓ α̇/2 for the buoyant/drag arm) the drag f = -(v·n + sω) n - ε (v·u) u
 /// integrates to the force -(v·n) n - ε (v·u) u - (ω/2) n and the hinge moment
 /// -(v·n)/2 - ω/3. Zero net force, zero net moment with the couple γ sin(α/2 - θ).

@@ -1,6 +1,6 @@
 """The Python API and physics cross-checks of issue 2 against an independent implementation:
 the SciPy peer (benches/scipy_peer.py: the paper's closed form with scalar math calls, the
-general RFT solve in numpy, solve_ivp). MODEL.md has the model and its convention."""
+general RFT solve in numpy, solve_ivp). docs/model.md has the model and its convention."""
 
 from __future__ import annotations
 

@@ -325,62 +325,7 @@ def _id(spec, arg, i, value):
 # bindings): a non-clean exception (OverflowError, a panic) or bad input accepted silently.
 # Filled from a run of this module against the extension of 2026-12-14; the lead flips them by
 # emptying the set (the sweep then requires each to pass).
-CORE_KNOWN = {
-    ('_core.limit_cycle', 'gamma', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.limit_cycle', 'drag_ratio', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.limit_cycle', 'rtol', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.limit_cycle', 'atol', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.limit_cycle', 'samples', 2),  # other: OverflowError: can't convert negative int to unsigned
-    ('_core.limit_cycle', 'samples', 5),  # other: OverflowError: int too big to convert
-    ('_core.limit_cycle', 'samples', 6),  # other: OverflowError: can't convert negative int to unsigned
-    ('_core.limit_cycle', 'theta_guess', 7),  # other: OverflowError: int too large to convert to float
-    ('_core.limit_cycle', 'max_periods', 2),  # other: OverflowError: can't convert negative int to unsigned
-    ('_core.limit_cycle', 'max_periods', 5),  # other: OverflowError: int too big to convert
-    ('_core.limit_cycle', 'max_periods', 6),  # other: OverflowError: can't convert negative int to unsigned
-    ('_core.map_points', 'drag_ratio', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.map_points', 'rtol', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.map_points', 'atol', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.map_points', 'max_periods', 2),  # other: OverflowError: can't convert negative int to unsigned
-    ('_core.map_points', 'max_periods', 5),  # other: OverflowError: int too big to convert
-    ('_core.map_points', 'max_periods', 6),  # other: OverflowError: can't convert negative int to unsigned
-    ('_core.map_points', 'threads', 1),  # other: OverflowError: can't convert negative int to unsigned
-    ('_core.map_points', 'threads', 4),  # other: OverflowError: int too big to convert
-    ('_core.map_points', 'threads', 5),  # other: OverflowError: can't convert negative int to unsigned
-    ('_core.map_points', 'chunk', 2),  # other: OverflowError: can't convert negative int to unsigned
-    ('_core.map_points', 'chunk', 5),  # other: OverflowError: int too big to convert
-    ('_core.map_points', 'chunk', 6),  # other: OverflowError: can't convert negative int to unsigned
-    ('_core.trajectory', 'gamma', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.trajectory', 'theta0', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.trajectory', 'drag_ratio', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.trajectory', 'rtol', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.trajectory', 'atol', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.connection', 'theta', 6),  # panic: PanicException: index out of bounds: the len is 1 but the index is 1
-    ('_core.connection', 'theta', 7),  # panic: PanicException: index out of bounds: the len is 0 but the index is 0
-    ('_core.connection', 'drag_ratio', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.curl', 'theta', 6),  # panic: PanicException: index out of bounds: the len is 1 but the index is 1
-    ('_core.curl', 'theta', 7),  # panic: PanicException: index out of bounds: the len is 0 but the index is 0
-    ('_core.curl', 'drag_ratio', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.buoyant_rotation', 'theta', 6),  # panic: PanicException: index out of bounds: the len is 1 but the index is 1
-    ('_core.buoyant_rotation', 'theta', 7),  # panic: PanicException: index out of bounds: the len is 0 but the index is 0
-    ('_core.buoyant_rotation', 'gamma', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.buoyant_rotation', 'drag_ratio', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.coefficients', 'drag_ratio', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.velocities', 'theta', 6),  # panic: PanicException: index out of bounds: the len is 1 but the index is 1
-    ('_core.velocities', 'theta', 7),  # panic: PanicException: index out of bounds: the len is 0 but the index is 0
-    ('_core.velocities', 'alpha_dot', 6),  # panic: PanicException: index out of bounds: the len is 1 but the index is 1
-    ('_core.velocities', 'alpha_dot', 7),  # panic: PanicException: index out of bounds: the len is 0 but the index is 0
-    ('_core.velocities', 'gamma', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.velocities', 'drag_ratio', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.rft_velocity', 'alpha', 4),  # panic: PanicException: the resistance matrix is positive definite
-    ('_core.rft_velocity', 'alpha', 5),  # panic: PanicException: the resistance matrix is positive definite
-    ('_core.rft_velocity', 'alpha', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.rft_velocity', 'theta', 4),  # panic: PanicException: the resistance matrix is positive definite
-    ('_core.rft_velocity', 'theta', 5),  # panic: PanicException: the resistance matrix is positive definite
-    ('_core.rft_velocity', 'theta', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.rft_velocity', 'alpha_dot', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.rft_velocity', 'gamma', 8),  # other: OverflowError: int too large to convert to float
-    ('_core.rft_velocity', 'drag_ratio', 8),  # other: OverflowError: int too large to convert to float
-}
+CORE_KNOWN: set = set()  # every _core case is refused cleanly (the Rust bindings convert once, naming the argument)
 
 
 def _core_params():
@@ -456,8 +401,6 @@ def test_hypothesis_surface_combinations_are_refused(call):
     assert got.kind == "refused", f"{spec.name}({bad!r}): {got.kind}: {got.detail}"
 
 
-@pytest.mark.xfail(strict=False, reason="fixed in the Rust bindings by the lead (huge ints: OverflowError; "
-                                        "mismatched lengths and NaN into rft_velocity: PanicException)")
 @settings(derandomize=True, max_examples=300, deadline=None, suppress_health_check=list(HealthCheck))
 @given(_bad_call(CORE, CORE_POOLS))
 def test_hypothesis_core_never_panics(call):

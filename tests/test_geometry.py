@@ -1,6 +1,6 @@
 """The geometry of the net motion (issue 4): the fields against finite differences of the
 equations of motion, Stokes's theorem against the time integral, and the linearised theory
-(paper Eq. 6-7) against the exact limit cycles. References are MODEL.md's formulas written
+(paper Eq. 6-7) against the exact limit cycles. References are docs/model.md's formulas written
 out here, SciPy, and the general 3×3 RFT solve, not the code under test."""
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ TAU = 2 * math.pi
 _trapezoid = getattr(np, "trapezoid", None) or np.trapz  # numpy < 2 has only trapz
 
 
-# --- MODEL.md's closed forms at the paper's drag ratio, written out independently ---------
+# --- docs/model.md's closed forms at the paper's drag ratio, written out independently ---------
 
 def a_model(al):
     return np.sin(al / 2) / (3 - np.cos(al))

@@ -13,7 +13,7 @@ TWO_PI = 2 * math.pi
 
 
 def assert_balanced(c, what=""):
-    """The checks every converged cycle must pass (MODEL.md): the dissipated work equals the
+    """The checks every converged cycle must pass (docs/model.md): the dissipated work equals the
     work done at the hinge (the buoyant couple does no net work over a period), the hinge
     moves as much as the centre of rotation (r(α) returns to its start), and the figures of
     merit follow from the displacement and the work."""

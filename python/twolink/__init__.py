@@ -1,7 +1,7 @@
 """twolink: the buoyant two-link swimmer at low Reynolds number.
 
 Burton, Hatton, Choset & Hosoi, "Two-link swimming using buoyant orientation", Physics of
-Fluids 22, 091703 (2010). The model and its convention: MODEL.md. The numerical core
+Fluids 22, 091703 (2010). The model and its convention: docs/model.md. The numerical core
 (model, Dormand-Prince integrator, limit cycles, parallel sweeps) is Rust (`twolink._core`).
 
 Public API (submodules are imported on first use, so `import twolink` stays light):

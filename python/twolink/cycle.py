@@ -147,7 +147,8 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _D["paper_drag_ratio"], rt
     dx, dy: the deviation path length D = ∫|e(θ(t)) − e(θ0)|·|b(α)α̇| dt (≥ |Δ|: the back-
     and-forth the net displacement is the remainder of), hinge_dx, hinge_dy: the same for the
     hinge, mean_speed: D/2π; work, mean_power, floquet_exponent: their own magnitude; the
-    sampled x, y, hinge_x, hinge_y, power: their largest magnitude over the period. The
+    sampled (x, y) and (hinge_x, hinge_y): their largest distance from the start over the
+    period (as vectors), the sampled power: its largest value. The
     efficiency and the Floquet multiplier carry the relative error that follows (2 δŝ/ŝ +
     δP/⟨P⟩, and δ ln μ). ``residual`` is the estimated error in θ0; θ0 is reported within
     half a turn of the stroke's equilibrium θ = ᾱ/2 on every path.

@@ -4,7 +4,7 @@ computed in the Rust core (rust/fields.rs) and broadcast over numpy arrays here.
 - `connection`: the rows of the local connection, (ẋ', ẏ') = (A_x', A_y') α̇ (Eq. 5), or of
   the hinge with ``frame="hinge"`` (the α̇ part of Eq. 3).
 - `curl`: the curls of the rows, -∂A_x'/∂θ = cos θ·b(α) and -∂A_y'/∂θ = sin θ·b(α): over a
-  loop traversed counter-clockwise in (α, θ) their area integrals are Δx', Δy' (MODEL.md).
+  loop traversed counter-clockwise in (α, θ) their area integrals are Δx', Δy' (docs/model.md).
 - `buoyant_rotation`: C_θ(α, θ), the rotation rate of the buoyant couple (Eq. 3).
 
 Angles in radians; the connection in lengths L per radian of α; C_θ in radians per 1/σ.
@@ -72,7 +72,7 @@ def curl(alpha, theta, drag_ratio=0.5):
     functions): (cos θ · b(α), sin θ · b(α)) = (-∂A_x'/∂θ, -∂A_y'/∂θ).
 
     Over a loop traversed counter-clockwise in the (α, θ) plane (α across, θ up), Δx' and Δy'
-    are the area integrals of these over the enclosed region (Stokes's theorem, MODEL.md).
+    are the area integrals of these over the enclosed region (Stokes's theorem, docs/model.md).
     α, θ and the drag ratio broadcast together. Returns a pair of arrays of the broadcast
     shape (floats for scalar input), in L per rad².
     """

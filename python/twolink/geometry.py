@@ -1,5 +1,5 @@
 """The geometry of the net motion: a cycle's loop in the (α, θ) plane, its signed enclosed
-area, and Stokes's theorem for the displacement (MODEL.md, "Geometry of the net motion").
+area, and Stokes's theorem for the displacement (docs/model.md, "Geometry of the net motion").
 
 Over one period the centre of rotation moves by the line integral of the connection (Eq. 5),
 Δx' = ∮ -sin θ b(α) dα, Δy' = ∮ cos θ b(α) dα. By Green's theorem in the plane with α across

@@ -1,4 +1,4 @@
-"""The linearised stroke (the paper's Eq. 6-7, MODEL.md) and its small-stroke displacement.
+"""The linearised stroke (the paper's Eq. 6-7, docs/model.md) and its small-stroke displacement.
 
 For small strokes C_θ ≈ k (α/2 - θ) with k = 6γ (k(0) = 6 for every drag ratio), so
 θ̇ + k θ = k α/2, and for the paper's stroke α = α0/2 (1 + sin t) the periodic solution is

@@ -1,7 +1,7 @@
 """Stroke optimisation: the Fourier stroke of best efficiency (or mean speed) at one γ.
 
 The paper explores one family, the sinusoid α(t) = α0/2 (1 + sin t); its conclusion names other
-strokes as future work (MODEL.md, "Beyond the paper"). Here the stroke is a Fourier series
+strokes as future work (docs/model.md, "Beyond the paper"). Here the stroke is a Fourier series
 
     α(t) = c0 + Σ_{k=1..K} (a_k cos kt + b_k sin kt),
 

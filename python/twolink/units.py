@@ -1,5 +1,5 @@
 """Physical units: a swimmer given in SI mapped to the model's γ and drag ratio, and the
-model's dimensionless results mapped back to metres, seconds and watts (MODEL.md, "Beyond the
+model's dimensionless results mapped back to metres, seconds and watts (docs/model.md, "Beyond the
 paper").
 
 The model is dimensionless: lengths in L, time in 1/σ, forces per length in η⊥ L σ. So
@@ -69,7 +69,7 @@ class Physical:
       drag_ratio: η∥/η⊥ = (ln(L/R) + 1/2) / (2 ln(L/R) - 1) = 1/2 + 1/(2 ln(L/R) - 1), in
           (1/2, 1) for L/R > e^{3/2}; it tends to the paper's 1/2 only logarithmically as
           L/R → ∞ (0.62 at L/R = 100, 0.53 at 10^8).
-      gamma: γ = m g l / (η⊥ L³ σ), with η = η⊥: MODEL.md writes γ = m g l/(η L³ σ) with η
+      gamma: γ = m g l / (η⊥ L³ σ), with η = η⊥: docs/model.md writes γ = m g l/(η L³ σ) with η
           the normal drag coefficient per length, the unit of the model's dimensionless drag.
 
     Validity: the links slender (L ≫ R), the flow Stokes flow (Reynolds number

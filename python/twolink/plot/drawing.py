@@ -1,7 +1,7 @@
 """The swimmer drawn in the plane: its two links at instants along the path (`swimmer`) and
 an animated GIF of one or more periods (`animate`).
 
-Geometry (MODEL.md): the hinge at (x, y), the buoyant arm along e(θ - α/2) and the drag arm
+Geometry (docs/model.md): the hinge at (x, y), the buoyant arm along e(θ - α/2) and the drag arm
 along e(θ + α/2), e(φ) = (-sin φ, cos φ), both of length L = 1; gravity points to -y. The
 centre of buoyant rotation sits on the medial line at r(α) from the hinge, (x', y') = hinge +
 r e(θ). Subsequent periods repeat the first displaced by the net displacement per period.

@@ -1,6 +1,6 @@
 """A limit cycle's gait: its loop in the shape-orientation plane (α, θ) drawn over the curls of
 the x' and y' connection, whose area integrals over the loop are the net displacement
-(MODEL.md, "Geometry of the net motion")."""
+(docs/model.md, "Geometry of the net motion")."""
 
 from __future__ import annotations
 

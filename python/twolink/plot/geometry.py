@@ -1,5 +1,5 @@
 """The paper's Fig. 2 (connection fields, curls, C_θ) and Fig. 3 (exact limit cycles against
-the linearised ellipses), drawn in the (α, θ) plane with α across and θ up (MODEL.md)."""
+the linearised ellipses), drawn in the (α, θ) plane with α across and θ up (docs/model.md)."""
 
 from __future__ import annotations
 

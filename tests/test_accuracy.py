@@ -1,0 +1,217 @@
+"""The accuracy contract (issue 9): every converged result is within K·(rtol·s + atol) of the
+exact limit cycle, on every integrator, over the whole valid domain; what cannot be vouched for
+is not converged and has NaN figures. The references are computed at rtol 1e-13 by a different
+path (benches/accuracy.py: collocation against shooting and back), or by SciPy's DOP853 on the
+independent model of benches/scipy_peer.py."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings, strategies as st
+
+import twolink
+from twolink import _core
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benches"))
+import accuracy  # noqa: E402
+import scipy_peer as peer  # noqa: E402
+
+TAU = 2.0 * math.pi
+K = _core.DEFAULTS["contract_k"]
+G_LO, G_HI = _core.DEFAULTS["gamma_range"]
+E_LO = _core.DEFAULTS["drag_ratio_range"][0]
+
+
+def judged(c, p):
+    """The contract's error/tolerance ratios of c against a reference by another path."""
+    ref, _ = accuracy.reference(p, c.integrator)
+    assert ref.converged, ref.message
+    return accuracy.ratios(c, ref, p)
+
+
+def assert_contract(c, p):
+    r = judged(c, p)
+    bad = {k: v for k, v in r.items() if not v <= K}
+    assert not bad, f"{c.integrator} at {p}: {bad}"
+
+
+# --- The property: converged means right, everywhere ---------------------------------------------
+
+@st.composite
+def problems(draw):
+    kind = draw(st.sampled_from(["sinusoid", "sinusoid", "fourier"]))
+    if kind == "sinusoid":
+        stroke = draw(st.floats(_core.DEFAULTS["alpha0_min"], TAU * (1 - 1e-9)))
+    else:
+        c0 = draw(st.floats(0.5, TAU - 0.5))
+        room = min(c0, TAU - c0) - 0.01
+        a1 = draw(st.floats(-1.0, 1.0)) * room * 0.6
+        b1 = draw(st.floats(-1.0, 1.0)) * room * 0.6
+        b2 = draw(st.floats(-1.0, 1.0)) * room * 0.35
+        assume(abs(a1) + abs(b1) + abs(b2) > 0.01)  # a stroke, not a constant angle
+        stroke = twolink.Fourier(c0, [a1, 0.0], [b1, b2])
+    gamma = 10 ** draw(st.floats(math.log10(G_LO), math.log10(G_HI)))
+    ratio = 10 ** draw(st.floats(math.log10(E_LO), 0.0))
+    rtol = 10 ** draw(st.floats(-12.0, -4.0))
+    integrator = draw(st.sampled_from(["auto", "dopri5", "collocation"]))
+    return dict(stroke=stroke, gamma=gamma, drag_ratio=ratio, rtol=rtol, atol=rtol * 1e-2), integrator
+
+
+@settings(max_examples=40, derandomize=True, deadline=None, suppress_health_check=list(HealthCheck))
+@given(problems())
+def test_every_converged_result_meets_the_contract(case):
+    p, integrator = case
+    c = twolink.limit_cycle(p["stroke"], p["gamma"], drag_ratio=p["drag_ratio"], rtol=p["rtol"], atol=p["atol"],
+                            samples=9, integrator=integrator)
+    if not c.converged:
+        assert c.message
+        assert all(math.isnan(getattr(c, f)) for f in ("theta0", "dx", "dy", "efficiency", "mean_speed", "floquet"))
+        return
+    if integrator != "auto":
+        assert c.integrator == integrator  # a named integrator never gives way
+    assert_contract(c, p)
+
+
+@pytest.mark.parametrize("alpha0,gamma", [(0.5, 0.1), (2.5, 0.5), (6.0, 0.1), (3.5, 3.0)])
+@pytest.mark.parametrize("integrator", ["dopri5", "collocation"])
+def test_contract_against_scipy_on_the_independent_model(alpha0, gamma, integrator):
+    """SciPy's DOP853 at rtol 1e-12 on the paper's closed form written separately."""
+    ref = peer.limit_cycle(alpha0, gamma, rtol=1e-12, atol=1e-14, method="DOP853")
+    rtol = 1e-8
+    c = twolink.limit_cycle(alpha0, gamma, rtol=rtol, atol=rtol * 1e-2, integrator=integrator)
+    assert c.converged, c.message
+    atol = rtol * 1e-2
+    assert abs(math.remainder(c.theta0 - ref["theta0"], TAU)) <= K * (rtol * max(1.0, abs(ref["theta0"])) + atol)
+    scale = max(abs(ref["dx"]), abs(ref["dy"]))  # ≤ D, the contract's scale: a stricter test
+    for name in ("dx", "dy"):
+        assert abs(getattr(c, name) - ref[name]) <= K * (rtol * scale + atol), name
+    assert abs(c.efficiency - ref["efficiency"]) <= K * 3 * (rtol + atol / scale) * ref["efficiency"]
+
+
+# --- The reproducers of issue 9 -------------------------------------------------------------------
+
+@pytest.mark.parametrize("alpha0,gamma,ratio", [(6.28, 0.0231, 0.003), (4.5, 0.01, 0.003), (6.2, 0.1, 0.01)])
+def test_small_drag_ratios_are_right_or_fall_back(alpha0, gamma, ratio):
+    """Collocation resolved θ and the power only, not the rates summed into Δx', Δy': E was off
+    by up to 3.5e-3 relative as converged. Now every integrand is checked."""
+    p = dict(stroke=alpha0, gamma=gamma, drag_ratio=ratio, rtol=1e-8, atol=1e-10)
+    for integrator in ("auto", "collocation", "dopri5"):
+        c = twolink.limit_cycle(alpha0, gamma, drag_ratio=ratio, samples=9, integrator=integrator)
+        if c.converged:
+            assert_contract(c, p)
+        else:
+            assert integrator == "collocation" and "not resolved" in c.message
+
+
+def test_a_small_drag_ratio_map_has_no_wrong_points():
+    """The 24×24 map at drag ratio 0.003 had 107 of 576 points off by more than 1e-6."""
+    a0 = np.linspace(0.2, 6.28, 6)
+    g = np.geomspace(0.01, 1.0, 5)
+    m = twolink.efficiency_map(a0, g, drag_ratio=0.003, progress=False)
+    for i, alpha0 in enumerate(a0):
+        for j, gamma in enumerate(g):
+            ref = twolink.limit_cycle(alpha0, gamma, drag_ratio=0.003, rtol=1e-13, atol=1e-15, integrator="dopri5")
+            assert abs(m.efficiency[i, j] - ref.efficiency) <= 1e-6 * ref.efficiency, (alpha0, gamma)
+
+
+@pytest.mark.parametrize("integrator", ["auto", "dopri5", "collocation"])
+def test_tiny_gamma_displacement_is_linear_in_gamma(integrator):
+    """Δ was off by 66 % at γ = 1e-8 (Newton stopped on |F| while μ → 1). At the smallest valid
+    γ the cycle is right and Δ/γ has its limit: it is the same at γ and at 10γ."""
+    d = []
+    for gamma in (G_LO, 10 * G_LO):
+        c = twolink.limit_cycle(5.0, gamma, integrator=integrator)
+        assert c.converged, c.message
+        assert_contract(c, dict(stroke=5.0, gamma=gamma, drag_ratio=0.5, rtol=1e-8, atol=1e-10))
+        d.append(np.hypot(c.dx, c.dy) / gamma)
+    assert abs(d[1] / d[0] - 1) < 1e-3
+
+
+def test_gamma_below_the_floor_is_refused():
+    for gamma in (1e-8, 1e-10, 1e-12, 1e300):
+        with pytest.raises(ValueError, match="gamma"):
+            twolink.limit_cycle(5.0, gamma)
+
+
+def test_a_far_theta_guess_is_refused_and_a_near_one_normalised():
+    with pytest.raises(ValueError, match="theta_guess"):
+        twolink.limit_cycle(2.0, 0.3, theta_guess=1e15)
+    base = twolink.limit_cycle(2.0, 0.3, integrator="dopri5")
+    for integrator in ("dopri5", "collocation"):
+        c = twolink.limit_cycle(2.0, 0.3, theta_guess=base.theta0 + TAU, integrator=integrator)
+        assert c.converged and abs(c.theta0 - base.theta0) < 1e-7, (integrator, c.theta0, base.theta0)
+
+
+@pytest.mark.parametrize("n", [2, 3, 14, 27, 48, 100, 1001])
+@pytest.mark.parametrize("integrator", ["dopri5", "collocation"])
+def test_exactly_n_samples_ending_on_two_pi(n, integrator):
+    c = twolink.limit_cycle(2.0, 0.3, samples=n, integrator=integrator)
+    assert c.t.shape == (n,) and c.t[0] == 0.0 and c.t[-1] == TAU
+    tr = c.trajectory(c.t)  # raised for t[-1] = 2π + 9e-16
+    assert np.allclose(tr["theta"], c.theta, atol=1e-6)
+
+
+def test_floquet_exponent_by_quadrature_on_both_paths():
+    """ln μ at γ = 10, rtol 1e-6 was -266.73 (variational ODE) against -267.106 (collocation);
+    μ underflowed to 0 for γ ≳ 30."""
+    e = twolink.limit_cycle(2.0, 10.0, rtol=1e-6, integrator="dopri5")
+    c = twolink.limit_cycle(2.0, 10.0, rtol=1e-6, integrator="collocation")
+    assert abs(e.floquet_exponent - c.floquet_exponent) <= 2 * K * 1e-6 * abs(c.floquet_exponent)
+    big = twolink.limit_cycle(2.0, 300.0, integrator="collocation")
+    assert big.floquet == 0.0 and -1e5 < big.floquet_exponent < -1e3
+
+
+def test_no_seam_at_the_auto_switch():
+    """At α0 = 5.5, rtol 1e-4, E was off by 5e-11 at γ = 0.3333 (collocation) and 2.9e-4 at
+    γ = 0.3334 (dopri5): a seam in every loose-tolerance map."""
+    for gamma in (0.3333, 0.3334):
+        c = twolink.limit_cycle(5.5, gamma, rtol=1e-4, atol=1e-6)
+        assert c.converged
+        assert_contract(c, dict(stroke=5.5, gamma=gamma, drag_ratio=0.5, rtol=1e-4, atol=1e-6))
+
+
+def test_fallbacks_are_reported_and_a_named_integrator_never_gives_way():
+    c = twolink.limit_cycle(6.28, 0.0231, drag_ratio=0.003)
+    assert c.integrator == "dopri5" and c.message.startswith("collocation gave way to dopri5: not resolved")
+    f = twolink.limit_cycle(6.28, 0.0231, drag_ratio=0.003, integrator="collocation")
+    assert f.integrator == "collocation" and not f.converged and "not resolved" in f.message
+
+
+def test_not_converged_figures_are_nan_with_the_last_iterate_kept():
+    """limit_cycle(2.0, 1e5, integrator='dopri5') had status 2 and efficiency 0.0134 (true
+    8.5e-14); γ = 1e5 is now out of range, and a cycle that fails says so in NaN."""
+    with pytest.raises(ValueError, match="gamma"):
+        twolink.limit_cycle(2.0, 1e5, integrator="dopri5")
+    c = twolink.limit_cycle(6.28, 0.0231, drag_ratio=0.003, integrator="collocation", samples=5)
+    assert not c.converged and c.status == 1
+    assert np.isnan(c.theta).all() and np.isnan(c.x).all() and not np.isnan(c.alpha).any()
+    for f in ("theta0", "dx", "dy", "mean_speed", "mean_power", "efficiency", "floquet", "floquet_exponent"):
+        assert math.isnan(getattr(c, f)), f
+    assert c.last_iterate is not None and math.isfinite(c.last_iterate["theta0"])
+
+
+@pytest.mark.parametrize("bad", [dict(rtol=1.0), dict(rtol=1e300), dict(atol=1e300), dict(rtol=1e-14)])
+def test_tolerances_outside_the_contract_are_refused(bad):
+    with pytest.raises(ValueError, match=next(iter(bad))):
+        twolink.limit_cycle(2.0, 0.3, **bad)
+
+
+def test_tiny_alpha0_is_finite_or_refused():
+    with pytest.raises(ValueError, match="alpha0"):
+        twolink.limit_cycle(1e-300, 0.3)
+    c = twolink.limit_cycle(_core.DEFAULTS["alpha0_min"], 0.3)
+    assert c.converged and all(math.isfinite(getattr(c, f)) and getattr(c, f) > 0 for f in ("mean_speed", "efficiency"))
+    assert_contract(c, dict(stroke=_core.DEFAULTS["alpha0_min"], gamma=0.3, drag_ratio=0.5, rtol=1e-8, atol=1e-10))
+
+
+def test_stokes_and_linearised_displacement_are_error_controlled():
+    """stokes_displacement() returned (-0.93, -29.9) at (5.6, 0.3, drag_ratio=1e-3) where the
+    cycle moves (0.68, -0.11)."""
+    c = twolink.limit_cycle(5.6, 0.3, drag_ratio=1e-3, rtol=1e-12, atol=1e-14, samples=3)
+    dx, dy = c.stokes_displacement()
+    assert abs(dx - c.dx) < 1e-7 and abs(dy - c.dy) < 1e-7
