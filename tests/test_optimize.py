@@ -1,5 +1,7 @@
-"""Stroke optimisation, the gait plot and `twolink optimize` (issue 6)."""
+"""Directed, constrained stroke optimisation, the design over γ, the gait plot and
+`twolink optimize` (issues 6 and 14)."""
 
+import json
 import math
 import os
 import subprocess
@@ -13,103 +15,142 @@ import numpy as np
 import pytest
 
 pytest.importorskip("scipy")
-from scipy.optimize import minimize_scalar
+from scipy.optimize import brentq
 
 import twolink
 import twolink.optimize as opt
-from twolink.optimize import OptimizeResult, best_sinusoid, optimize_stroke
+from twolink.optimize import (DesignResult, OptimizeResult, best_sinusoid, optimize_design, optimize_stroke, score,
+                              stroke_limits, trig_extremes, unit_direction)
 from twolink.plot.gaits import gait
 
 TWO_PI = 2 * math.pi
 GAMMA = 0.3
+FAST = dict(rtol=1e-6, atol=1e-8, workers=1)
+BOUNDS = dict(alpha_range=(0.2, 3.0), max_rate=1.2)
 
 
-def within_range(stroke, n=20001):
-    """α(t) sampled finely over a period lies within [0, 2π)."""
-    alpha, _ = stroke(np.linspace(0, TWO_PI, n))
-    return bool(alpha.min() >= 0.0 and alpha.max() < TWO_PI)
+def directed_efficiency(cycle, d, ratio=0.5):
+    """2 η∥ ŝ_d |ŝ_d| / ⟨P⟩ from the cycle's displacement and mean power (MODEL.md), written out
+    here rather than taken from the cycle's own efficiency."""
+    s_d = (cycle.dx * d[0] + cycle.dy * d[1]) / TWO_PI
+    return 2 * ratio * s_d * abs(s_d) / cycle.mean_power
 
 
-def scanned_best_sinusoid(gamma):
-    """The most efficient sinusoid α0/2 (1 + sin t) at gamma, found independently of the
-    optimiser: 60 amplitudes over (0, 2π), then Brent's method between the neighbours."""
-    grid = np.linspace(0.02, TWO_PI - 0.02, 60)
-    e = [twolink.limit_cycle(a, gamma).efficiency for a in grid]
-    i = int(np.argmax(e))
-    res = minimize_scalar(lambda a: -twolink.limit_cycle(a, gamma).efficiency,
-                          bounds=(grid[max(i - 1, 0)], grid[min(i + 1, 59)]), method="bounded",
-                          options={"xatol": 1e-10})
-    return res.x, max(-res.fun, e[i])
+def sampled(stroke, n=200_001):
+    t = np.linspace(0, TWO_PI, n)
+    return stroke(t)
+
+
+def rate_peak_by_root_find(stroke):
+    """max |α̇| from the zeros of α̈ bracketed on a fine grid (Brent's method), independent of
+    the optimiser's polynomial roots."""
+    k = np.arange(1, stroke.harmonics + 1)
+    a, b = np.array(stroke.a), np.array(stroke.b)
+
+    def d1(t):
+        return float(np.sum(k * (b * np.cos(k * t) - a * np.sin(k * t))))
+
+    def d2(t):
+        return float(-np.sum(k * k * (a * np.cos(k * t) + b * np.sin(k * t))))
+
+    grid = np.linspace(0, TWO_PI, 4001)
+    vals = [d2(t) for t in grid]
+    peak = max(abs(d1(t)) for t in grid)
+    for t0, t1, v0, v1 in zip(grid[:-1], grid[1:], vals[:-1], vals[1:]):
+        if v0 == 0.0:
+            peak = max(peak, abs(d1(t0)))
+        elif v0 * v1 < 0:
+            peak = max(peak, abs(d1(brentq(d2, t0, t1, xtol=1e-15))))
+    return peak
 
 
 @pytest.fixture(scope="module")
-def result():
-    return optimize_stroke(GAMMA, harmonics=2)
+def up():
+    """The best upward two-harmonic gait inside the bounds (few starts, loose tolerance)."""
+    return optimize_stroke(GAMMA, harmonics=2, direction="up", starts=2, **BOUNDS, **FAST)
 
 
-@pytest.fixture(scope="module")
-def best_sine():
-    return scanned_best_sinusoid(GAMMA)
+# --- scoring along a direction -----------------------------------------------------------------
+
+def test_direction_names_angles_and_vectors():
+    assert unit_direction("up") == (0.0, 1.0) and unit_direction("left") == (-1.0, 0.0)
+    assert unit_direction(math.pi / 2) == pytest.approx((0.0, 1.0), abs=1e-15)  # from +x, counter-clockwise
+    assert unit_direction((3.0, -4.0)) == pytest.approx((0.6, -0.8))
+    assert unit_direction(None) is None
+    for bad, err in (("north", ValueError), ((0, 0), ValueError), ((1, 2, 3), ValueError), (True, TypeError),
+                     (float("nan"), ValueError), (object(), TypeError)):
+        with pytest.raises(err, match="direction"):
+            unit_direction(bad)
 
 
-def test_result_beats_its_start_and_keeps_the_bounds(result):
-    r = result
-    assert isinstance(r, OptimizeResult)
-    assert r.objective == "efficiency" and r.harmonics == 2 and r.gamma == GAMMA and r.drag_ratio == 0.5
-    assert r.value >= r.start_value > 0
-    assert r.improvement == pytest.approx(r.value / r.start_value - 1) and r.improvement >= 0
-    assert r.value == r.cycle.efficiency and r.start_value == r.start_cycle.efficiency
-    assert r.cycle.converged and r.success, r.message
-    assert r.nit > 0 and r.nfev > r.nit
-    assert isinstance(r.stroke, twolink.Fourier) and r.stroke.harmonics == 2
-    assert r.stroke.a[0] == 0.0  # the phase is fixed
-    assert within_range(r.stroke) and within_range(r.start_stroke)
-    # The start is the best sinusoid written as a Fourier series.
-    s = r.start_stroke
-    assert s.a == (0.0, 0.0) and s.b[1] == 0.0 and s.c0 == s.b[0]
-    # The optimised cycle is a real one: it balances its energy.
-    c = r.cycle
-    assert abs(c.work - c.hinge_work) <= 1e-8 * c.work
-    assert abs(c.hinge_dx - c.dx) <= 1e-8 and abs(c.hinge_dy - c.dy) <= 1e-8
-    again = twolink.limit_cycle(r.stroke, GAMMA)
-    assert again.efficiency == r.value
-    # Every local search is reported, and the result is the best of them.
-    assert r.starts[0][0] == "start" and len(r.starts) == 3
-    assert r.value >= max(v for _, v in r.starts) * (1 - 1e-12)
-    assert np.all(np.diff(r.history) > 0) and r.history[0] == r.start_value and r.history[-1] == r.value
+def test_direction_scoring_sign():
+    # α0 = 4 swims down at γ = 0.3 (Δy' < 0), α0 = 2 up; both to +x.
+    down, upward = twolink.limit_cycle(4.0, GAMMA), twolink.limit_cycle(2.0, GAMMA)
+    assert down.dy < 0 < upward.dy
+    for c in (down, upward):
+        for d in ("up", "down", "left", "right", 0.7, (1.0, 2.0)):
+            u = unit_direction(d)
+            assert score(c, "efficiency", d := u) == pytest.approx(directed_efficiency(c, d), rel=1e-12)
+            assert score(c, "speed", d) == pytest.approx((c.dx * d[0] + c.dy * d[1]) / TWO_PI, rel=1e-14)
+            assert score(c, "speed", (-d[0], -d[1])) == -score(c, "speed", d)
+            assert score(c, "efficiency", (-d[0], -d[1])) == pytest.approx(-score(c, "efficiency", d), rel=1e-14)
+        # Along its own displacement the directed figures are the paper's.
+        own = (c.dx / math.hypot(c.dx, c.dy), c.dy / math.hypot(c.dx, c.dy))
+        assert score(c, "efficiency", own) == pytest.approx(c.efficiency, rel=1e-12)
+        assert score(c, "speed", own) == pytest.approx(c.mean_speed, rel=1e-12)
+        assert score(c, "efficiency", None) == c.efficiency
+    assert score(down, "efficiency", (0.0, 1.0)) < 0 < score(upward, "efficiency", (0.0, 1.0))
 
 
-def test_start_is_the_best_sinusoid(result, best_sine):
-    alpha0, e = best_sine
-    assert 2 * result.start_stroke.c0 == pytest.approx(alpha0, abs=0.05)
-    assert result.start_value == pytest.approx(e, rel=1e-4)
+def test_mirror_stroke_swims_the_mirror_way():
+    # Reflecting x → -x swaps the arms' sides: the stroke 2π - α(t) is the mirror image of α(t)
+    # (MODEL.md's arms along e(θ ∓ α/2)), so "left" of one scores as "right" of the other.
+    f = twolink.Fourier(2.0, [0.0, 0.1], [1.0, 0.2])
+    g = twolink.Fourier(TWO_PI - 2.0, [0.0, -0.1], [-1.0, -0.2])
+    cf, cg = twolink.limit_cycle(f, GAMMA), twolink.limit_cycle(g, GAMMA)
+    assert cg.dx == pytest.approx(-cf.dx, rel=1e-9) and cg.dy == pytest.approx(cf.dy, rel=1e-9)
+    assert score(cg, "efficiency", (-1.0, 0.0)) == pytest.approx(score(cf, "efficiency", (1.0, 0.0)), rel=1e-8)
 
 
-def test_beats_every_sinusoid_at_gamma_0_3(result, best_sine):
-    # The sinusoid peaks at E ≈ 0.386 % (α0 ≈ 2.47); the optimised two-harmonic stroke is an
-    # offset stroke about α = π, more than twice as efficient (E ≈ 0.861 %).
-    _, e = best_sine
-    assert result.value > e
-    assert result.value > 2 * e  # what is found at γ = 0.3; a regression guard
+# --- the bounds, exactly -----------------------------------------------------------------------
+
+def test_trig_extremes_contain_every_sample():
+    rng = np.random.default_rng(5)
+    t = np.linspace(0, TWO_PI, 100_001)
+    for _ in range(60):
+        k = int(rng.integers(1, 7))
+        c0, a, b = rng.normal(), rng.normal(size=k), rng.normal(size=k)
+        lo, tlo, hi, thi = trig_extremes(c0, a, b)
+        kk = np.arange(1, k + 1)
+        v = c0 + np.cos(np.outer(t, kk)) @ a + np.sin(np.outer(t, kk)) @ b
+        # Exact extremes bound every sample, and the samples come within h² max|q''|/8 of them.
+        gap = (TWO_PI / 100_000) ** 2 * np.sum(kk ** 2 * np.hypot(a, b)) / 8
+        assert lo <= v.min() + 1e-13 and hi >= v.max() - 1e-13
+        assert v.min() - lo <= gap + 1e-13 and hi - v.max() <= gap + 1e-13
+        assert float(c0 + np.cos(tlo * kk) @ a + np.sin(tlo * kk) @ b) == pytest.approx(lo, abs=1e-12)
 
 
-def test_the_local_search_alone_also_beats_the_sinusoid(best_sine):
-    # From the best sinusoid alone (no multistart) Nelder-Mead ends at a local maximum, still
-    # above every sinusoid (about 0.447 % with three harmonics).
-    r = optimize_stroke(GAMMA, harmonics=3, multistart=False)
-    assert len(r.starts) == 1
-    assert r.value > best_sine[1] * 1.05
-    assert within_range(r.stroke)
+def test_constraints_are_honoured_exactly(up):
+    r = up
+    lo, hi = r.alpha_range
+    assert (lo, hi) == (0.2, 3.0) and r.max_rate == 1.2
+    for s in (r.stroke, r.sinusoid):
+        alpha, rate = sampled(s)
+        assert alpha.min() >= lo and alpha.max() <= hi and np.abs(rate).max() <= r.max_rate
+        # Exactly: the core's range (its own sampling and Newton), the extremes of α from the
+        # roots of α̇, and max |α̇| from an independent root find of α̈.
+        cmin, cmax = s.range()
+        assert lo <= cmin and cmax <= hi
+        smin, smax, srate = stroke_limits(s)
+        assert lo <= smin and smax <= hi and srate <= r.max_rate
+        assert rate_peak_by_root_find(s) <= r.max_rate
+        assert rate_peak_by_root_find(s) == pytest.approx(srate, abs=1e-12)
+    # The bounds are what limits the optimum: it presses against one of them.
+    smin, smax, srate = stroke_limits(r.stroke)
+    assert min(smin - lo, hi - smax, r.max_rate - srate) < 1e-6
 
 
-def test_never_worse_than_the_start_even_when_stopped_at_once():
-    r = optimize_stroke(GAMMA, harmonics=1, maxiter=1, multistart=False, start=2.0)
-    assert r.value >= r.start_value
-    assert not r.success and "not converged" in r.message
-    assert within_range(r.stroke)
-
-
-def test_out_of_range_strokes_are_never_evaluated_or_returned(monkeypatch):
+def test_every_stroke_evaluated_lies_in_the_model(monkeypatch):
     seen = []
     real = opt.limit_cycle
 
@@ -118,46 +159,71 @@ def test_out_of_range_strokes_are_never_evaluated_or_returned(monkeypatch):
         return real(stroke, *args, **kw)
 
     monkeypatch.setattr(opt, "limit_cycle", spy)
-    # A start near the top of the range: the simplex steps out of [0, 2π) at once.
-    start = twolink.Fourier(3.4, [0.0], [2.8])
-    r = optimize_stroke(GAMMA, harmonics=2, start=start, maxiter=80, multistart=False)
+    r = optimize_stroke(GAMMA, harmonics=2, direction="up", starts=1, maxiter=15, restarts=0, **FAST)
     assert len(seen) > 50
     for s in seen:
         lo, hi = s.range()
         assert 0.0 <= lo and hi < TWO_PI
-    assert within_range(r.stroke) and r.value >= r.start_value
-    # The decoder refuses x whose stroke would reach 2π, and says by how much.
-    stroke, excess = opt._decode(np.array([0.0, 3.5, 0.0, 0.0]), 2)
-    assert stroke is None and excess == pytest.approx(7.0 - TWO_PI, abs=1e-9)
+    lo, hi = r.alpha_range
+    assert 0 < lo < 0.01 and TWO_PI - 0.01 < hi < TWO_PI
+    assert lo <= r.stroke.range()[0] and r.stroke.range()[1] <= hi
 
 
-def test_a_given_start_is_shifted_in_time_to_fix_the_phase():
+# --- the upward gait against the upward sinusoid -------------------------------------------------
+
+def test_upward_gait_beats_the_best_upward_sinusoid(up):
+    r = up
+    assert isinstance(r, OptimizeResult) and r.direction == (0.0, 1.0) and r.harmonics == 2
+    assert r.cycle.converged and r.cycle.dy > 0 and r.success, r.message
+    assert r.status == 0 and "success" in r.message.lower()
+    assert r.value == pytest.approx(directed_efficiency(r.cycle, (0.0, 1.0)), rel=1e-12)
+    assert r.sinusoid_value == pytest.approx(directed_efficiency(r.sinusoid_cycle, (0.0, 1.0)), rel=1e-12)
+    # An independent scan over the sinusoids c + A sin t inside the same bounds.
+    best = -math.inf
+    for amp in np.linspace(0.05, 1.19, 12):
+        for c in np.linspace(0.2 + amp, 3.0 - amp, 8):
+            cyc = twolink.limit_cycle(twolink.Fourier(c, [0.0], [amp]), GAMMA, rtol=1e-6, atol=1e-8)
+            best = max(best, directed_efficiency(cyc, (0.0, 1.0)))
+    assert r.sinusoid_value >= best * (1 - 1e-6)
+    assert r.sinusoid.harmonics == 1 and r.sinusoid.a == (0.0,)
+    # The gait beats it: by 17 % at these bounds (a regression guard for the search).
+    assert r.value > 1.1 * r.sinusoid_value
+    assert r.improvement == pytest.approx(r.value / r.sinusoid_value - 1) and r.ratio > 1.1
+    assert r.nfev > r.nit > 0 and [lab for lab, _, _ in r.starts] == ["sinusoid", "harmonic 2"]
+    again = twolink.limit_cycle(r.stroke, GAMMA, rtol=1e-6, atol=1e-8)
+    assert score(again, "efficiency", (0.0, 1.0)) == r.value
+
+
+def test_speed_and_no_direction():
+    r = optimize_stroke(GAMMA, harmonics=1, objective="speed", starts=1, **FAST)
+    assert r.direction is None and r.value == r.cycle.mean_speed >= r.sinusoid_value > 0
+    s, c, v = best_sinusoid(GAMMA, objective="speed", **FAST)
+    assert v == pytest.approx(r.sinusoid_value, rel=1e-9) and c.mean_speed == v and s.harmonics == 1
+
+
+def test_a_given_start_is_searched_first():
     f = twolink.Fourier(2.0, [0.4, 0.1], [0.9, -0.2])
-    r = optimize_stroke(GAMMA, harmonics=3, start=f, maxiter=1, multistart=False)
-    s = r.start_stroke
-    assert s.harmonics == 3 and s.a[0] == 0.0 and s.b[0] > 0 and s.a[2] == s.b[2] == 0.0
-    assert s.c0 == f.c0 and s.b[0] == pytest.approx(math.hypot(0.4, 0.9), rel=1e-14)
-    # The same stroke up to the shift, so the same figures of merit.
-    assert s.range() == pytest.approx(f.range(), abs=1e-12)
-    assert r.start_value == pytest.approx(twolink.limit_cycle(f, GAMMA).efficiency, rel=1e-7)
+    r = optimize_stroke(GAMMA, harmonics=2, start=f, starts=1, maxiter=3, restarts=0, **FAST)
+    assert [lab for lab, _, _ in r.starts] == ["start"]
+    assert r.value >= r.sinusoid_value  # never worse than the sinusoid, whatever the start
+    with pytest.raises(ValueError, match="start"):
+        optimize_stroke(GAMMA, harmonics=2, start=f, alpha_range=(0.2, 2.0), **FAST)
 
 
-def test_speed_objective():
-    r = optimize_stroke(GAMMA, harmonics=1, objective="speed", maxiter=150)
-    assert r.objective == "speed" and r.value == r.cycle.mean_speed
-    assert r.value >= r.start_value > 0
-    assert within_range(r.stroke)
-    s, c, n = best_sinusoid(GAMMA, objective="speed")
-    # The start is that sinusoid as a Fourier series: equal up to where Newton stops.
-    assert n > 40 and c.mean_speed == pytest.approx(r.start_value, rel=1e-8)
-    assert r.start_stroke == s.as_fourier()
+# --- arguments --------------------------------------------------------------------------------
 
-
-def test_other_drag_ratio():
-    r = optimize_stroke(1.0, harmonics=1, drag_ratio=0.7, maxiter=100, multistart=False)
-    assert r.drag_ratio == 0.7 and r.cycle.drag_ratio == 0.7
-    assert r.value >= r.start_value
-    assert r.value == pytest.approx(2 * 0.7 * r.cycle.mean_speed ** 2 / r.cycle.mean_power, rel=1e-12)
+def test_isotropic_drag_is_refused_since_nothing_swims():
+    # The model: at drag_ratio = 1, b(α) = a(α) + r'(α) vanishes, so Δx' = Δy' = 0 (Eq. 5) ...
+    alpha = np.linspace(0.01, 6.2, 50)
+    assert np.abs(twolink._core.coefficients(alpha, 1.0, "closed_form")["b"]).max() < 1e-15
+    # ... and the general RFT solve agrees for a stroke that swims at the paper's ratio.
+    f = twolink.Fourier(2.0, [0.0, 0.1], [1.0, 0.2])
+    c = twolink.limit_cycle(f, GAMMA, drag_ratio=1.0, kinematics="rft")
+    assert c.converged and abs(c.dx) + abs(c.dy) < 1e-10 < twolink.limit_cycle(f, GAMMA).dy
+    with pytest.raises(ValueError, match="drag_ratio"):
+        optimize_stroke(GAMMA, drag_ratio=1)
+    with pytest.raises(ValueError, match="drag_ratio"):
+        optimize_design([0.3], drag_ratio=1.0)
 
 
 @pytest.mark.parametrize("kw, err, match", [
@@ -165,11 +231,17 @@ def test_other_drag_ratio():
     (dict(harmonics=0), ValueError, "harmonics"),
     (dict(harmonics=2.0), TypeError, "harmonics"),
     (dict(maxiter=0), ValueError, "maxiter"),
+    (dict(starts=0), ValueError, "starts"),
     (dict(drag_ratio=1.5), ValueError, "drag_ratio"),
     (dict(rtol=-1), ValueError, "rtol"),
+    (dict(direction="sideways"), ValueError, "direction"),
+    (dict(alpha_range=(3.0, 1.0)), ValueError, "alpha_range"),
+    (dict(alpha_range=(0.0, 7.0)), ValueError, "alpha_range"),
+    (dict(alpha_range=3.0), TypeError, "alpha_range"),
+    (dict(max_rate=0.0), ValueError, "max_rate"),
+    (dict(fd_step=0.1), ValueError, "fd_step"),
     (dict(start=twolink.Fourier(2.0, [0, 0, 0], [1.0, 0, 0]), harmonics=2), ValueError, "start"),
     (dict(start=7.0), ValueError, "alpha0"),
-    (dict(multistart="yes"), TypeError, "multistart"),
 ])
 def test_bad_arguments(kw, err, match):
     with pytest.raises(err, match=match):
@@ -178,32 +250,108 @@ def test_bad_arguments(kw, err, match):
         optimize_stroke(-1.0)
 
 
+def test_hydrodynamics_is_passed_on_or_refused_by_name():
+    import inspect
+
+    h = object()
+    assert opt._cycle_options(None) == {}
+    if "hydrodynamics" in inspect.signature(twolink.limit_cycle).parameters:
+        assert opt._cycle_options(h) == {"hydrodynamics": h}
+    else:
+        with pytest.raises(NotImplementedError, match="hydrodynamics"):
+            optimize_stroke(GAMMA, harmonics=1, hydrodynamics=h)
+
+
 def test_without_scipy_the_error_says_what_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "scipy.optimize", None)
     monkeypatch.setitem(sys.modules, "scipy", None)
     with pytest.raises(ImportError, match=r"twolink\[optimize\]"):
         optimize_stroke(GAMMA, harmonics=1)
-    with pytest.raises(ImportError, match="SciPy"):
-        best_sinusoid(GAMMA)
 
 
-# --- the gait plot ---------------------------------------------------------------------------
+# --- files ------------------------------------------------------------------------------------
 
-def test_gait_plot(result):
+def test_save_load_round_trip(up, tmp_path):
+    path = up.save(tmp_path / "gait.json")
+    assert [p.name for p in tmp_path.iterdir()] == ["gait.json"]  # no temporary left behind
+    back = OptimizeResult.load(path)
+    for name in ("value", "sinusoid_value", "objective", "direction", "gamma", "drag_ratio", "harmonics",
+                 "alpha_range", "max_rate", "rtol", "atol", "status", "message", "success", "nit", "nfev",
+                 "starts", "improvement"):
+        assert getattr(back, name) == getattr(up, name), name
+    assert back.stroke == up.stroke and back.sinusoid == up.sinusoid
+    assert back.cycle.dy == up.cycle.dy and back.sinusoid_cycle.theta0 == up.sinusoid_cycle.theta0
+
+
+def test_damaged_or_foreign_files_are_refused(up, tmp_path):
+    good = up.save(tmp_path / "good.json").read_text()
+    body = json.loads(good)
+
+    def write(name, text):
+        p = tmp_path / name
+        p.write_text(text)
+        return p
+
+    cases = {
+        "truncated.json": (good[: len(good) // 2], "not a twolink gait file"),
+        "foreign.json": (json.dumps({"format": "something else"}), "not a twolink gait file"),
+        "version.json": (json.dumps({**body, "version": 99}), "version"),
+        "flipped.json": (good.replace(repr(up.value), repr(up.value * 1.01), 1), "damaged"),
+    }
+    # A file with a matching checksum whose stored value its stroke does not reproduce.
+    forged = json.loads(good)
+    forged["result"]["value"] *= 1.5
+    forged["sha256"] = opt._digest(forged["result"])
+    cases["forged.json"] = (json.dumps(forged), "not reproduced")
+    # One whose stroke leaves the stored bounds.
+    wide = json.loads(good)
+    wide["result"]["alpha_range"] = [0.5, 3.0]
+    wide["sha256"] = opt._digest(wide["result"])
+    cases["bounds.json"] = (json.dumps(wide), "leaves the stored bounds")
+    for name, (text, match) in cases.items():
+        with pytest.raises(ValueError, match=match):
+            OptimizeResult.load(write(name, text))
+    with pytest.raises(ValueError, match="directory"):
+        up.save(tmp_path / "missing" / "gait.json")
+
+
+# --- the design over γ --------------------------------------------------------------------------
+
+def test_design_over_gamma():
+    grid = [0.2, 0.3, 0.5]
+    d = optimize_design(grid, harmonics=1, direction="up", starts=1, **FAST)
+    assert isinstance(d, DesignResult) and list(d.gammas) == grid and len(d.results) == 3
+    assert np.all(d.values >= d.sinusoid_values * (1 - 1e-12))
+    i = int(np.argmax(d.values))
+    assert d.polished and grid[max(i - 1, 0)] <= d.gamma <= grid[min(i + 1, 2)]
+    assert d.value >= d.values.max() and d.best.gamma == d.gamma
+    # The best of the curve is where the efficiency peaks: γ below 0.3 here (upward, K = 1).
+    assert d.values[0] > d.values[1] > d.values[2]
+    with pytest.raises(ValueError, match="increasing"):
+        optimize_design([0.3, 0.2])
+
+
+# --- the gait plot ----------------------------------------------------------------------------
+
+def test_gait_plot_of_a_result(up):
     from matplotlib.figure import Figure
 
-    fig = gait(result.cycle)
+    fig = gait(up)
     assert isinstance(fig, Figure)
-    panels = [a for a in fig.axes if a.get_label() in ("x'", "y'")]
-    assert [a.get_label() for a in panels] == ["x'", "y'"]  # plus their two colour bars
-    for a in panels:
+    panels = [a for a in fig.axes if a.get_label() in ("x'", "y'", "path")]
+    assert [a.get_label() for a in panels] == ["x'", "y'", "path"]
+    for a in panels[:2]:
         assert a.collections  # the colour map
         loop = max(a.lines, key=lambda line: len(line.get_xdata()))
         assert len(loop.get_xdata()) == 400
-        assert a.texts or any(hasattr(c, "arrow_patch") for c in a.get_children())  # the arrows
+    path = panels[2]
+    assert len(path.lines) >= 2 and path.get_legend() is not None
+    ends = [line.get_ydata()[-1] for line in path.lines[:2]]
+    assert ends[0] == pytest.approx(3 * up.cycle.dy + 0, abs=0.05)  # three periods upward
+    assert "×" in fig._suptitle.get_text()
 
 
-def test_gait_into_given_axes_and_checks():
+def test_gait_of_a_cycle_and_checks():
     from matplotlib.figure import Figure
 
     c = twolink.limit_cycle(2.5, GAMMA)
@@ -214,33 +362,35 @@ def test_gait_into_given_axes_and_checks():
         gait(2.5)
     with pytest.raises(TypeError, match="pair"):
         gait(c, axes[0])
-
-
-def test_twolink_plot_gait_stays_the_function():
-    import twolink.plot.gaits  # noqa: F401
-
     assert twolink.plot.gait is gait
 
 
-# --- the command line ------------------------------------------------------------------------
+# --- the command line -------------------------------------------------------------------------
 
-def test_cli_optimize_writes_the_gait(tmp_path):
-    out = tmp_path / "gait.png"
+def _cli(args, cwd, timeout=120):
     env = dict(os.environ, MPLBACKEND="Agg")
-    p = subprocess.run([sys.executable, "-m", "twolink", "optimize", "--gamma", "0.3", "--harmonics", "2",
-                        "--maxiter", "150", "--out", str(out)],
-                       capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+    return subprocess.run([sys.executable, "-m", "twolink", "optimize", *args], capture_output=True, text=True,
+                          env=env, cwd=cwd, timeout=timeout)
+
+
+def test_cli_optimize_up_within_bounds(tmp_path):
+    out, saved = tmp_path / "gait.png", tmp_path / "gait.json"
+    p = _cli(["--gamma", "0.3", "--harmonics", "2", "--direction", "up", "--alpha-range", "0.2:3", "--max-rate", "1.2",
+              "--starts", "1", "--rtol", "1e-6", "--atol", "1e-8", "--threads", "1", "--no-progress",
+              "--out", str(out), "--save", str(saved)], tmp_path)
     assert p.returncode == 0, p.stderr
     assert "best sinusoid" in p.stdout and "optimised stroke" in p.stdout and "%" in p.stdout
-    assert "c0 =" in p.stdout and "ŝ =" in p.stdout
-    assert out.stat().st_size > 1000
+    assert "along (0, 1)" in p.stdout and "× the sinusoid" in p.stdout and "SLSQP status" in p.stdout
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    r = OptimizeResult.load(saved)
+    assert r.direction == (0.0, 1.0) and r.alpha_range == (0.2, 3.0) and r.max_rate == 1.2
 
 
 def test_cli_optimize_bad_options(tmp_path):
-    env = dict(os.environ, MPLBACKEND="Agg")
-    for args in (["--harmonics", "0"], ["--maxiter", "x"], ["--out", "gait.txt"], ["--harmonics", "17"]):
-        p = subprocess.run([sys.executable, "-m", "twolink", "optimize", *args], capture_output=True, text=True,
-                           env=env, cwd=tmp_path, timeout=60)
+    for args in (["--harmonics", "0"], ["--maxiter", "x"], ["--out", "gait.txt"], ["--harmonics", "17"],
+                 ["--direction", "sideways"], ["--direction", "0,0"], ["--alpha-range", "3:1"],
+                 ["--alpha-range", "0:7"], ["--max-rate", "-1"], ["--drag-ratio", "1"],
+                 ["--out", "missing/gait.png"], ["--save", "gait.npz"]):
+        p = _cli(args, tmp_path, timeout=60)
         assert p.returncode == 2, (args, p.stdout, p.stderr)
-        assert len(p.stderr.strip().splitlines()) == 1
+        assert len(p.stderr.strip().splitlines()) == 1, (args, p.stderr)

@@ -7,7 +7,7 @@ Fluids 22, 091703 (2010). The model and its convention: MODEL.md. The numerical 
 Public API (submodules are imported on first use, so `import twolink` stays light):
 limit_cycle, LimitCycle, Stroke, Sinusoid, Fourier, efficiency_map, EfficiencyMap,
 connection, curl, buoyant_rotation, linearized, geometry, physical, Physical, optimize_stroke,
-plot (figures), units (the module of physical).
+optimize_design, plot (figures), units (the module of physical).
 """
 
 from importlib import import_module
@@ -25,6 +25,7 @@ _LAZY = {
     "physical": ("units", "physical"),
     "Physical": ("units", "Physical"),
     "optimize_stroke": ("optimize", "optimize_stroke"),
+    "optimize_design": ("optimize", "optimize_design"),
     "linearized": ("linearized", None),
     "geometry": ("geometry", None),
     "plot": ("plot", None),

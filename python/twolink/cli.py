@@ -151,14 +151,27 @@ def build_parser() -> argparse.ArgumentParser:
     fa.add_argument("--threads", type=_threads, default=None)
     fa.set_defaults(func=cmd_figures)
 
-    op = sub.add_parser("optimize", help="the Fourier stroke of best efficiency or speed at one γ",
-                        description="Optimise a Fourier stroke at one γ, starting from the best sinusoid.")
+    op = sub.add_parser("optimize", help="the Fourier stroke of best efficiency or speed, along a direction, at one γ",
+                        description="Optimise a Fourier stroke at one γ along a direction, within the hinge's range "
+                        "and rate, against the best sinusoid c + A sin t under the same bounds.")
     op.add_argument("--gamma", type=_positive, default=0.3, help="γ (default 0.3)")
     op.add_argument("--objective", choices=("efficiency", "speed"), default="efficiency")
+    op.add_argument("--direction", type=_direction, default=None, metavar="DIR",
+                    help="up, down, left, right, an angle in radians from +x counter-clockwise, or DX,DY "
+                    "(default: the size of the displacement, as the paper)")
     op.add_argument("--harmonics", type=_count, default=3, help="Fourier harmonics K (default 3)")
-    op.add_argument("--drag-ratio", type=_positive, default=0.5, help="drag ratio (default 0.5)")
-    op.add_argument("--out", type=Path, default=None, metavar="FIG", help="also draw the gait here")
-    op.add_argument("--maxiter", type=_count, default=None, help="Nelder-Mead iterations per local search (default 400·K + 400)")
+    op.add_argument("--alpha-range", type=_range, default=None, metavar="LO:HI",
+                    help="the hinge's range, 0 <= LO < HI < 2π (default all of it)")
+    op.add_argument("--max-rate", type=_positive, default=None, metavar="R", help="largest |dα/dt|, in units of σ")
+    op.add_argument("--drag-ratio", type=_positive, default=0.5, help="drag ratio in (0, 1) (default 0.5)")
+    op.add_argument("--rtol", type=_positive, default=1e-8, help="limit-cycle relative tolerance (default 1e-8)")
+    op.add_argument("--atol", type=_positive, default=1e-10, help="limit-cycle absolute tolerance (default 1e-10)")
+    op.add_argument("--starts", type=_count, default=8, help="local searches (default 8)")
+    op.add_argument("--maxiter", type=_count, default=100, help="SLSQP iterations per search (default 100)")
+    op.add_argument("--threads", type=_threads, default=None, help="worker threads (default: up to 4 cores)")
+    op.add_argument("--out", type=Path, default=None, metavar="FIG", help="also draw the gait here (.png, .pdf, .svg)")
+    op.add_argument("--save", type=Path, default=None, metavar="FILE", help="also save the result here (.json)")
+    op.add_argument("--no-progress", action="store_true", help="no progress bar")
     op.set_defaults(func=cmd_optimize)
     return p
 
@@ -312,18 +325,63 @@ def cmd_figures(args) -> int:
     return 0
 
 
+def _direction(text: str):
+    """up/down/left/right, an angle in radians (from +x, counter-clockwise) or DX,DY."""
+    if text in ("up", "down", "left", "right"):
+        return text
+    if "," in text:
+        parts = text.split(",")
+        if len(parts) != 2:
+            raise argparse.ArgumentTypeError(f"expected up, down, left, right, an angle or DX,DY, got {text!r}")
+        v = (_float(parts[0]), _float(parts[1]))
+        if not all(math.isfinite(x) for x in v) or v == (0.0, 0.0):
+            raise argparse.ArgumentTypeError(f"DX,DY must be finite and not both zero, got {text!r}")
+        return v
+    try:
+        x = _float(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"expected up, down, left, right, an angle or DX,DY, got {text!r}") from None
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"the angle must be finite, got {text!r}")
+    return x
+
+
+def _range(text: str):
+    """LO:HI, hinge angles with 0 <= LO < HI < 2π."""
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"expected LO:HI, got {text!r}")
+    lo, hi = _float(parts[0]), _float(parts[1])
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi < 2 * math.pi):
+        raise argparse.ArgumentTypeError(f"expected 0 <= LO < HI < 2π, got {text!r}")
+    return (lo, hi)
+
+
+def _writable(path, option: str, suffixes) -> None:
+    """Refuse an output path before the work: its suffix, and that its directory exists."""
+    if path is None:
+        return
+    if path.suffix.lower() not in suffixes:
+        raise ValueError(f"{option} must end in {', '.join(suffixes)}, got {str(path)!r}")
+    if not path.parent.is_dir():
+        raise ValueError(f"{option}: the directory {str(path.parent)!r} does not exist")
+
+
 def cmd_optimize(args) -> int:
-    """`twolink optimize`: the best Fourier stroke at one γ against the best sinusoid (its
-    start): coefficients, E (percent) and ŝ of both, and the gait drawn to --out."""
+    """`twolink optimize`: the best Fourier stroke at one γ along a direction within the
+    bounds, against the best sinusoid under the same bounds; the gait drawn to --out and the
+    result saved to --save."""
     import time
 
-    if args.out is not None and args.out.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise ValueError(f"--out must end in .png, .pdf or .svg, got {str(args.out)!r}")
-    from .optimize import optimize_stroke
+    _writable(args.out, "--out", _FIGURE_SUFFIXES)
+    _writable(args.save, "--save", (".json",))
+    from .optimize import optimize_stroke, stroke_limits
 
     began = time.perf_counter()
-    r = optimize_stroke(args.gamma, objective=args.objective, harmonics=args.harmonics,
-                        drag_ratio=args.drag_ratio, maxiter=args.maxiter)
+    r = optimize_stroke(args.gamma, objective=args.objective, direction=args.direction, harmonics=args.harmonics,
+                        alpha_range=args.alpha_range, max_rate=args.max_rate, drag_ratio=args.drag_ratio,
+                        rtol=args.rtol, atol=args.atol, starts=args.starts, maxiter=args.maxiter,
+                        workers=args.threads, progress=not args.no_progress)
     elapsed = time.perf_counter() - began
 
     def coefficients(s) -> str:
@@ -333,19 +391,31 @@ def cmd_optimize(args) -> int:
     def merit(c) -> str:
         return f"E = {100 * c.efficiency:.4g} %, ŝ = {c.mean_speed:.4g} L σ, (Δx', Δy') = ({c.dx:.4g}, {c.dy:.4g}) L"
 
-    print(f"γ = {r.gamma:g}, drag ratio {r.drag_ratio:g}, objective: {r.objective}, K = {r.harmonics}")
-    print(f"start, the best sinusoid α0 = {2 * r.start_stroke.c0:.6g}: {merit(r.start_cycle)}")
-    print(f"  {coefficients(r.start_stroke)}")
-    lo, hi = r.stroke.range()
-    print(f"optimised stroke: {merit(r.cycle)}; {r.objective} {100 * r.improvement:+.4g} % over the start")
-    print(f"  {coefficients(r.stroke)}; α in [{lo:.4g}, {hi:.4g}]")
-    scale, unit = (100.0, "E in %") if r.objective == "efficiency" else (1.0, "ŝ in L σ")
-    print(f"local searches ({unit}): " + ", ".join(f"{label} {scale * v:.4g}" for label, v in r.starts))
-    print(f"{r.message}; {r.nit} iterations, {r.nfev} limit cycles, {elapsed:.1f} s")
+    scale, unit = (100.0, " %") if r.objective == "efficiency" else (1.0, " L σ")
+    along = "|Δ|" if r.direction is None else f"along ({r.direction[0]:.4g}, {r.direction[1]:.4g})"
+    bounds = f"α in [{r.alpha_range[0]:.4g}, {r.alpha_range[1]:.4g}]" + (
+        "" if r.max_rate is None else f", |dα/dt| <= {r.max_rate:.4g}")
+    print(f"γ = {r.gamma:g}, drag ratio {r.drag_ratio:g}, {r.objective} {along}, K = {r.harmonics}; {bounds}")
+    s = r.sinusoid
+    print(f"best sinusoid c + A sin t, c = {s.c0:.6g}, A = {s.b[0]:.6g}: {r.objective} {along} "
+          f"{scale * r.sinusoid_value:.4g}{unit}; {merit(r.sinusoid_cycle)}")
+    lo, hi, rate = stroke_limits(r.stroke)
+    ratio = "" if r.improvement != r.improvement else f", {r.ratio:.4g} × the sinusoid"
+    print(f"optimised stroke: {r.objective} {along} {scale * r.value:.4g}{unit}{ratio}; {merit(r.cycle)}")
+    print(f"  {coefficients(r.stroke)}; α in [{lo:.4g}, {hi:.4g}], max |dα/dt| = {rate:.4g}")
+    print("local searches: " + ", ".join(f"{label} {scale * v:.4g}" for label, v, _ in r.starts))
+    print(f"SLSQP status {r.status}: {r.message}; success {r.success}; {r.nit} iterations, {r.nfev} limit cycles, "
+          f"{elapsed:.1f} s")
+    if args.save is not None:
+        r.save(args.save)
+        print(f"wrote {args.save}")
     if args.out is not None:
         from .plot.gaits import gait
 
-        _save(gait(r.cycle), args.out)
+        _save(gait(r), args.out)
+    if not r.success:
+        print(f"twolink optimize: warning: the search did not converge (SLSQP status {r.status}: {r.message}); "
+              f"the stroke shown is the best found, within the bounds", file=sys.stderr)
     return 0
 
 

@@ -1,262 +1,204 @@
-"""Stroke optimisation: the Fourier stroke of best efficiency (or mean speed) at one γ.
+"""Gaits that go where you ask: the Fourier stroke of best efficiency or speed along a chosen
+direction, within the hinge's range and rate, at one γ (`optimize_stroke`) or over γ as well
+(`optimize_design`).
 
 The paper explores one family, the sinusoid α(t) = α0/2 (1 + sin t); its conclusion names other
 strokes as future work (MODEL.md, "Beyond the paper"). Here the stroke is a Fourier series
 
     α(t) = c0 + Σ_{k=1..K} (a_k cos kt + b_k sin kt),
 
-started from the best sinusoid at that γ (and, by default, from the best single-harmonic
-strokes m + β (1 + sin kt) with an offset m >= 0) and improved by SciPy's Nelder-Mead over the
-Rust limit-cycle evaluation. SciPy is an optional extra (``pip install twolink[optimize]``).
+and the figures of merit are measured along a unit vector d: the directed speed
+ŝ_d = (Δx', Δy')·d / 2π and the directed efficiency E_d = 2 η∥ ŝ_d |ŝ_d| / ⟨P⟩ (the towing power
+at the directed speed over the mean power, its sign kept), so a stroke that swims the wrong
+way scores negatively. Local searches are SciPy's SLSQP with gradients by central differences
+of the Rust limit-cycle evaluation (in parallel threads: the core releases the GIL), from
+several starts. SciPy is an optional extra (``pip install twolink[optimize]``).
 """
 
 from __future__ import annotations
 
+import hashlib
+import inspect
+import json
 import math
+import numbers
+import os
+import tempfile
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from ._validate import TWO_PI, drag_ratio as _check_ratio, integer, positive, tolerances
+from ._validate import TWO_PI, drag_ratio as _check_ratio, integer, positive, real, tolerances
 from .cycle import LimitCycle, limit_cycle
 from .strokes import Fourier, Sinusoid, Stroke
 
 #: The figures of merit that can be maximised.
 OBJECTIVES = ("efficiency", "speed")
+#: Named directions, unit vectors in the inertial frame (x right, y up against gravity).
+DIRECTIONS = {"up": (0.0, 1.0), "down": (0.0, -1.0), "left": (-1.0, 0.0), "right": (1.0, 0.0)}
 
-# The coarse scan over α0 that brackets the best sinusoid, and the edges it keeps off (the
-# period map degenerates at α0 → 0 and α0 → 2π).
-_SCAN_POINTS = 48
-_ALPHA0_EDGE = 1e-3
-# Initial Nelder-Mead simplex: the step (rad) given to each coordinate, and the smaller step
-# of each restart from the best point so far (a fresh simplex undoes a collapsed one).
-_SIMPLEX_STEP = 0.15
-_RESTART_STEP = 0.03
-_MAX_RESTARTS = 4
-# Points along m and along β of the scan that seeds a search with one harmonic.
-_SEED_GRID = 16
-# A restart that improves the objective by less than this (relative) ends the search.
-_RESTART_GAIN = 1e-7
-# Hinge angles are kept this far inside [0, 2π): the core refuses α < -1e-12, and a stroke
-# sampled anywhere must read α >= 0 despite round-off.
-_MARGIN = 1e-12
+# The returned stroke keeps this far (rad, and rad per unit time) inside every bound, so that
+# any honest evaluation of its extremes (the core's, a dense sampling) agrees it is inside.
+_SLACK = 1e-11
+# The core's own domain is [0, 2π); strokes reaching the top are kept this far below it.
+_TOP = TWO_PI - 1e-9
+# Hinge angles are kept this far (rad) from 0 and 2π, where the links overlap, so that the
+# finite differences of a stroke on its bounds (steps <= _EDGE / 2) stay inside the model.
+_EDGE = 1e-3
+# Points per side of the (c, A) scan that seeds the search for the best sinusoid, and of the
+# (c, β) scans that seed the single-higher-harmonic starts.
+_SCAN = 14
+# An SLSQP step out of the core's domain is scored at the nearest stroke inside, less this
+# penalty per unit of distance (in units of the objective's scale).
+_PENALTY = 10.0
+# Rounds of the exchange method in `_Problem.local` (each adds the times of the extremes).
+_EXCHANGES = 4
+# A restart of a local search that gains less than this (relative) ends it.
+_RESTART_GAIN = 1e-4
+# Saved files: what they say they are.
+_FORMAT = "twolink-gait"
+_VERSION = 1
 
 
-@dataclass(frozen=True, eq=False)
-class OptimizeResult:
-    """The outcome of `optimize_stroke`, as SciPy's results: named fields plus ``nit``,
-    ``nfev``, ``success`` and ``message``.
+# --------------------------------------------------------------------------------------------
+# The extremes of a trigonometric polynomial, exactly (up to round-off)
 
-    stroke, cycle: the best stroke found (a `Fourier` with a_1 = 0, the phase fixed) and its
-        limit cycle; never worse than the start.
-    start_stroke, start_cycle: where the search began (by default the best sinusoid at this γ,
-        written as a Fourier series: c0 = α0/2, a = 0, b_1 = α0/2).
-    objective: "efficiency" or "speed"; value, start_value: that figure of merit (efficiency
-        E = 2 η∥ ŝ² / ⟨P⟩ as a fraction, or mean speed ŝ in L σ) of the result and of the start.
-    improvement: value / start_value - 1 (relative, >= 0).
-    nit, nfev: Nelder-Mead iterations (all local searches) and limit-cycle evaluations (all,
-        including the scans for the best sinusoid and the seeds).
-    success: the final local search converged (rather than running out of iterations) and so
-        did the cycle.
-    starts: (label, value reached) of each local search, "start" first.
+
+def _trig_values(c0, a, b, t, derivative: int = 0):
+    """q(t) = c0 + Σ a_k cos kt + b_k sin kt (or its first or second derivative) at times t."""
+    k = np.arange(1, len(a) + 1, dtype=float)
+    arg = np.multiply.outer(np.asarray(t, dtype=float), k)
+    c, s = np.cos(arg), np.sin(arg)
+    if derivative == 0:
+        return c0 + c @ a + s @ b
+    if derivative == 1:
+        return c @ (k * b) - s @ (k * a)
+    return -(c @ (k * k * a) + s @ (k * k * b))
+
+
+def critical_times(a, b) -> np.ndarray:
+    """The times in [0, 2π) of every critical point of q(t) = Σ_{k=1..K} (a_k cos kt + b_k sin kt)
+    (with, possibly, some other times). Every critical point is a root on the unit circle of
+    the degree-2K polynomial z^K q'(t), z = e^{it} (q' written with cos kt = (z^k + z^-k)/2,
+    sin kt = (z^k - z^-k)/2i); the angles of all 2K roots are taken and polished by Newton's
+    method on q' = 0."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    live = np.nonzero((a != 0.0) | (b != 0.0))[0]
+    if live.size == 0:
+        return np.zeros(0)
+    n = int(live[-1]) + 1
+    a, b = a[:n], b[:n]
+    k = np.arange(1, n + 1, dtype=float)
+    da, db = k * b, -k * a  # q' = Σ da_k cos kt + db_k sin kt
+    e = np.zeros(2 * n + 1, dtype=complex)
+    e[n + 1:] = (da - 1j * db) / 2
+    e[:n][::-1] = (da + 1j * db) / 2
+    t = np.mod(np.angle(np.roots(e[::-1])), TWO_PI)
+    polished = t.copy()
+    for _ in range(3):  # the roots are close already: Newton converges at once
+        arg = np.multiply.outer(polished, k)
+        c, sn = np.cos(arg), np.sin(arg)
+        d1 = c @ da + sn @ db
+        d2 = c @ (k * db) - sn @ (k * da)
+        step = np.where(d2 != 0.0, d1 / np.where(d2 != 0.0, d2, 1.0), 0.0)
+        polished = polished - np.clip(step, -0.5 / n, 0.5 / n)
+    return np.concatenate([t, np.mod(polished, TWO_PI)])
+
+
+def trig_extremes(c0, a, b) -> tuple[float, float, float, float]:
+    """(min, t_min, max, t_max) of q(t) = c0 + Σ_{k=1..K} (a_k cos kt + b_k sin kt).
+
+    Exact up to round-off, not a sampling: the extremes are taken over a set of times that
+    contains every critical point (`critical_times`), and a coarse sampling.
     """
-
-    stroke: Fourier
-    cycle: LimitCycle
-    start_stroke: Fourier
-    start_cycle: LimitCycle
-    objective: str
-    value: float
-    start_value: float
-    improvement: float
-    gamma: float
-    drag_ratio: float
-    harmonics: int
-    nit: int
-    nfev: int
-    success: bool
-    message: str
-    starts: tuple
-    history: np.ndarray = field(repr=False)
-
-    def __repr__(self) -> str:
-        return (f"OptimizeResult(objective={self.objective!r}, value={self.value:.6g}, "
-                f"start_value={self.start_value:.6g}, improvement={self.improvement:.4g}, "
-                f"stroke={self.stroke!r}, nit={self.nit}, nfev={self.nfev}, success={self.success}, "
-                f"message={self.message!r})")
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    t = critical_times(a, b)
+    if t.size == 0:
+        return float(c0), 0.0, float(c0), 0.0
+    n = len(a)
+    cand = np.concatenate([t, np.arange(16 * n) * (TWO_PI / (16 * n))])
+    v = _trig_values(c0, a, b, cand)
+    i, j = int(np.argmin(v)), int(np.argmax(v))
+    return float(v[i]), float(cand[i]), float(v[j]), float(cand[j])
 
 
-def _figure(cycle: LimitCycle, objective: str) -> float:
-    return cycle.efficiency if objective == "efficiency" else cycle.mean_speed
+def stroke_limits(stroke: Fourier) -> tuple[float, float, float]:
+    """(smallest α, largest α, largest |α̇|) of a Fourier stroke, exactly (`trig_extremes`)."""
+    lo, _, hi, _ = trig_extremes(stroke.c0, stroke.a, stroke.b)
+    k = np.arange(1, stroke.harmonics + 1, dtype=float)
+    rlo, _, rhi, _ = trig_extremes(0.0, k * np.asarray(stroke.b), -k * np.asarray(stroke.a))
+    return lo, hi, max(-rlo, rhi)
 
 
-def best_sinusoid(gamma, *, objective: str = "efficiency", drag_ratio: float = 0.5, rtol: float = 1e-8,
-                  atol: float = 1e-10, points: int = _SCAN_POINTS) -> tuple[Sinusoid, LimitCycle, int]:
-    """The sinusoid α0/2 (1 + sin t) of best efficiency or speed at ``gamma``: a scan of
-    ``points`` amplitudes over (0, 2π), then a bounded Brent search between the neighbours of
-    the best. Returns (stroke, cycle, number of limit-cycle evaluations)."""
-    g, ratio, (r, a), obj = _check(gamma, objective, drag_ratio, rtol, atol)
-    n = integer("points", points, lo=3, hi=100_000)
-    minimize_scalar = _scipy("minimize_scalar")
-    calls = 0
-
-    def figure(alpha0: float) -> tuple[float, LimitCycle]:
-        nonlocal calls
-        calls += 1
-        c = limit_cycle(float(alpha0), g, drag_ratio=ratio, rtol=r, atol=a)
-        return (_figure(c, obj) if c.converged else -math.inf), c
-
-    grid = np.linspace(_ALPHA0_EDGE, TWO_PI - _ALPHA0_EDGE, n)
-    values = [figure(x) for x in grid]
-    i = int(np.argmax([v for v, _ in values]))
-    if not math.isfinite(values[i][0]):
-        raise RuntimeError(f"no sinusoidal stroke has a converged limit cycle at gamma={g}")
-    best = (values[i][0], grid[i], values[i][1])
-    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, n - 1)]
-
-    def negative(alpha0):
-        nonlocal best
-        v, c = figure(alpha0)
-        if v > best[0]:
-            best = (v, float(alpha0), c)
-        return -v if math.isfinite(v) else 1.0
-
-    minimize_scalar(negative, bounds=(lo, hi), method="bounded", options={"xatol": 1e-9})
-    return Sinusoid(best[1]), best[2], calls
+# --------------------------------------------------------------------------------------------
+# Arguments
 
 
-def optimize_stroke(gamma, *, objective: str = "efficiency", harmonics: int = 3, drag_ratio: float = 0.5,
-                    rtol: float = 1e-8, atol: float = 1e-10, maxiter: int | None = None,
-                    start: Stroke | float | None = None, multistart: bool = True) -> OptimizeResult:
-    """The Fourier stroke with ``harmonics`` = K harmonics of best efficiency (or mean speed)
-    at buoyancy ratio ``gamma``, never worse than the best sinusoid.
-
-    gamma: γ = m g l / (η⊥ L³ σ), finite and > 0.
-    objective: "efficiency" (E = 2 η∥ ŝ²/⟨P⟩, the paper's figure of merit) or "speed" (ŝ).
-    harmonics: K in [1, 16].
-    drag_ratio: η∥/η⊥ in (0, 1]; rtol, atol: the limit-cycle tolerances.
-    maxiter: Nelder-Mead iterations of each local search and of each polishing restart
-        (default 400·K + 400). An iteration costs one or two limit cycles of well under a
-        millisecond: K = 3 at γ = 0.3 takes about 7 s for efficiency, 30 s for speed (whose
-        optimum presses against α = 0 and 2π).
-    start: the stroke to start from instead of the best sinusoid: a number α0 (a sinusoid) or a
-        `Stroke` with at most K harmonics (shifted in time so that a_1 = 0).
-    multistart: also search from the best "offset harmonic" strokes m + β (1 + sin kt),
-        k = 1..K (m >= 0 the smallest hinge angle), each found by a coarse scan over (m, β).
-        The efficiency has several local maxima over the coefficients (the paper already finds
-        three along the sinusoids); at γ = 0.3 the search from the best sinusoid alone ends at
-        a local maximum less than half as efficient as the best found with these starts.
-
-    The search is over x = (m, b_1, a_2, b_2, ..., a_K, b_K): a_1 = 0 fixes the phase (a shift
-    in time changes neither efficiency nor speed) and c0 is set so that the smallest hinge angle
-    is m >= 0, a bound Nelder-Mead keeps exactly (strokes that close the hinge, as the paper's
-    do, stay reachable). Strokes whose α reaches 2π and cycles that do not converge are
-    penalised, never accepted. The best stroke seen is kept, so the result is never worse than
-    its start; the best is polished by restarts with a fresh simplex while they still gain.
-    Raises ImportError without SciPy and ValueError/TypeError on bad arguments.
-    """
-    g, ratio, (r, a), obj = _check(gamma, objective, drag_ratio, rtol, atol)
-    k = integer("harmonics", harmonics, lo=1, hi=16)
-    iters = 400 * k + 400 if maxiter is None else integer("maxiter", maxiter, lo=1)
-    if not isinstance(multistart, (bool, np.bool_)):
-        raise TypeError(f"multistart must be True or False, got {type(multistart).__name__}")
-    minimize = _scipy("minimize")
-
-    nfev = 0
-    if start is None:
-        sinusoid, _, nfev = best_sinusoid(g, objective=obj, drag_ratio=ratio, rtol=r, atol=a)
-        start_stroke = sinusoid.as_fourier()
-    else:
-        start_stroke = _as_fourier(start, k)
-    start_stroke = _pad(_phase_fixed(start_stroke), k)
-    start_cycle = limit_cycle(start_stroke, g, drag_ratio=ratio, rtol=r, atol=a)
-    nfev += 1
-    if not start_cycle.converged:
-        raise ValueError(f"start: the limit cycle of the start stroke did not converge ({start_cycle.message})")
-    start_value = _figure(start_cycle, obj)
-    if not start_value > 0:
-        raise ValueError(f"start: the start stroke's {obj} must be > 0, got {start_value}")
-
-    best = {"value": start_value, "stroke": start_stroke, "cycle": start_cycle, "x": _encode(start_stroke)}
-    history = [start_value]
-    reached = [0.0]  # the best value of the current local search
-
-    def cost(x):
-        nonlocal nfev
-        nfev += 1
-        stroke, excess = _decode(x, k)
-        if stroke is None:
-            return 1.0 + excess  # α reaches 2π: worse than any stroke, graded back inside
-        c = limit_cycle(stroke, g, drag_ratio=ratio, rtol=r, atol=a)
-        if not c.converged:
-            return 1.0
-        v = _figure(c, obj)
-        reached[0] = max(reached[0], v)
-        if v > best["value"]:
-            best.update(value=v, stroke=stroke, cycle=c, x=np.array(x, dtype=float))
-            history.append(v)
-        return -v / start_value
-
-    bounds = [(0.0, None)] + [(None, None)] * (2 * k - 1)
-    nit = 0
-
-    def local(x0, step):
-        nonlocal nit
-        reached[0] = 0.0
-        res = minimize(cost, x0, method="Nelder-Mead", bounds=bounds,
-                       options={"initial_simplex": _simplex(x0, step), "maxiter": iters, "maxfev": 4 * iters,
-                                "xatol": 1e-6, "fatol": 1e-9, "adaptive": True})
-        nit += res.nit
-        return res
-
-    seeds = [("start", best["x"])]
-    if multistart:
-        for j in range(1, k + 1):
-            x, n = _harmonic_seed(j, k, g, obj, ratio, r, a)
-            nfev += n
-            if x is not None:
-                seeds.append((f"harmonic {j}", x))
-    starts = []
-    for label, x0 in seeds:
-        local(x0, _SIMPLEX_STEP)
-        starts.append((label, reached[0]))
-
-    # Polish the best with fresh, smaller simplices (a collapsed simplex can stall short).
-    res = None
-    for _ in range(_MAX_RESTARTS):
-        before = best["value"]
-        res = local(best["x"], _RESTART_STEP)
-        if best["value"] <= before * (1 + _RESTART_GAIN):
-            break
-    success = bool(res.success)
-    message = ("converged" if success else "not converged") + f" ({res.message}); best of {len(starts)} local searches"
-    value = best["value"]
-    return OptimizeResult(
-        stroke=best["stroke"], cycle=best["cycle"], start_stroke=start_stroke, start_cycle=start_cycle,
-        objective=obj, value=value, start_value=start_value, improvement=value / start_value - 1.0,
-        gamma=g, drag_ratio=ratio, harmonics=k, nit=nit, nfev=nfev, success=success and best["cycle"].converged,
-        message=message, starts=tuple(starts), history=np.array(history))
+def unit_direction(direction) -> tuple[float, float] | None:
+    """The unit vector of ``direction``: None; "up" (+y, against gravity), "down", "left",
+    "right"; an angle in radians measured from +x counter-clockwise (so π/2 is up; note that
+    MODEL.md's body angles θ, α are measured from the vertical instead); or a vector (dx, dy)."""
+    if direction is None:
+        return None
+    if isinstance(direction, str):
+        if direction not in DIRECTIONS:
+            raise ValueError(f"direction must be None, 'up', 'down', 'left', 'right', an angle in radians "
+                             f"(from +x, counter-clockwise) or a vector (dx, dy), got {direction!r}")
+        return DIRECTIONS[direction]
+    if isinstance(direction, numbers.Real) and not isinstance(direction, (bool, np.bool_)):
+        phi = real("direction", direction)
+        return (math.cos(phi), math.sin(phi))
+    try:
+        v = [real("direction", x) for x in direction]
+    except TypeError:
+        raise TypeError(f"direction must be None, a name, an angle or a vector (dx, dy), "
+                        f"got {type(direction).__name__}") from None
+    if len(v) != 2:
+        raise ValueError(f"direction as a vector must have 2 components (dx, dy), got {len(v)}")
+    norm = math.hypot(*v)
+    if not norm > 0:
+        raise ValueError("direction must be a non-zero vector (dx, dy), got (0, 0)")
+    return (v[0] / norm, v[1] / norm)
 
 
-def _harmonic_seed(j: int, k: int, gamma, obj, ratio, rtol, atol) -> tuple[np.ndarray | None, int]:
-    """x of the best stroke m + β (1 + sin jt) on a coarse (m, β) grid, and the evaluations."""
-    best, n = (-math.inf, None), 0
-    for m in np.linspace(0.0, TWO_PI, _SEED_GRID + 1)[:-1]:
-        for beta in np.linspace(0.05, math.pi, _SEED_GRID):
-            if m + 2 * beta >= TWO_PI - 1e-3:
-                continue
-            b = np.zeros(k)
-            b[j - 1] = beta
-            n += 1
-            c = limit_cycle(Fourier(m + beta, np.zeros(k), b), gamma, drag_ratio=ratio, rtol=rtol, atol=atol)
-            if c.converged and _figure(c, obj) > best[0]:
-                best = (_figure(c, obj), (m, beta))
-    if best[1] is None:
-        return None, n
-    x = np.zeros(2 * k)
-    x[0] = best[1][0]
-    x[1 if j == 1 else 2 * j - 1] = best[1][1]
-    return x, n
+def _check_range(alpha_range) -> tuple[float, float]:
+    """The hinge range imposed: ``alpha_range`` within [0, 2π), kept `_EDGE` from its ends."""
+    if alpha_range is None:
+        return _EDGE, TWO_PI - _EDGE
+    try:
+        lo, hi = alpha_range
+    except (TypeError, ValueError):
+        raise TypeError("alpha_range must be None or a pair (lo, hi) of hinge angles") from None
+    lo = real("alpha_range", lo, lo=0.0, hi=TWO_PI, lo_open=False)
+    hi = real("alpha_range", hi, lo=0.0, hi=TWO_PI)
+    lo, hi = max(lo, _EDGE), min(hi, TWO_PI - _EDGE)
+    if not hi - lo >= 1e-6:
+        raise ValueError(f"alpha_range must be (lo, hi) with 0 <= lo < hi < 2π and at least 1e-6 of it "
+                         f"within [{_EDGE:g}, 2π - {_EDGE:g}], got {tuple(alpha_range)}")
+    return lo, hi
+
+
+def _check_ratio_swims(value) -> float:
+    ratio = _check_ratio(value)
+    if ratio == 1.0:
+        raise ValueError("drag_ratio must be in (0, 1) to optimise a stroke: at drag_ratio = 1 (isotropic drag) "
+                         "no stroke swims (b(α) = a(α) + r'(α) ≡ 0, so Δx' = Δy' = 0), got 1.0")
+    return ratio
+
+
+def _cycle_options(hydrodynamics) -> dict:
+    """The keyword that passes ``hydrodynamics`` on to `limit_cycle`, checked once, here."""
+    if hydrodynamics is None:
+        return {}
+    if "hydrodynamics" not in inspect.signature(limit_cycle).parameters:
+        raise NotImplementedError("hydrodynamics: this twolink.limit_cycle does not accept hydrodynamics= yet "
+                                  "(issue 13); pass hydrodynamics=None")
+    return {"hydrodynamics": hydrodynamics}
 
 
 def _scipy(name: str):
@@ -269,10 +211,792 @@ def _scipy(name: str):
     return getattr(scipy.optimize, name)
 
 
-def _check(gamma, objective, drag_ratio, rtol, atol):
+# --------------------------------------------------------------------------------------------
+# Scoring
+
+
+def score(cycle: LimitCycle, objective: str, direction: tuple[float, float] | None) -> float:
+    """The figure of merit of a converged cycle: E or ŝ (direction None, |Δ| as in the paper),
+    or along the unit vector d, ŝ_d = Δ·d / 2π and E_d = E · ŝ_d |ŝ_d| / ŝ²
+    (= 2 η∥ ŝ_d |ŝ_d| / ⟨P⟩, MODEL.md "Figures of merit"), negative for the wrong way."""
+    if direction is None:
+        return cycle.efficiency if objective == "efficiency" else cycle.mean_speed
+    s_d = (cycle.dx * direction[0] + cycle.dy * direction[1]) / TWO_PI
+    if objective == "speed":
+        return s_d
+    s = cycle.mean_speed
+    return cycle.efficiency * s_d * abs(s_d) / (s * s) if s > 0 else 0.0
+
+
+# --------------------------------------------------------------------------------------------
+# The problem: x = (c0, b_1, a_2, b_2, ..., a_K, b_K); a_1 = 0 fixes the phase (a shift in
+# time changes no figure of merit), and with b_1 free in sign this loses no stroke.
+
+
+def _unpack(x, k: int):
+    x = np.asarray(x, dtype=float)
+    a = np.zeros(k)
+    b = np.zeros(k)
+    b[0] = x[1]
+    a[1:] = x[2::2]
+    b[1:] = x[3::2]
+    return float(x[0]), a, b
+
+
+def _pack(s: Fourier, k: int) -> np.ndarray:
+    """x of the stroke shifted in time so that a_1 = 0, padded to k harmonics."""
+    s = _phase_fixed(s)
+    a = list(s.a) + [0.0] * (k - s.harmonics)
+    b = list(s.b) + [0.0] * (k - s.harmonics)
+    if not a:
+        a, b = [0.0] * k, [0.0] * k
+    return np.array([s.c0, b[0], *[v for pair in zip(a[1:], b[1:]) for v in pair]], dtype=float)
+
+
+def _phase_fixed(s: Fourier) -> Fourier:
+    """The same stroke shifted in time, α(t + τ), so that a_1 = 0 (then b_1 >= 0)."""
+    if s.harmonics == 0 or s.a[0] == 0.0:
+        return s
+    tau = math.atan2(-s.a[0], s.b[0])
+    a, b = [], []
+    for j, (ak, bk) in enumerate(zip(s.a, s.b), start=1):
+        c, sn = math.cos(j * tau), math.sin(j * tau)
+        a.append(ak * c + bk * sn)
+        b.append(bk * c - ak * sn)
+    a[0] = 0.0
+    return Fourier(s.c0, a, b)
+
+
+def _basis(t: float, k: int, derivative: int) -> np.ndarray:
+    """∂α/∂x (or ∂α̇/∂x) at time t: the gradients of the extremes (Danskin's theorem)."""
+    j = np.arange(2, k + 1, dtype=float)
+    if derivative == 0:
+        rest = np.column_stack([np.cos(j * t), np.sin(j * t)]).ravel()
+        return np.concatenate([[1.0, math.sin(t)], rest])
+    rest = np.column_stack([-j * np.sin(j * t), j * np.cos(j * t)]).ravel()
+    return np.concatenate([[0.0, math.cos(t)], rest])
+
+
+class _Problem:
+    """One optimisation: the settings, the evaluation of a stroke (cached, in parallel), the
+    constraints, and the best feasible stroke seen so far."""
+
+    def __init__(self, gamma, objective, direction, k, lo, hi, max_rate, ratio, rtol, atol, options, workers, fd_step):
+        self.gamma, self.objective, self.direction, self.k = gamma, objective, direction, k
+        self.lo, self.hi, self.max_rate = lo, hi, max_rate
+        self.ratio, self.rtol, self.atol, self.options = ratio, rtol, atol, options
+        self.workers = workers
+        self.fd_step = fd_step
+        self.scale = 1.0
+        self.nfev = 0
+        self.cache: dict = {}
+        self.best = None  # (value, x, stroke, cycle, gamma)
+        self._lock = threading.Lock()
+        self._limits: dict = {}
+        self.pool = ThreadPoolExecutor(workers) if workers > 1 else None
+
+    def close(self):
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+
+    # -- the limit cycle and the figure of merit
+
+    def cycle(self, stroke: Stroke, gamma: float) -> LimitCycle:
+        """The limit cycle of ``stroke``: the one call of `limit_cycle` (hydrodynamics goes in
+        ``options``)."""
+        return limit_cycle(stroke, gamma, drag_ratio=self.ratio, rtol=self.rtol, atol=self.atol, **self.options)
+
+    def limits(self, x) -> tuple:
+        """(min α, t, max α, t, min α̇, t, max α̇, t) of x, exactly (cached)."""
+        key = np.asarray(x, dtype=float).tobytes()
+        hit = self._limits.get(key)
+        if hit is None:
+            hit = self._limits[key] = self._exact_limits(x)
+        return hit
+
+    def _exact_limits(self, x) -> tuple:
+        c0, a, b = _unpack(x, self.k)
+        lo, tlo, hi, thi = trig_extremes(c0, a, b)
+        kk = np.arange(1, self.k + 1, dtype=float)
+        rlo, trlo, rhi, trhi = trig_extremes(0.0, kk * b, -kk * a)
+        return lo, tlo, hi, thi, rlo, trlo, rhi, trhi
+
+    def feasible(self, x) -> bool:
+        lo, _, hi, _, rlo, _, rhi, _ = self.limits(x)
+        ok = lo >= self.lo + _SLACK and hi <= self.hi - _SLACK
+        if self.max_rate is not None:
+            ok = ok and max(-rlo, rhi) <= self.max_rate - _SLACK
+        return bool(ok)
+
+    def repair(self, x, lo=None, hi=None, max_rate="same") -> np.ndarray:
+        """The nearby x that keeps [lo, hi] and the rate bound with the slack: the
+        oscillation scaled down just enough, then the mean shifted inside."""
+        lo = self.lo if lo is None else lo
+        hi = self.hi if hi is None else hi
+        rate = self.max_rate if max_rate == "same" else max_rate
+        x = np.array(x, dtype=float)
+        for attempt in range(20):
+            c0, a, b = _unpack(x, self.k)
+            m, _, big, _ = trig_extremes(0.0, a, b)
+            kk = np.arange(1, self.k + 1, dtype=float)
+            rlo, _, rhi, _ = trig_extremes(0.0, kk * b, -kk * a)
+            shrink = 1.0 - 1e-12 * (1 + 1000 * attempt)
+            s = 1.0
+            # Aim twice the slack inside, so round-off cannot undo it.
+            room = hi - lo - 4 * _SLACK
+            if big - m > room * shrink:
+                s = room / (big - m) * shrink
+            peak = max(-rlo, rhi)
+            if rate is not None and peak * s > (rate - 2 * _SLACK) * shrink:
+                s = (rate - 2 * _SLACK) / peak * shrink
+            c0 = min(max(c0, lo + 2 * _SLACK - s * m), hi - 2 * _SLACK - s * big)
+            x = np.concatenate([[c0], x[1:] * s])
+            if self.inside(x, lo, hi, rate):
+                return x
+        raise RuntimeError("could not bring a stroke inside the bounds")  # not reached in practice
+
+    def inside(self, x, lo, hi, rate) -> bool:
+        l, _, h, _, rlo, _, rhi, _ = self.limits(x)
+        return bool(l >= lo + _SLACK and h <= hi - _SLACK and (rate is None or max(-rlo, rhi) <= rate - _SLACK))
+
+    def value(self, x, gamma=None) -> float:
+        """The figure of merit of x (cached); strokes outside the core's domain [0, 2π) are
+        scored at the nearest stroke inside, less a penalty; -inf where no cycle converges."""
+        g = self.gamma if gamma is None else gamma
+        x = np.asarray(x, dtype=float)
+        key = (x.tobytes(), g)
+        hit = self.cache.get(key)
+        if hit is not None:
+            return hit
+        lo, _, hi, _, _, _, _, _ = self.limits(x)
+        if lo < 0.0 or hi >= _TOP:
+            y = self.repair(x, 0.0, _TOP, None)
+            v = self.value(y, g) - _PENALTY * abs(self.scale) * float(np.linalg.norm(x - y))
+        else:
+            c0, a, b = _unpack(x, self.k)
+            self.nfev += 1
+            try:
+                stroke = Fourier(c0, a, b)
+            except ValueError:  # the core reads the extremes a round-off differently
+                stroke = None
+            if stroke is None:
+                v = -math.inf
+            else:
+                c = self.cycle(stroke, g)
+                v = score(c, self.objective, self.direction) if c.converged else -math.inf
+                if not math.isfinite(v):
+                    v = -math.inf
+                elif self.feasible(x):
+                    with self._lock:
+                        if self.best is None or v > self.best[0]:
+                            self.best = (v, x.copy(), stroke, c, g)
+        self.cache[key] = v
+        return v
+
+    def values(self, xs, gammas=None) -> list[float]:
+        """Many values, in parallel threads when there are workers."""
+        gammas = [None] * len(xs) if gammas is None else gammas
+        # Out-of-domain points recurse into value(); evaluating the cached or cheap ones in the
+        # pool is still safe, since each call only adds to the cache and compares with best.
+        if self.pool is None or len(xs) < 2:
+            return [self.value(x, g) for x, g in zip(xs, gammas)]
+        return list(self.pool.map(self.value, xs, gammas))
+
+    # -- SLSQP's view: cost, gradient, constraints
+
+    def cost(self, y, with_gamma: bool) -> float:
+        x, g = (y[:-1], math.exp(y[-1])) if with_gamma else (y, None)
+        v = self.value(x, g)
+        return -v / self.scale if math.isfinite(v) else 1e3
+
+    def gradient(self, y, with_gamma: bool) -> np.ndarray:
+        """Central differences, all 2n points at once (one-sided where the other side leaves
+        the core's domain)."""
+        y = np.asarray(y, dtype=float)
+        n = len(y)
+        h = np.full(n, self.fd_step)  # the coefficients are all angles: one absolute step
+        pts = [y + h[i] * np.eye(n)[i] for i in range(n)] + [y - h[i] * np.eye(n)[i] for i in range(n)]
+        split = [(p[:-1], math.exp(p[-1])) if with_gamma else (p, None) for p in pts]
+        vals = self.values([p for p, _ in split], [g for _, g in split])
+        f0 = self.cost(y, with_gamma)
+        grad = np.empty(n)
+        for i in range(n):
+            up, down = vals[i], vals[n + i]
+            fu = -up / self.scale if math.isfinite(up) else None
+            fd = -down / self.scale if math.isfinite(down) else None
+            if fu is not None and fd is not None:
+                grad[i] = (fu - fd) / (2 * h[i])
+            elif fu is not None:
+                grad[i] = (fu - f0) / h[i]
+            elif fd is not None:
+                grad[i] = (f0 - fd) / h[i]
+            else:
+                grad[i] = 0.0
+        return grad
+
+    def constraints(self, t_alpha, t_rate, with_gamma: bool) -> list[dict]:
+        """lo <= α(t) <= hi at the times t_alpha and |α̇(t)| <= max_rate at t_rate (with the
+        slack): linear inequalities G y >= h for SLSQP. Sampled, so smooth where the extremes
+        of α jump from one time to another; `local` adds the exact extremes' times."""
+        pa = np.array([_basis(t, self.k, 0) for t in t_alpha])
+        rows, rhs = [pa, -pa], [np.full(len(t_alpha), self.lo + _SLACK), np.full(len(t_alpha), -(self.hi - _SLACK))]
+        if self.max_rate is not None:
+            pr = np.array([_basis(t, self.k, 1) for t in t_rate])
+            rows += [-pr, pr]
+            rhs += [np.full(2 * len(t_rate), -(self.max_rate - _SLACK))]
+        G, h = np.vstack(rows), np.concatenate(rhs)
+        if with_gamma:
+            G = np.hstack([G, np.zeros((G.shape[0], 1))])
+        return [{"type": "ineq", "fun": lambda y: G @ y - h, "jac": lambda y: G}]
+
+    def extreme_times(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """The times of every local extreme of α and of α̇ for x (`critical_times`)."""
+        c0, a, b = _unpack(x, self.k)
+        kk = np.arange(1, self.k + 1, dtype=float)
+        return critical_times(a, b), critical_times(kk * b, -kk * a)
+
+    def local(self, x0, maxiter: int, ftol: float, gamma_bounds=None):
+        """One SLSQP search from x0 (over log γ too when ``gamma_bounds`` is given), then its
+        final x made exactly feasible and evaluated. The bounds are imposed at 32 times per
+        period of the highest harmonic; each time SLSQP stops with a stroke that leaves them
+        between those times, the times of its extremes are added and the search goes on
+        (an exchange method, for a semi-infinite constraint). Returns SciPy's last result
+        with ``nit`` counting all rounds."""
+        minimize = _scipy("minimize")
+        with_gamma = gamma_bounds is not None
+        y = np.asarray(x0, dtype=float)
+        bounds = None
+        if with_gamma:
+            y = np.concatenate([y, [math.log(self.gamma)]])
+            bounds = [(None, None)] * self.k * 2 + [tuple(math.log(g) for g in gamma_bounds)]
+        grid = np.arange(32 * self.k) * (TWO_PI / (32 * self.k))
+        ta, tr = self.extreme_times(x0)
+        ta, tr = np.concatenate([grid, ta]), np.concatenate([grid, tr])
+        nit, left = 0, maxiter
+        for _ in range(_EXCHANGES):
+            res = minimize(self.cost, y, args=(with_gamma,), jac=self.gradient, method="SLSQP", bounds=bounds,
+                           constraints=self.constraints(ta, tr, with_gamma), options={"maxiter": left, "ftol": ftol})
+            nit += res.nit
+            left = maxiter - nit
+            y = res.x
+            xf = y[:-1] if with_gamma else y
+            if self.inside(xf, self.lo - _SLACK, self.hi + _SLACK, None if self.max_rate is None
+                           else self.max_rate + _SLACK) or left < 1:
+                break
+            more_a, more_r = self.extreme_times(xf)
+            ta, tr = np.concatenate([ta, more_a]), np.concatenate([tr, more_r])
+        res.nit = nit
+        self.value(self.repair(xf), math.exp(y[-1]) if with_gamma else None)
+        return res
+
+
+# --------------------------------------------------------------------------------------------
+# Results
+
+
+@dataclass(frozen=True, eq=False)
+class OptimizeResult:
+    """The outcome of `optimize_stroke`, as SciPy's results: named fields plus ``status``,
+    ``message``, ``success``, ``nit`` and ``nfev``.
+
+    stroke, cycle: the best stroke found (a `Fourier` with K harmonics, a_1 = 0 fixing the
+        phase) and its limit cycle. It keeps ``alpha_range`` and ``max_rate`` exactly (its
+        extremes, found from the roots of α̇ and α̈, are inside by at least 1e-11).
+    value: its figure of merit (`score`): E (a fraction) or ŝ (L σ), along ``direction``.
+    objective, direction: as asked; direction is the unit vector (dx, dy) or None (|Δ|).
+    sinusoid, sinusoid_cycle, sinusoid_value: the best sinusoidal stroke α = c + A sin t that
+        keeps the same bounds, scored the same way (c and A free: the paper's sinusoid has
+        c = A), as a one-harmonic `Fourier`.
+    improvement: value / sinusoid_value - 1 (NaN when no sinusoid scores above zero); the
+        result is never worse than the sinusoid.
+    status, message: SciPy SLSQP's exit mode and message of the local search that ended at
+        the result (0: "Optimization terminated successfully"); success: that, a converged
+        cycle and the bounds verified.
+    nit: SLSQP iterations (all searches); nfev: limit cycles computed (all, with the scans
+        and the finite differences).
+    starts: (label, value reached, SLSQP status) of each local search.
+    """
+
+    stroke: Fourier
+    cycle: LimitCycle
+    value: float
+    objective: str
+    direction: tuple | None
+    gamma: float
+    drag_ratio: float
+    harmonics: int
+    alpha_range: tuple
+    max_rate: float | None
+    rtol: float
+    atol: float
+    sinusoid: Fourier
+    sinusoid_cycle: LimitCycle
+    sinusoid_value: float
+    improvement: float
+    status: int
+    message: str
+    success: bool
+    nit: int
+    nfev: int
+    starts: tuple = field(repr=False)
+    hydrodynamics: object = field(default=None, repr=False)
+
+    @property
+    def ratio(self) -> float:
+        """value / sinusoid_value (NaN when the sinusoid does not score above zero)."""
+        return self.improvement + 1.0
+
+    def __repr__(self) -> str:
+        return (f"OptimizeResult(objective={self.objective!r}, direction={self.direction}, gamma={self.gamma:g}, "
+                f"value={self.value:.6g}, sinusoid_value={self.sinusoid_value:.6g}, "
+                f"improvement={self.improvement:.4g}, stroke={self.stroke!r}, status={self.status}, "
+                f"success={self.success}, message={self.message!r}, nit={self.nit}, nfev={self.nfev})")
+
+    # -- files
+
+    def save(self, path) -> Path:
+        """Write the result to ``path`` as JSON (atomically: a temporary file in the same
+        directory, then os.replace), with a SHA-256 of its content; `load` recomputes the
+        cycles from it."""
+        if self.hydrodynamics is not None:
+            raise ValueError("save: a result computed with hydrodynamics= cannot be saved yet")
+        body = {"format": _FORMAT, "version": _VERSION, "result": _payload(self)}
+        body["sha256"] = _digest(body["result"])
+        return _write_atomic(Path(path), json.dumps(body, indent=1, allow_nan=True))
+
+    @classmethod
+    def load(cls, path) -> "OptimizeResult":
+        """Read a result written by `save`: refuses a file of another kind, of another
+        version, whose checksum does not match, or whose stored figures the recomputed limit
+        cycles do not reproduce (ValueError naming the file)."""
+        return _from_payload(_read(Path(path)), Path(path))
+
+
+def _payload(r: OptimizeResult) -> dict:
+    def stroke(s: Fourier):
+        return {"c0": s.c0, "a": list(s.a), "b": list(s.b)}
+
+    return {"objective": r.objective, "direction": None if r.direction is None else list(r.direction),
+            "gamma": r.gamma, "drag_ratio": r.drag_ratio, "harmonics": r.harmonics,
+            "alpha_range": list(r.alpha_range), "max_rate": r.max_rate, "rtol": r.rtol, "atol": r.atol,
+            "stroke": stroke(r.stroke), "value": r.value, "sinusoid": stroke(r.sinusoid),
+            "sinusoid_value": r.sinusoid_value, "status": r.status, "message": r.message,
+            "success": r.success, "nit": r.nit, "nfev": r.nfev,
+            "starts": [[lab, v, s] for lab, v, s in r.starts]}
+
+
+def _digest(payload: dict) -> str:
+    return hashlib.sha256(json.dumps(payload, sort_keys=True, allow_nan=True).encode()).hexdigest()
+
+
+def _write_atomic(path: Path, text: str) -> Path:
+    if not path.parent.is_dir():
+        raise ValueError(f"path: the directory {str(path.parent)!r} does not exist")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
+
+
+def _read(path: Path) -> dict:
+    try:
+        body = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"{str(path)!r} is not a twolink gait file (unreadable JSON: {e})") from None
+    if not isinstance(body, dict) or body.get("format") != _FORMAT:
+        raise ValueError(f"{str(path)!r} is not a twolink gait file (no format {_FORMAT!r})")
+    if body.get("version") != _VERSION:
+        raise ValueError(f"{str(path)!r}: gait file version {body.get('version')!r}, this twolink reads {_VERSION}")
+    payload = body.get("result")
+    if not isinstance(payload, dict) or body.get("sha256") != _digest(payload):
+        raise ValueError(f"{str(path)!r} is damaged: its checksum does not match its content")
+    return payload
+
+
+def _from_payload(p: dict, path: Path) -> OptimizeResult:
+    where = f"{str(path)!r}"
+    try:
+        objective = p["objective"]
+        direction = None if p["direction"] is None else unit_direction(tuple(p["direction"]))
+        g = positive("gamma", p["gamma"])
+        ratio = _check_ratio_swims(p["drag_ratio"])
+        k = integer("harmonics", p["harmonics"], lo=1, hi=16)
+        lo, hi = (real("alpha_range", v) for v in p["alpha_range"])
+        max_rate = None if p["max_rate"] is None else positive("max_rate", p["max_rate"])
+        r, a = tolerances(p["rtol"], p["atol"])
+        stroke = Fourier(p["stroke"]["c0"], p["stroke"]["a"], p["stroke"]["b"])
+        sine = Fourier(p["sinusoid"]["c0"], p["sinusoid"]["a"], p["sinusoid"]["b"])
+        value, sine_value = float(p["value"]), float(p["sinusoid_value"])
+        starts = tuple((str(lab), float(v), int(s)) for lab, v, s in p["starts"])
+        status, message, success = int(p["status"]), str(p["message"]), bool(p["success"])
+        nit, nfev = int(p["nit"]), int(p["nfev"])
+    except (KeyError, TypeError, ValueError) as e:
+        raise ValueError(f"{where} is not a valid twolink gait file ({e})") from None
+    if objective not in OBJECTIVES or stroke.harmonics != k or sine.harmonics != 1:
+        raise ValueError(f"{where} is not a valid twolink gait file (objective or harmonics)")
+    for s, name in ((stroke, "stroke"), (sine, "sinusoid")):
+        smin, smax, srate = stroke_limits(s)
+        if smin < lo or smax > hi or (max_rate is not None and srate > max_rate):
+            raise ValueError(f"{where}: the stored {name} leaves the stored bounds")
+    cycles = []
+    for s, v in ((stroke, value), (sine, sine_value)):
+        c = limit_cycle(s, g, drag_ratio=ratio, rtol=r, atol=a)
+        got = score(c, objective, direction) if c.converged else math.nan
+        if not abs(got - v) <= 1e-9 * abs(v) + 1e-15:
+            raise ValueError(f"{where}: the stored value {v!r} is not reproduced by its stroke (got {got!r})")
+        cycles.append(c)
+    return OptimizeResult(stroke=stroke, cycle=cycles[0], value=value, objective=objective, direction=direction,
+                          gamma=g, drag_ratio=ratio, harmonics=k, alpha_range=(lo, hi), max_rate=max_rate,
+                          rtol=r, atol=a, sinusoid=sine, sinusoid_cycle=cycles[1], sinusoid_value=sine_value,
+                          improvement=_improvement(value, sine_value), status=status, message=message,
+                          success=success, nit=nit, nfev=nfev, starts=starts)
+
+
+def _improvement(value: float, reference: float) -> float:
+    return value / reference - 1.0 if reference > 0 else math.nan
+
+
+# --------------------------------------------------------------------------------------------
+# The public functions
+
+
+def _setup(gamma, objective, direction, harmonics, alpha_range, max_rate, drag_ratio, rtol, atol,
+           hydrodynamics, workers, fd_step):
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be 'efficiency' or 'speed', got {objective!r}")
-    return positive("gamma", gamma), _check_ratio(drag_ratio), tolerances(rtol, atol), objective
+    g = positive("gamma", gamma)
+    d = unit_direction(direction)
+    k = integer("harmonics", harmonics, lo=1, hi=16)
+    lo, hi = _check_range(alpha_range)
+    rate = None if max_rate is None else positive("max_rate", max_rate)
+    ratio = _check_ratio_swims(drag_ratio)
+    r, a = tolerances(rtol, atol)
+    options = _cycle_options(hydrodynamics)
+    w = _default_workers() if workers is None else integer("workers", workers, lo=1, hi=256)
+    h = min(0.1 * r ** (1 / 3), _EDGE / 2) if fd_step is None else real("fd_step", fd_step, lo=0.0, hi=_EDGE / 2,
+                                                                       hi_open=False)
+    _scipy("minimize")
+    return _Problem(g, objective, d, k, lo, hi, rate, ratio, r, a, options, w, h)
+
+
+def _default_workers() -> int:
+    return max(1, min(4, os.cpu_count() or 1))
+
+
+def _sinusoid_seeds(p: _Problem) -> list[np.ndarray]:
+    """x = (c, A) of a triangle of sinusoids c + A sin t inside the bounds."""
+    top = (p.hi - p.lo) / 2 - 2 * _SLACK
+    if p.max_rate is not None:
+        top = min(top, p.max_rate - 2 * _SLACK)
+    out = []
+    for amp in np.linspace(top / _SCAN, top, _SCAN):
+        for c in np.linspace(p.lo + amp + _SLACK, p.hi - amp - _SLACK, max(2, int(round(_SCAN * amp / top)))):
+            out.append(np.array([c, amp]))
+    return out
+
+
+def _best_sinusoid(p1: _Problem, maxiter: int, ftol: float):
+    """The best c + A sin t of a one-harmonic problem: the scan, then SLSQP from its best
+    three points. Returns (x, value, nit, status)."""
+    seeds = _sinusoid_seeds(p1)
+    vals = p1.values(seeds)
+    order = np.argsort(vals)[::-1]
+    if not math.isfinite(vals[order[0]]):
+        raise RuntimeError(f"no sinusoidal stroke inside the bounds has a converged limit cycle at gamma={p1.gamma}")
+    p1.scale = max(abs(vals[order[0]]), 1e-300)
+    nit = 0
+    for i in order[:3]:
+        nit += p1.local(seeds[i], maxiter, ftol).nit
+    return p1.best[1], p1.best[0], nit
+
+
+def _harmonic_seeds(p: _Problem, j: int) -> list[np.ndarray]:
+    """x of strokes c + β sin jt (j >= 2) inside the bounds, on a coarse (c, β) grid."""
+    top = (p.hi - p.lo) / 2 - 2 * _SLACK
+    if p.max_rate is not None:
+        top = min(top, (p.max_rate - 2 * _SLACK) / j)
+    out = []
+    for beta in np.linspace(top / 8, top, 8):
+        for c in np.linspace(p.lo + beta + _SLACK, p.hi - beta - _SLACK, 6):
+            x = np.zeros(2 * p.k)
+            x[0] = c
+            x[2 * j - 1] = beta
+            out.append(x)
+    return out
+
+
+def _random_seed(p: _Problem, rng) -> np.ndarray:
+    """A random stroke with harmonics decaying as 1/k, scaled to a random share of the room."""
+    x = np.zeros(2 * p.k)
+    kk = np.repeat(np.arange(1, p.k + 1), 2)[1:]
+    x[1:] = rng.normal(size=2 * p.k - 1) / kk
+    x[0] = rng.uniform(p.lo, p.hi)
+    big = p.repair(np.concatenate([[x[0]], x[1:] * 1e3]))  # as large as the bounds allow
+    return p.repair(np.concatenate([[x[0]], big[1:] * rng.uniform(0.3, 1.0)]))
+
+
+def optimize_stroke(gamma, *, objective: str = "efficiency", direction=None, harmonics: int = 3,
+                    alpha_range=None, max_rate=None, hydrodynamics=None, drag_ratio: float = 0.5,
+                    rtol: float = 1e-8, atol: float = 1e-10, starts: int = 8, restarts: int = 3,
+                    maxiter: int = 100, ftol: float = 1e-10, start=None, seed: int = 0, workers: int | None = None,
+                    fd_step: float | None = None, progress: bool = False) -> OptimizeResult:
+    """The Fourier stroke with K = ``harmonics`` harmonics of best efficiency (or speed) along
+    ``direction`` at buoyancy ratio ``gamma``, within the hinge's range and rate.
+
+    gamma: γ = m g l / (η⊥ L³ σ), finite and > 0.
+    objective: "efficiency" (E = 2 η∥ ŝ²/⟨P⟩) or "speed" (ŝ, in L σ).
+    direction: None (the size of the displacement, |Δ|, as in the paper); "up" (+y, against
+        gravity), "down", "left", "right"; an angle in radians from +x counter-clockwise; or a
+        vector (dx, dy). The figure is then measured along it (`score`): a stroke that swims
+        the wrong way scores negatively.
+    harmonics: K in [1, 16].
+    alpha_range: (lo, hi) with 0 <= lo < hi < 2π, the hinge's range (default: all of it). The
+        range imposed (the result's ``alpha_range``) keeps 1e-3 rad from 0 and 2π, where the
+        links overlap, so that finite differences of a stroke on its bounds stay in the model.
+    max_rate: the largest |α̇| allowed (in units of σ: a sinusoid of amplitude A has A), or None.
+    hydrodynamics: a `twolink.Hydrodynamics` passed on to `limit_cycle` (NotImplementedError
+        until `limit_cycle` accepts it), or None.
+    drag_ratio: η∥/η⊥ in (0, 1). At 1 (isotropic drag) nothing swims: b(α) = a(α) + r'(α) ≡ 0
+        (the drag of every element is then -η v, zero net force fixes the links' centroid),
+        so Δx' = Δy' = 0 for every stroke, and 1 is refused.
+    rtol, atol: the limit-cycle tolerances.
+    starts: local searches, in this order: ``start`` (if given), the best sinusoid, the best
+        c + β sin jt for j = 2..K, then random strokes (seeded by ``seed``).
+    restarts: further SLSQP searches from a search's best stroke, each with a fresh
+        quasi-Newton matrix, while one gains more than 1e-4 (relative).
+    maxiter, ftol: SLSQP's iterations per search and its tolerance on the objective scaled by
+        the best sinusoid's.
+    workers: threads evaluating finite differences and scans (default: up to 4 cores).
+    fd_step: the central-difference step in rad (default min(0.1·rtol^(1/3), 5e-4); at most 5e-4).
+    progress: a progress bar over the local searches (tqdm, on stderr).
+
+    The search is over x = (c0, b_1, a_2, b_2, ..., a_K, b_K) (a_1 = 0: a shift in time changes
+    no figure of merit). The bounds are SLSQP inequalities on the exact extremes of α and α̇
+    (`trig_extremes`) with their gradients; every limit cycle evaluated whose stroke keeps
+    the bounds exactly is a candidate, and the best one is returned, so the result keeps
+    them and is never worse than the best sinusoid (which is computed first, the same way
+    with K = 1). Raises ImportError without SciPy, ValueError/TypeError on bad arguments.
+    """
+    p = _setup(gamma, objective, direction, harmonics, alpha_range, max_rate, drag_ratio, rtol, atol,
+               hydrodynamics, workers, fd_step)
+    try:
+        return _optimize(p, hydrodynamics, integer("starts", starts, lo=1, hi=10_000),
+                         integer("restarts", restarts, lo=0, hi=1000),
+                         integer("maxiter", maxiter, lo=1), real("ftol", ftol, lo=0.0), start,
+                         integer("seed", seed, lo=0), progress)
+    finally:
+        p.close()
+
+
+def _optimize(p: _Problem, hydrodynamics, starts, restarts, maxiter, ftol, start, seed, progress) -> OptimizeResult:
+    x_start = None
+    if start is not None:
+        x_start = _pack(_as_fourier(start, p.k), p.k)
+        if not p.feasible(x_start):
+            raise ValueError("start: the start stroke must keep alpha_range and max_rate")
+
+    # The best sinusoid under the same bounds, scored the same way: K = 1 of the same problem.
+    p1 = _Problem(p.gamma, p.objective, p.direction, 1, p.lo, p.hi, p.max_rate, p.ratio, p.rtol, p.atol,
+                  p.options, p.workers, p.fd_step)
+    try:
+        xs, vs, nit1 = _best_sinusoid(p1, maxiter, ftol)
+        sine_cycle, nfev1 = p1.best[3], p1.nfev
+    finally:
+        p1.close()
+    sine = Fourier(xs[0], [0.0], [xs[1]])
+    p.scale = max(abs(vs), 1e-300)
+
+    seeds = []
+    if x_start is not None:
+        seeds.append(("start", x_start))
+    x_sine = _pack(sine, p.k)
+    seeds.append(("sinusoid", x_sine))
+    p.value(x_sine)  # so the result is never worse than the sinusoid
+    for j in range(2, p.k + 1):
+        cand = _harmonic_seeds(p, j)
+        vals = p.values(cand)
+        i = int(np.argmax(vals))
+        if math.isfinite(vals[i]):
+            seeds.append((f"harmonic {j}", cand[i]))
+    rng = np.random.default_rng(seed)
+    while len(seeds) < starts:
+        seeds.append((f"random {len(seeds)}", _random_seed(p, rng)))
+    seeds = seeds[:starts]
+
+    runs, nit = [], nit1
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=len(seeds), desc="local searches", unit="search", leave=False)
+    try:
+        for label, x0 in seeds:
+            before = p.best
+            res = p.local(x0, maxiter, ftol)
+            nit += res.nit
+            # SLSQP's quasi-Newton matrix degrades along the bounds: restart from the best
+            # stroke with a fresh one while that still gains.
+            for _ in range(restarts):
+                if p.best is before:
+                    break  # this search found nothing new to polish
+                prev = p.best
+                res = p.local(prev[1], maxiter, ftol)
+                nit += res.nit
+                if p.best[0] <= prev[0] + _RESTART_GAIN * abs(prev[0]):
+                    break
+            if p.best is not before:
+                reached = p.best[0]
+            else:
+                reached = -res.fun * p.scale if np.isfinite(res.fun) else -math.inf
+            runs.append((label, float(reached), int(res.status), res, p.best is not before))
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+
+    value, x, stroke, cycle, g = p.best
+    # The search that last improved the best is the one that ended there.
+    owner = next((r for r in reversed(runs) if r[4]), runs[-1])
+    res = owner[3]
+    smin, smax, srate = stroke_limits(stroke)
+    kept = smin >= p.lo and smax <= p.hi and (p.max_rate is None or srate <= p.max_rate)
+    sine_value = vs
+    return OptimizeResult(
+        stroke=stroke, cycle=cycle, value=value, objective=p.objective, direction=p.direction, gamma=g,
+        drag_ratio=p.ratio, harmonics=p.k, alpha_range=(p.lo, p.hi), max_rate=p.max_rate, rtol=p.rtol,
+        atol=p.atol, sinusoid=sine, sinusoid_cycle=sine_cycle, sinusoid_value=sine_value,
+        improvement=_improvement(value, sine_value), status=int(res.status), message=str(res.message),
+        success=bool(res.success) and cycle.converged and kept, nit=nit, nfev=p.nfev + nfev1,
+        starts=tuple((lab, v, s) for lab, v, s, _, _ in runs), hydrodynamics=hydrodynamics)
+
+
+def best_sinusoid(gamma, *, objective: str = "efficiency", direction=None, alpha_range=None, max_rate=None,
+                  hydrodynamics=None, drag_ratio: float = 0.5, rtol: float = 1e-8, atol: float = 1e-10,
+                  maxiter: int = 200, ftol: float = 1e-10, workers: int | None = None,
+                  fd_step: float | None = None) -> tuple[Fourier, LimitCycle, float]:
+    """The sinusoid α = c + A sin t (c, A free within the bounds; the paper's has c = A) of
+    best efficiency or speed along ``direction``: a scan of the (c, A) triangle inside the
+    bounds, then SLSQP from its best three points. Arguments as `optimize_stroke`. Returns
+    (stroke as a one-harmonic `Fourier`, its cycle, its value)."""
+    p = _setup(gamma, objective, direction, 1, alpha_range, max_rate, drag_ratio, rtol, atol,
+               hydrodynamics, workers, fd_step)
+    try:
+        x, v, _ = _best_sinusoid(p, integer("maxiter", maxiter, lo=1), real("ftol", ftol, lo=0.0))
+        return Fourier(x[0], [0.0], [x[1]]), p.best[3], v
+    finally:
+        p.close()
+
+
+@dataclass(frozen=True, eq=False)
+class DesignResult:
+    """The outcome of `optimize_design`: the best (stroke, γ) and the curve behind it.
+
+    best: the `OptimizeResult` at the best γ (its sinusoid is the best at that γ).
+    gammas, values, sinusoid_values: the γ grid, the best objective found at each (the curve of
+        the best objective against γ) and the best sinusoid's there.
+    results: the `OptimizeResult` at each grid point.
+    polished: whether a joint SLSQP search over (stroke, log γ) refined the best grid point.
+    """
+
+    best: OptimizeResult
+    gammas: np.ndarray
+    values: np.ndarray
+    sinusoid_values: np.ndarray
+    results: tuple = field(repr=False)
+    polished: bool = False
+
+    @property
+    def gamma(self) -> float:
+        return self.best.gamma
+
+    @property
+    def stroke(self) -> Fourier:
+        return self.best.stroke
+
+    @property
+    def value(self) -> float:
+        return self.best.value
+
+    def __repr__(self) -> str:
+        return (f"DesignResult(gamma={self.gamma:.6g}, value={self.value:.6g}, stroke={self.stroke!r}, "
+                f"grid={len(self.gammas)} γ in [{self.gammas[0]:g}, {self.gammas[-1]:g}], polished={self.polished})")
+
+
+def optimize_design(gammas=None, *, objective: str = "efficiency", direction=None, harmonics: int = 3,
+                    alpha_range=None, max_rate=None, hydrodynamics=None, drag_ratio: float = 0.5,
+                    rtol: float = 1e-8, atol: float = 1e-10, starts: int = 4, maxiter: int = 200,
+                    ftol: float = 1e-10, seed: int = 0, workers: int | None = None,
+                    fd_step: float | None = None, polish: bool = True, progress: bool = False) -> DesignResult:
+    """The best stroke and γ together (γ: the flapping frequency for a given body, since the
+    best γ depends on the stroke), with the curve of the best objective against γ.
+
+    gammas: the γ grid, increasing, > 0 (default np.geomspace(0.1, 10, 9)). At each γ,
+        `optimize_stroke` with ``starts`` local searches plus the best stroke of the previous
+        γ as a further start (continuation along the curve).
+    polish: then one SLSQP search over (stroke, log γ) from the best grid point, log γ kept
+        between that point's neighbours; the best stroke is optimised once more at the γ
+        found (from the polished stroke), so ``best`` is a full `OptimizeResult` there.
+    Other arguments as `optimize_stroke`.
+    """
+    grid = np.geomspace(0.1, 10.0, 9) if gammas is None else np.asarray(gammas, dtype=float).ravel()
+    if grid.size < 1 or not np.all(np.isfinite(grid)) or not np.all(grid > 0):
+        raise ValueError("gammas must be a non-empty array of finite γ > 0")
+    if grid.size > 1 and not np.all(np.diff(grid) > 0):
+        raise ValueError("gammas must be strictly increasing")
+    if not isinstance(polish, (bool, np.bool_)):
+        raise TypeError(f"polish must be True or False, got {type(polish).__name__}")
+    kw = dict(objective=objective, direction=direction, harmonics=harmonics, alpha_range=alpha_range,
+              max_rate=max_rate, hydrodynamics=hydrodynamics, drag_ratio=drag_ratio, rtol=rtol, atol=atol,
+              maxiter=maxiter, ftol=ftol, seed=seed, workers=workers, fd_step=fd_step)
+    results = []
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=grid.size, desc="γ", unit="γ", leave=False)
+    try:
+        for g in grid:
+            prev = results[-1].stroke if results else None
+            results.append(optimize_stroke(float(g), starts=starts + (prev is not None), start=prev, **kw))
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    values = np.array([r.value for r in results])
+    i = int(np.argmax(values))
+    best, polished = results[i], False
+    if polish and grid.size > 1:
+        bounds = (grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)])
+        p = _setup(best.gamma, objective, direction, harmonics, alpha_range, max_rate, drag_ratio, rtol, atol,
+                   hydrodynamics, workers, fd_step)
+        try:
+            p.scale = max(abs(best.value), 1e-300)
+            x0 = _pack(best.stroke, p.k)
+            p.value(x0)
+            p.local(x0, maxiter, ftol, gamma_bounds=bounds)
+            _, _, stroke, _, g = p.best
+        finally:
+            p.close()
+        if g != best.gamma:
+            again = optimize_stroke(g, starts=2, start=stroke, **kw)
+            if again.value > best.value:
+                best = again
+        polished = True
+    return DesignResult(best=best, gammas=grid, values=values,
+                        sinusoid_values=np.array([r.sinusoid_value for r in results]), results=tuple(results),
+                        polished=polished)
 
 
 def _as_fourier(start, k: int) -> Fourier:
@@ -286,94 +1010,4 @@ def _as_fourier(start, k: int) -> Fourier:
         s = Sinusoid(start).as_fourier()
     if s.harmonics > k:
         raise ValueError(f"start: a stroke with at most harmonics={k} harmonics, got {s.harmonics}")
-    return s
-
-
-def _pad(s: Fourier, k: int) -> Fourier:
-    extra = [0.0] * (k - s.harmonics)
-    return Fourier(s.c0, [*s.a, *extra], [*s.b, *extra])
-
-
-def _phase_fixed(s: Fourier) -> Fourier:
-    """The same stroke shifted in time, α(t + τ), so that a_1 = 0 (then b_1 > 0); a stroke
-    with a_1 = 0 already is returned as it is."""
-    if s.harmonics == 0 or s.a[0] == 0.0:
-        return s
-    tau = math.atan2(-s.a[0], s.b[0])
-    a, b = [], []
-    for j, (ak, bk) in enumerate(zip(s.a, s.b), start=1):
-        c, sn = math.cos(j * tau), math.sin(j * tau)
-        a.append(ak * c + bk * sn)
-        b.append(bk * c - ak * sn)
-    a[0] = 0.0
-    return Fourier(s.c0, a, b)
-
-
-def _oscillation_range(a, b) -> tuple[float, float]:
-    """The smallest and largest value of Σ a_k cos kt + b_k sin kt: a fine sampling, then
-    Newton on the derivative from the extreme samples."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    kk = np.arange(1, len(a) + 1, dtype=float)
-    n = 128 * len(a)
-    t = np.arange(n) * (TWO_PI / n)
-
-    def f(t, d=0):
-        arg = np.multiply.outer(t, kk)
-        c, s = np.cos(arg), np.sin(arg)
-        if d == 0:
-            return c @ a + s @ b
-        if d == 1:
-            return (c @ (kk * b) - s @ (kk * a))
-        return -(c @ (kk * kk * a) + s @ (kk * kk * b))
-
-    v = f(t)
-    ends = np.array([t[np.argmin(v)], t[np.argmax(v)]])
-    x = ends.copy()
-    h = TWO_PI / n
-    for _ in range(30):
-        d2 = f(x, 2)
-        safe = np.where(d2 != 0.0, d2, 1.0)
-        x = np.clip(x - np.where(d2 != 0.0, f(x, 1) / safe, 0.0), ends - h, ends + h)
-    refined = f(x)
-    return min(v.min(), refined[0]), max(v.max(), refined[1])
-
-
-def _encode(s: Fourier) -> np.ndarray:
-    """x = (m, b_1, a_2, b_2, ..., a_K, b_K) of a stroke with a_1 = 0 (m: its smallest α)."""
-    lo, _ = _oscillation_range(s.a, s.b)
-    m = max(s.c0 + lo, 0.0)
-    rest = [v for pair in zip(s.a[1:], s.b[1:]) for v in pair]
-    return np.array([m, s.b[0], *rest], dtype=float)
-
-
-def _decode(x, k: int) -> tuple[Fourier | None, float]:
-    """The stroke of x, or (None, how far α would exceed 2π)."""
-    x = np.asarray(x, dtype=float)
-    m = max(float(x[0]), 0.0)
-    a = np.zeros(k)
-    b = np.zeros(k)
-    b[0] = x[1]
-    a[1:] = x[2::2]
-    b[1:] = x[3::2]
-    lo, hi = _oscillation_range(a, b)
-    c0 = m - lo + _MARGIN
-    excess = c0 + hi - (TWO_PI - _MARGIN)
-    if excess >= 0:
-        return None, excess
-    try:
-        return Fourier(c0, a, b), 0.0
-    except ValueError:  # the core's own range check disagrees at round-off: treat as outside
-        return None, 0.0
-
-
-def _simplex(x0: np.ndarray, step: float) -> np.ndarray:
-    """x0 and one vertex a ``step`` along each coordinate (upwards for m >= 0; for the
-    amplitude b_1, towards smaller strokes, which stay inside [0, 2π))."""
-    n = len(x0)
-    s = np.tile(x0, (n + 1, 1))
-    for i in range(n):
-        d = step
-        if i == 1 and x0[1] > 0:
-            d = -step
-        s[i + 1, i] += d
     return s
