@@ -268,7 +268,7 @@ def _phase_fixed(s: Fourier) -> Fourier:
 
 
 def _basis(t: float, k: int, derivative: int) -> np.ndarray:
-    """∂α/∂x (or ∂α̇/∂x) at time t: the gradients of the extremes (Danskin's theorem)."""
+    """∂α/∂x (or ∂α̇/∂x) at time t: a row of the sampled bounds (α and α̇ are linear in x)."""
     j = np.arange(2, k + 1, dtype=float)
     if derivative == 0:
         rest = np.column_stack([np.cos(j * t), np.sin(j * t)]).ravel()
@@ -374,7 +374,8 @@ class _Problem:
             v = self.value(y, g) - _PENALTY * abs(self.scale) * float(np.linalg.norm(x - y))
         else:
             c0, a, b = _unpack(x, self.k)
-            self.nfev += 1
+            with self._lock:
+                self.nfev += 1
             try:
                 stroke = Fourier(c0, a, b)
             except ValueError:  # the core reads the extremes a round-off differently
@@ -410,8 +411,9 @@ class _Problem:
         return -v / self.scale if math.isfinite(v) else 1e3
 
     def gradient(self, y, with_gamma: bool) -> np.ndarray:
-        """Central differences, all 2n points at once (one-sided where the other side leaves
-        the core's domain)."""
+        """Central differences, all 2n points at once (one-sided where a cycle is not found).
+        A feasible x is at least `_EDGE` inside [0, 2π) and the step at most half that, so
+        the points stay inside the model."""
         y = np.asarray(y, dtype=float)
         n = len(y)
         h = np.full(n, self.fd_step)  # the coefficients are all angles: one absolute step
