@@ -331,6 +331,19 @@ def test_design_over_gamma():
         optimize_design([0.3, 0.2])
 
 
+def test_design_save_load(tmp_path):
+    d = optimize_design([0.2, 0.4], harmonics=1, direction="up", starts=1, polish=False, **FAST)
+    back = DesignResult.load(d.save(tmp_path / "design.json"))
+    assert list(back.gammas) == list(d.gammas) and list(back.values) == list(d.values)
+    assert back.stroke == d.stroke and back.gamma == d.gamma and back.polished is False
+    # A stroke file is not a design file, nor the other way round.
+    d.best.save(tmp_path / "stroke.json")
+    with pytest.raises(ValueError, match="design"):
+        DesignResult.load(tmp_path / "stroke.json")
+    with pytest.raises(ValueError, match="stroke"):
+        OptimizeResult.load(tmp_path / "design.json")
+
+
 # --- the gait plot ----------------------------------------------------------------------------
 
 def test_gait_plot_of_a_result(up):

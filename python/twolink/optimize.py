@@ -560,21 +560,26 @@ class OptimizeResult:
         """Write the result to ``path`` as JSON (atomically: a temporary file in the same
         directory, then os.replace), with a SHA-256 of its content; `load` recomputes the
         cycles from it."""
-        if self.hydrodynamics is not None:
-            raise ValueError("save: a result computed with hydrodynamics= cannot be saved yet")
-        body = {"format": _FORMAT, "version": _VERSION, "result": _payload(self)}
-        body["sha256"] = _digest(body["result"])
-        return _write_atomic(Path(path), json.dumps(body, indent=1, allow_nan=True))
+        return _save(path, "stroke", _payload(self))
 
     @classmethod
     def load(cls, path) -> "OptimizeResult":
         """Read a result written by `save`: refuses a file of another kind, of another
         version, whose checksum does not match, or whose stored figures the recomputed limit
         cycles do not reproduce (ValueError naming the file)."""
-        return _from_payload(_read(Path(path)), Path(path))
+        return _from_payload(_read(Path(path), "stroke"), Path(path))
+
+
+def _save(path, kind: str, payload: dict) -> Path:
+    body = {"format": _FORMAT, "version": _VERSION, "kind": kind, "result": payload}
+    body["sha256"] = _digest(payload)
+    return _write_atomic(Path(path), json.dumps(body, indent=1, allow_nan=True))
 
 
 def _payload(r: OptimizeResult) -> dict:
+    if r.hydrodynamics is not None:
+        raise ValueError("save: a result computed with hydrodynamics= cannot be saved yet")
+
     def stroke(s: Fourier):
         return {"c0": s.c0, "a": list(s.a), "b": list(s.b)}
 
@@ -610,7 +615,7 @@ def _write_atomic(path: Path, text: str) -> Path:
     return path
 
 
-def _read(path: Path) -> dict:
+def _read(path: Path, kind: str) -> dict:
     try:
         body = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
@@ -621,6 +626,8 @@ def _read(path: Path) -> dict:
         raise ValueError(f"{str(path)!r} is not a twolink gait file (no format {_FORMAT!r})")
     if body.get("version") != _VERSION:
         raise ValueError(f"{str(path)!r}: gait file version {body.get('version')!r}, this twolink reads {_VERSION}")
+    if body.get("kind") != kind:
+        raise ValueError(f"{str(path)!r} holds a {body.get('kind')!r} result, not a {kind!r} one")
     payload = body.get("result")
     if not isinstance(payload, dict) or body.get("sha256") != _digest(payload):
         raise ValueError(f"{str(path)!r} is damaged: its checksum does not match its content")
@@ -869,8 +876,11 @@ def _optimize(p: _Problem, hydrodynamics, starts, restarts, maxiter, ftol, start
             bar.close()
 
     value, x, stroke, cycle, g = p.best
-    # The search that last improved the best is the one that ended there.
-    owner = next((r for r in reversed(runs) if r[4]), runs[-1])
+    # The search that last improved the best is the one that ended there; if none did, the
+    # result is the sinusoid, where the search labelled so began.
+    owner = next((r for r in reversed(runs) if r[4]), None)
+    if owner is None:
+        owner = next((r for r in runs if r[0] == "sinusoid"), runs[-1])
     res = owner[3]
     smin, smax, srate = stroke_limits(stroke)
     kept = smin >= p.lo and smax <= p.hi and (p.max_rate is None or srate <= p.max_rate)
@@ -930,6 +940,32 @@ class DesignResult:
     @property
     def value(self) -> float:
         return self.best.value
+
+    def save(self, path) -> Path:
+        """Write the design (every grid point's result and the best) as `OptimizeResult.save`
+        does: JSON, atomically, with a checksum."""
+        return _save(path, "design", {"gammas": [float(g) for g in self.gammas], "polished": bool(self.polished),
+                                      "best": _payload(self.best), "results": [_payload(r) for r in self.results]})
+
+    @classmethod
+    def load(cls, path) -> "DesignResult":
+        """Read a design written by `save`, validated as `OptimizeResult.load` (each result's
+        cycles recomputed)."""
+        path = Path(path)
+        p = _read(path, "design")
+        try:
+            gammas = np.array([positive("gammas", g) for g in p["gammas"]])
+            results = tuple(_from_payload(r, path) for r in p["results"])
+            best = _from_payload(p["best"], path)
+            polished = p["polished"]
+        except (KeyError, TypeError) as e:
+            raise ValueError(f"{str(path)!r} is not a valid twolink design file ({e})") from None
+        if len(results) != len(gammas) or any(r.gamma != g for r, g in zip(results, gammas)) \
+                or not isinstance(polished, bool):
+            raise ValueError(f"{str(path)!r} is not a valid twolink design file (the grid and its results differ)")
+        return cls(best=best, gammas=gammas, values=np.array([r.value for r in results]),
+                   sinusoid_values=np.array([r.sinusoid_value for r in results]), results=results,
+                   polished=polished)
 
     def __repr__(self) -> str:
         return (f"DesignResult(gamma={self.gamma:.6g}, value={self.value:.6g}, stroke={self.stroke!r}, "
