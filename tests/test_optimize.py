@@ -192,6 +192,12 @@ def test_upward_gait_beats_the_best_upward_sinusoid(up):
     assert r.nfev > r.nit > 0 and [lab for lab, _, _ in r.starts] == ["sinusoid", "harmonic 2"]
     again = twolink.limit_cycle(r.stroke, GAMMA, rtol=1e-6, atol=1e-8)
     assert score(again, "efficiency", (0.0, 1.0)) == r.value
+    # The gait is physical, not an artefact of the evaluation the search used: the general RFT
+    # solve integrated by Dormand-Prince gives the same figure, and the displacement is the
+    # area integral of the curls over the loop (Stokes's theorem).
+    rft = twolink.limit_cycle(r.stroke, GAMMA, kinematics="rft", integrator="dopri5", rtol=1e-9, atol=1e-11)
+    assert directed_efficiency(rft, (0.0, 1.0)) == pytest.approx(r.value, rel=1e-5)
+    assert r.cycle.stokes_displacement() == pytest.approx((r.cycle.dx, r.cycle.dy), abs=1e-6)
 
 
 def test_speed_and_no_direction():

@@ -791,12 +791,17 @@ def optimize_stroke(gamma, *, objective: str = "efficiency", direction=None, har
     fd_step: the central-difference step in rad (default min(0.1·rtol^(1/3), 5e-4); at most 5e-4).
     progress: a progress bar over the local searches (tqdm, on stderr).
 
+    start: a stroke to search from first: a number α0 (the paper's sinusoid), a `Sinusoid` or
+        a `Fourier` with at most K harmonics, keeping the bounds.
+    seed: the seed of the random starts.
+
     The search is over x = (c0, b_1, a_2, b_2, ..., a_K, b_K) (a_1 = 0: a shift in time changes
-    no figure of merit). The bounds are SLSQP inequalities on the exact extremes of α and α̇
-    (`trig_extremes`) with their gradients; every limit cycle evaluated whose stroke keeps
-    the bounds exactly is a candidate, and the best one is returned, so the result keeps
-    them and is never worse than the best sinusoid (which is computed first, the same way
-    with K = 1). Raises ImportError without SciPy, ValueError/TypeError on bad arguments.
+    no figure of merit). The bounds are linear SLSQP inequalities on α and α̇ at sampled times
+    plus the times of the stroke's exact extremes (`_Problem.local`). Every limit cycle
+    evaluated whose stroke keeps the bounds exactly (`trig_extremes`, inside by 1e-11) is a
+    candidate and the best is returned, so the result keeps them and is never worse than the
+    best sinusoid (computed first, the same way with K = 1). Raises ImportError without
+    SciPy, ValueError/TypeError on bad arguments.
     """
     p = _setup(gamma, objective, direction, harmonics, alpha_range, max_rate, drag_ratio, rtol, atol,
                hydrodynamics, workers, fd_step)
@@ -814,7 +819,12 @@ def _optimize(p: _Problem, hydrodynamics, starts, restarts, maxiter, ftol, start
     if start is not None:
         x_start = _pack(_as_fourier(start, p.k), p.k)
         if not p.feasible(x_start):
-            raise ValueError("start: the start stroke must keep alpha_range and max_rate")
+            # A start on a bound (a previous result, shifted in time) is brought inside.
+            near = 1e-9
+            if not p.inside(x_start, p.lo - _SLACK - near, p.hi + _SLACK + near,
+                            None if p.max_rate is None else p.max_rate + _SLACK + near):
+                raise ValueError("start: the start stroke must keep alpha_range and max_rate")
+            x_start = p.repair(x_start)
 
     # The best sinusoid under the same bounds, scored the same way: K = 1 of the same problem.
     p1 = _Problem(p.gamma, p.objective, p.direction, 1, p.lo, p.hi, p.max_rate, p.ratio, p.rtol, p.atol,
