@@ -392,7 +392,7 @@ def cmd_optimize(args) -> int:
         return f"E = {100 * c.efficiency:.4g} %, ŝ = {c.mean_speed:.4g} L σ, (Δx', Δy') = ({c.dx:.4g}, {c.dy:.4g}) L"
 
     scale, unit = (100.0, " %") if r.objective == "efficiency" else (1.0, " L σ")
-    along = "|Δ|" if r.direction is None else f"along ({r.direction[0]:.4g}, {r.direction[1]:.4g})"
+    along = "(of |Δ|)" if r.direction is None else f"along ({r.direction[0]:.4g}, {r.direction[1]:.4g})"
     bounds = f"α in [{r.alpha_range[0]:.4g}, {r.alpha_range[1]:.4g}]" + (
         "" if r.max_rate is None else f", |dα/dt| <= {r.max_rate:.4g}")
     print(f"γ = {r.gamma:g}, drag ratio {r.drag_ratio:g}, {r.objective} {along}, K = {r.harmonics}; {bounds}")
