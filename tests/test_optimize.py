@@ -207,6 +207,13 @@ def test_speed_and_no_direction():
     assert v == pytest.approx(r.sinusoid_value, rel=1e-9) and c.mean_speed == v and s.harmonics == 1
 
 
+def test_parallel_evaluation_gives_the_same_result():
+    kw = dict(harmonics=2, direction="left", starts=1, maxiter=20, restarts=0, rtol=1e-6, atol=1e-8)
+    one, two = optimize_stroke(GAMMA, workers=1, **kw), optimize_stroke(GAMMA, workers=2, progress=True, **kw)
+    assert two.value == one.value and two.stroke == one.stroke
+    assert one.cycle.dx < 0  # it swims to the left
+
+
 def test_a_given_start_is_searched_first():
     f = twolink.Fourier(2.0, [0.4, 0.1], [0.9, -0.2])
     r = optimize_stroke(GAMMA, harmonics=2, start=f, starts=1, maxiter=3, restarts=0, **FAST)

@@ -711,7 +711,10 @@ def _sinusoid_seeds(p: _Problem) -> list[np.ndarray]:
         top = min(top, p.max_rate - 2 * _SLACK)
     out = []
     for amp in np.linspace(top / _SCAN, top, _SCAN):
-        for c in np.linspace(p.lo + amp + _SLACK, p.hi - amp - _SLACK, max(2, int(round(_SCAN * amp / top)))):
+        n = max(2, int(round(_SCAN * amp / top)))
+        if p.hi - p.lo - 2 * amp <= 4 * _SLACK:
+            n = 1  # the widest sinusoid has one place only
+        for c in np.linspace(p.lo + amp + _SLACK, p.hi - amp - _SLACK, n):
             out.append(np.array([c, amp]))
     return out
 
