@@ -4,7 +4,8 @@
 - `connection(gamma=1.0)`: Fig. 2, connection fields, their curls and C_θ.
 - `limit_cycles(gamma=1/6, alpha0=...)`: Fig. 3, exact cycles against linearised ellipses.
 - `swimmer(cycle, n=8)`: the two links drawn along the path; `animate(cycle, path)`: a GIF.
-- `gait(cycle)`: a cycle's (α, θ) loop over the curl colour maps.
+- `gait(cycle_or_result)`: a cycle's (α, θ) loop over the curl colour maps; for an
+  `OptimizeResult`, also the swimmer's path against the best sinusoid's.
 """
 
 from importlib import import_module
