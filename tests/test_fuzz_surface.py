@@ -338,11 +338,7 @@ def _core_params():
 
 
 # Python-surface cases that fail in files other helpers own (reported to them).
-SURFACE_KNOWN = {
-    ("optimize_stroke", "objective", 5): "optimize.py: an array objective reaches `objective not in OBJECTIVES` "
-                                         "(use _validate.choice)",
-    ("optimize_stroke", "maxiter", 11): "optimize.py: maxiter has no upper bound (2**200 is accepted)",
-}
+SURFACE_KNOWN: dict = {}  # optimize.py checks objective with _validate.choice and bounds maxiter
 
 
 def _surface_params():
