@@ -1,14 +1,14 @@
 """twolink: the buoyant two-link swimmer at low Reynolds number.
 
 Burton, Hatton, Choset & Hosoi, "Two-link swimming using buoyant orientation", Physics of
-Fluids 22, 091703 (2010). The model and its convention: MODEL.md. The numerical core
+Fluids 22, 091703 (2010). The model and its convention: docs/model.md. The numerical core
 (model, Dormand-Prince integrator, limit cycles, parallel sweeps) is Rust (`twolink._core`).
 
 Public API (submodules are imported on first use, so `import twolink` stays light):
 limit_cycle, LimitCycle, Stroke, Sinusoid, Fourier, efficiency_map, EfficiencyMap, sweep, Sweep,
 open_sweep, limit_cycles,
 connection, curl, buoyant_rotation, linearized, geometry, physical, Physical, optimize_stroke,
-plot (figures), units (the module of physical).
+optimize_design, plot (figures), units (the module of physical).
 """
 
 from importlib import import_module
@@ -30,6 +30,7 @@ _LAZY = {
     "physical": ("units", "physical"),
     "Physical": ("units", "Physical"),
     "optimize_stroke": ("optimize", "optimize_stroke"),
+    "optimize_design": ("optimize", "optimize_design"),
     "linearized": ("linearized", None),
     "geometry": ("geometry", None),
     "plot": ("plot", None),
