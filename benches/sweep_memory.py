@@ -30,6 +30,16 @@ def rss() -> int:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
+def _stored(store, total) -> int:
+    """Points in the finished chunks of a store (about: whole chunks), 0 if there is none."""
+    if not store or not os.path.exists(os.path.join(store, "zarr.json")):
+        return 0
+    import zarr
+
+    root = zarr.open_group(store, mode="r")
+    return min(total, int(root["chunk_done"][:].sum()) * math.prod(root["status"].chunks))
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--points", type=float, default=1e6, help="points (a square alpha0 x gamma grid; default 1e6)")
@@ -43,7 +53,8 @@ def main(argv=None):
     a, g = np.linspace(0.05, 6.0, n), np.geomspace(0.1, 10.0, n)
     twolink.sweep(alpha0=a[:4], gamma=g[:4], progress=False)  # warm-up: every import, pools
     if args.store:
-        import xarray  # noqa: F401  (imported by open_sweep: in the baseline)
+        import xarray  # noqa: F401  -- imported by open_sweep: part of the baseline
+    before = _stored(args.store, n * n)
     base = rss()
     samples, stop = [], threading.Event()
 
@@ -66,16 +77,10 @@ def main(argv=None):
     signal.setitimer(signal.ITIMER_REAL, 0)
     stop.set()
     peak = max([resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024] + [s for _, s in samples])
-    done = n * n
-    if args.store:
-        import zarr
-
-        flags = zarr.open_group(args.store, mode="r")["chunk_done"][:]
-        cs = zarr.open_group(args.store, mode="r")["status"].chunks
-        done = min(n * n, int(flags.sum()) * math.prod(cs))
+    done = _stored(args.store, n * n) if args.store else n * n
     print(f"{n} x {n} = {n * n:,} points{' into ' + args.store if args.store else ' in memory'}; "
-          f"{'stopped after' if interrupted else 'took'} {wall:.1f} s ({done:,} points done, "
-          f"{wall / max(done, 1) * 1e6:.1f} us a point)")
+          f"{'stopped after' if interrupted else 'took'} {wall:.1f} s ({done:,} points done, {done - before:,} in this "
+          f"run, {wall / max(done - before, 1) * 1e6:.1f} us a point)")
     print(f"resident memory: baseline {base / 1e6:.0f} MB, peak {peak / 1e6:.0f} MB, "
           f"peak - baseline {(peak - base) / 1e6:.0f} MB = {(peak - base) / (n * n):.0f} bytes a point of the sweep")
     if out is not None and not args.store:
