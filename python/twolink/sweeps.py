@@ -39,9 +39,9 @@ DEFAULTS = {"drag_ratio": _D["paper_drag_ratio"], "rtol": _D["rtol"], "atol": _D
 _POINT_AXES = ("alpha0", "gamma")  # vary fastest: the points of one call of the Rust sweep
 _COEFFICIENT = re.compile(r"^(c0|[ab][1-9][0-9]?)$")
 _STORE_CHUNK = 16384  # points per chunk of a store: ~1.5 MB of columns, a few files per chunk
-# Memory of a sweep in memory, besides the floats asked for: periods and nfev (16), status (1),
-# message code (4), done mask (1); and one local block in Rust.
-_BYTES_FIXED = 22
+# Memory of a sweep in memory, besides the floats asked for: periods and nfev (16), status and
+# integrator_used (2), message code (4), done mask (1); and one local block in Rust.
+_BYTES_FIXED = 23
 _BLOCK_BYTES = BLOCK * 600
 
 
