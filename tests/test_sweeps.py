@@ -4,6 +4,7 @@ interrupted and resumed bitwise, damaged chunks detected and recomputed or refus
 
 import concurrent.futures as cf
 import json
+import os
 
 import numpy as np
 import pytest
@@ -277,3 +278,52 @@ def test_chunk_shapes_are_contiguous():
             covered[lo:hi] += 1
             assert hi - lo <= max(target, shape[-1])
         assert (covered == 1).all()
+
+
+KILL_SCRIPT = """
+import sys
+import numpy as np
+import twolink
+twolink.sweep(alpha0=np.linspace(0.5, 6.0, 12), gamma=np.geomspace(0.1, 10.0, 12), drag_ratio=[0.4, 0.6],
+              rtol=1e-10, integrator="dopri5", threads=1, progress=False, store=sys.argv[1], chunk=12)
+print("finished")
+"""
+
+
+def test_store_of_a_killed_process_resumes_bitwise(tmp_path, monkeypatch):
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    path = tmp_path / "s.zarr"
+    script = tmp_path / "run.py"
+    script.write_text(KILL_SCRIPT)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(Path(twolink.__file__).parents[1]),
+                                                                     os.environ.get("PYTHONPATH")])))
+    proc = subprocess.Popen([sys.executable, str(script), str(path)], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline, done = time.monotonic() + 60, 0
+        while time.monotonic() < deadline and proc.poll() is None and done == 0:
+            if (path / "zarr.json").exists():
+                done = int(zarr.open_group(str(path), mode="r")["chunk_done"][:].sum())
+            time.sleep(0.02)
+        assert proc.poll() is None, f"the sweep ended before it could be killed: {proc.communicate()}"
+        os.kill(proc.pid, signal.SIGKILL)  # mid-chunk, most likely: that chunk is not flagged
+        proc.wait(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    flags = zarr.open_group(str(path), mode="r")["chunk_done"][:]
+    assert 0 < flags.sum() < flags.size
+    kw = dict(alpha0=np.linspace(0.5, 6.0, 12), gamma=np.geomspace(0.1, 10.0, 12), drag_ratio=[0.4, 0.6],
+              rtol=1e-10, integrator="dopri5", progress=False)
+    count = Counting()
+    monkeypatch.setattr(sweeps._core, "map_points", count)
+    ds = twolink.sweep(**kw, store=path, chunk=12)
+    monkeypatch.undo()
+    assert count.points == 12 * (flags.size - flags.sum())
+    assert_store_equals(ds, twolink.sweep(**kw))
