@@ -17,7 +17,7 @@ use crate::cycle::{self, CycleOptions, Integrator, LimitCycle};
 use crate::error::Error;
 use crate::fields::{self, Frame};
 use crate::limit_cycle::limit_cycle_cancellable;
-use crate::model::{closed_form, rft_coefficients, rft_velocity as core_rft_velocity, Kinematics, Swimmer};
+use crate::model::{rft_velocity as core_rft_velocity, Kinematics, Swimmer};
 use crate::shooting::{self, ix, FullPeriod};
 use crate::stepper::{integrate_through, Options};
 use crate::stroke::Stroke;
@@ -107,7 +107,7 @@ fn count(name: &'static str, obj: &Bound<'_, PyAny>, lo: i64, hi: i64) -> PyResu
 fn same_length(names: &[&str], lens: &[usize]) -> PyResult<()> {
     if lens.windows(2).any(|w| w[0] != w[1]) {
         let parts: Vec<String> = names.iter().zip(lens).map(|(n, l)| format!("{n} {l}")).collect();
-        return Err(PyValueError::new_err(format!("{} must have the same length, got {}", names.join(", "), parts.join(", "))));
+        return Err(Error::invalid("arrays", format!("{} of the same length", names.join(", ")), parts.join(", ")).into());
     }
     Ok(())
 }
@@ -191,12 +191,8 @@ fn run_watched<R: Send>(
     })
 }
 
-pub(crate) fn kinematics(name: &str) -> PyResult<Kinematics> {
-    match name {
-        "closed_form" => Ok(Kinematics::ClosedForm),
-        "rft" => Ok(Kinematics::RftSolve),
-        other => Err(PyValueError::new_err(format!("kinematics must be 'closed_form' or 'rft', got {other:?}"))),
-    }
+fn kinematics(name: &str) -> PyResult<Kinematics> {
+    Ok(Kinematics::from_name(name)?)
 }
 
 /// A stroke from its Python description: ("sinusoid", [α0]) or ("fourier", [c0, a1..aK, b1..bK]).
@@ -207,10 +203,7 @@ fn stroke(kind: &str, coeffs: &[f64]) -> PyResult<Stroke> {
             let k = coeffs.len() / 2;
             Ok(Stroke::fourier(coeffs[0], coeffs[1..1 + k].to_vec(), coeffs[1 + k..].to_vec())?)
         }
-        _ => Err(PyValueError::new_err(format!(
-            "stroke must be ('sinusoid', [alpha0]) or ('fourier', [c0, a1..aK, b1..bK]), got ({kind:?}, {} coefficients)",
-            coeffs.len()
-        ))),
+        _ => Err(Error::invalid("stroke", "('sinusoid', [alpha0]) or ('fourier', [c0, a1..aK, b1..bK])", format!("({kind:?}, {} coefficients)", coeffs.len())).into()),
     }
 }
 
@@ -221,7 +214,7 @@ fn family(kind: &str, coeffs: &[f64]) -> PyResult<StrokeFamily> {
             let k = coeffs.len() / 2;
             Ok(StrokeFamily::FourierShape { c0: coeffs[0], a: coeffs[1..1 + k].to_vec(), b: coeffs[1 + k..].to_vec() })
         }
-        _ => Err(PyValueError::new_err(format!("stroke family must be 'sinusoid' or ('fourier', [c0, a.., b..]), got {kind:?}"))),
+        _ => Err(Error::invalid("stroke family", "'sinusoid' or ('fourier', [c0, a.., b..])", format!("{kind:?}")).into()),
     }
 }
 
@@ -464,7 +457,7 @@ fn trajectory<'py>(
         let o: Options = CycleOptions::new(rtol, atol)?.with_theta_guess(Some(theta0))?.integration;
         let ts = float_vec("times", times)?;
         if ts.windows(2).any(|w| w[1] < w[0]) || ts.iter().any(|t| !(t.is_finite() && *t >= 0.0 && *t <= std::f64::consts::TAU)) {
-            return Err(PyValueError::new_err("times must be sorted and within [0, 2π]"));
+            return Err(Error::invalid("times", "sorted and within [0, 2π]", "other values").into());
         }
         let watch = SignalWatch::new();
         let rows = py.detach(|| {
@@ -532,7 +525,7 @@ fn connection<'py>(
     let fr = match frame {
         "rotation" => Frame::Rotation,
         "hinge" => Frame::Hinge,
-        other => return Err(PyValueError::new_err(format!("frame must be 'rotation' or 'hinge', got {other:?}"))),
+        other => return Err(Error::invalid("frame", "'rotation' or 'hinge'", format!("{other:?}")).into()),
     };
     let (a, t) = (float_vec("alpha", alpha)?, float_vec("theta", theta)?);
     same_length(&["alpha", "theta"], &[a.len(), t.len()])?;
@@ -576,15 +569,8 @@ fn buoyant_rotation<'py>(
 fn coefficients<'py>(py: Python<'py>, alpha: &Bound<'py, PyAny>, drag_ratio: &Bound<'py, PyAny>, kinematics_name: &str) -> PyResult<Bound<'py, PyDict>> {
     let drag_ratio = real("drag_ratio", drag_ratio)?;
     check_ratio(drag_ratio)?;
-    let kin = kinematics(kinematics_name)?;
-    let a = float_vec("alpha", alpha)?;
-    let cs: Vec<_> = a
-        .iter()
-        .map(|&al| match kin {
-            Kinematics::ClosedForm => closed_form(al, drag_ratio),
-            Kinematics::RftSolve => rft_coefficients(al, drag_ratio),
-        })
-        .collect();
+    let sw = Swimmer::new(1.0, drag_ratio)?.with_kinematics(kinematics(kinematics_name)?);
+    let cs: Vec<_> = float_vec("alpha", alpha)?.iter().map(|&al| sw.coefficients(al)).collect();
     let d = PyDict::new(py);
     d.set_item("a", cs.iter().map(|c| c.a).collect::<Vec<_>>().into_pyarray(py))?;
     d.set_item("r", cs.iter().map(|c| c.r).collect::<Vec<_>>().into_pyarray(py))?;

@@ -26,7 +26,7 @@ pub const DRAG_RATIO_MIN: f64 = 1e-3;
 
 /// e(φ) = (-sin φ, cos φ): the unit vector at angle φ from the vertical.
 #[inline]
-pub fn e(phi: f64) -> Vector2<f64> {
+fn e(phi: f64) -> Vector2<f64> {
     let (s, c) = phi.sin_cos();
     Vector2::new(-s, c)
 }
@@ -35,34 +35,6 @@ pub fn e(phi: f64) -> Vector2<f64> {
 #[inline]
 fn normal(u: &Vector2<f64>) -> Vector2<f64> {
     Vector2::new(-u[1], u[0])
-}
-
-/// a(α), the hinge speed along the medial line per unit α̇ (paper Eq. 3 at ε = 1/2).
-pub fn a(alpha: f64) -> f64 {
-    (alpha / 2.0).sin() / (3.0 - alpha.cos())
-}
-
-/// r(α), the distance along the medial line from the hinge to the centre of buoyant rotation
-/// (paper Eq. 4).
-pub fn r(alpha: f64) -> f64 {
-    2.0 * (alpha / 2.0).cos() / (3.0 + alpha.cos())
-}
-
-/// r'(α), derivative of Eq. 4.
-pub fn dr(alpha: f64) -> f64 {
-    let (s, c) = (alpha / 2.0).sin_cos();
-    let d = 3.0 + alpha.cos();
-    (-s * d + 2.0 * c * alpha.sin()) / (d * d)
-}
-
-/// b(α) = a(α) + r'(α), the translation per unit α̇ of the centre of rotation (paper Eq. 5).
-pub fn b(alpha: f64) -> f64 {
-    a(alpha) + dr(alpha)
-}
-
-/// C_θ(α, θ) = 3γ (3 + cos α)/(3 - cos α) · sin(α/2 - θ), the buoyant rotation rate (Eq. 3).
-pub fn c_theta(alpha: f64, theta: f64, gamma: f64) -> f64 {
-    3.0 * gamma * (3.0 + alpha.cos()) / (3.0 - alpha.cos()) * (alpha / 2.0 - theta).sin()
 }
 
 /// The shape-dependent coefficients of the equations of motion at one hinge angle α:
@@ -181,6 +153,17 @@ pub enum Kinematics {
     ClosedForm,
     /// The general 3×3 RFT solve at every evaluation (the reference path).
     RftSolve,
+}
+
+impl Kinematics {
+    /// The Python name: "closed_form" or "rft".
+    pub fn from_name(name: &str) -> Result<Self, Error> {
+        match name {
+            "closed_form" => Ok(Kinematics::ClosedForm),
+            "rft" => Ok(Kinematics::RftSolve),
+            other => Err(Error::invalid("kinematics", "'closed_form' or 'rft'", format!("{other:?}"))),
+        }
+    }
 }
 
 /// The swimmer's physical parameters: γ = m g l / (η⊥ L³ σ) and the drag ratio η∥/η⊥.
@@ -302,6 +285,36 @@ impl Swimmer {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // The paper's Eq. 3-4 at ε = 1/2, written out as printed, for the closed forms to meet.
+    /// a(α), the hinge speed along the medial line per unit α̇ (paper Eq. 3 at ε = 1/2).
+    fn a(alpha: f64) -> f64 {
+        (alpha / 2.0).sin() / (3.0 - alpha.cos())
+    }
+
+    /// r(α), the distance along the medial line from the hinge to the centre of buoyant rotation
+    /// (paper Eq. 4).
+    fn r(alpha: f64) -> f64 {
+        2.0 * (alpha / 2.0).cos() / (3.0 + alpha.cos())
+    }
+
+    /// r'(α), derivative of Eq. 4.
+    fn dr(alpha: f64) -> f64 {
+        let (s, c) = (alpha / 2.0).sin_cos();
+        let d = 3.0 + alpha.cos();
+        (-s * d + 2.0 * c * alpha.sin()) / (d * d)
+    }
+
+    /// b(α) = a(α) + r'(α), the translation per unit α̇ of the centre of rotation (paper Eq. 5).
+    fn b(alpha: f64) -> f64 {
+        a(alpha) + dr(alpha)
+    }
+
+    /// C_θ(α, θ) = 3γ (3 + cos α)/(3 - cos α) · sin(α/2 - θ), the buoyant rotation rate (Eq. 3).
+    fn c_theta(alpha: f64, theta: f64, gamma: f64) -> f64 {
+        3.0 * gamma * (3.0 + alpha.cos()) / (3.0 - alpha.cos()) * (alpha / 2.0 - theta).sin()
+    }
+
 
     fn lcg(seed: &mut u64) -> f64 {
         *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);

@@ -6,6 +6,24 @@ use std::f64::consts::{PI, TAU};
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 use twolink::model::{self, closed_form, rft_coefficients, Kinematics, Swimmer, PAPER_DRAG_RATIO};
+
+/// The paper's Eq. 3-4 at η∥/η⊥ = 1/2, as printed (docs/model.md), for the crate to meet.
+mod paper {
+    pub fn a(alpha: f64) -> f64 {
+        (alpha / 2.0).sin() / (3.0 - alpha.cos())
+    }
+    pub fn r(alpha: f64) -> f64 {
+        2.0 * (alpha / 2.0).cos() / (3.0 + alpha.cos())
+    }
+    /// r'(α) = -s³ / (2 (1 + c²)²), s = sin(α/2), c = cos(α/2).
+    pub fn b(alpha: f64) -> f64 {
+        let (s, c) = (alpha / 2.0).sin_cos();
+        a(alpha) - s * s * s / (2.0 * (1.0 + c * c).powi(2))
+    }
+    pub fn c_theta(alpha: f64, theta: f64, gamma: f64) -> f64 {
+        3.0 * gamma * (3.0 + alpha.cos()) / (3.0 - alpha.cos()) * (alpha / 2.0 - theta).sin()
+    }
+}
 use twolink::sweep::{self, Progress, StrokeFamily, SweepSettings};
 use twolink::{limit_cycle, CycleOptions, Error, LimitCycle, Status, Stroke};
 
@@ -78,10 +96,10 @@ fn closed_form_equals_the_nalgebra_rft_solve_at_one_half() {
         let g = 10f64.powf(rng.uniform(-1.0, 1.0));
         let want = rft_solve(al, th, ad, g, 0.5);
         // The paper's Eq. 3 from the public scalar functions.
-        let ct = model::c_theta(al, th, g);
+        let ct = paper::c_theta(al, th, g);
         let eq3 = [
-            -th.sin() * model::a(al) * ad + model::r(al) * ct * th.cos(),
-            th.cos() * model::a(al) * ad + model::r(al) * ct * th.sin(),
+            -th.sin() * paper::a(al) * ad + paper::r(al) * ct * th.cos(),
+            th.cos() * paper::a(al) * ad + paper::r(al) * ct * th.sin(),
             ct,
         ];
         let core = model::rft_velocity(al, th, ad, g, 0.5);
@@ -96,7 +114,7 @@ fn closed_form_equals_the_nalgebra_rft_solve_at_one_half() {
         }
         assert!(close(via_rft.theta_dot, want.z, 1e-12) && close(via_rft.hinge.x, want.x, 1e-12));
         // Eq. 5: the centre of rotation moves only with the shape, at b(α) along the medial line.
-        let b = model::b(al) * ad;
+        let b = paper::b(al) * ad;
         assert!(close(rates.centre.x, -th.sin() * b, 1e-12) && close(rates.centre.y, th.cos() * b, 1e-12));
     }
 }
