@@ -4,6 +4,7 @@
 
 pub mod controller;
 pub mod error;
+pub mod hydrodynamics;
 pub mod limit_cycle;
 pub mod model;
 pub mod collocation;
