@@ -73,6 +73,9 @@ fn run_watched<R: Send>(
 }
 
 fn kinematics(name: &str) -> PyResult<Kinematics> {
+    if let Some(spec) = name.strip_prefix("hydro:") {
+        return crate::hydro_bindings::table_kinematics(spec);
+    }
     match name {
         "closed_form" => Ok(Kinematics::ClosedForm),
         "rft" => Ok(Kinematics::RftSolve),
@@ -440,6 +443,7 @@ fn coefficients<'py>(py: Python<'py>, alpha: PyReadonlyArray1<'py, f64>, drag_ra
         .map(|&al| match kin {
             Kinematics::ClosedForm => closed_form(al, drag_ratio),
             Kinematics::RftSolve => rft_coefficients(al, drag_ratio),
+            Kinematics::Table(t) => t.coefficients(al),
         })
         .collect();
     let d = PyDict::new(py);
@@ -517,6 +521,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rft_velocity, m)?)?;
     m.add_function(wrap_pyfunction!(stroke_eval, m)?)?;
     m.add_function(wrap_pyfunction!(stroke_range, m)?)?;
+    crate::hydro_bindings::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

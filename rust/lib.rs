@@ -22,6 +22,8 @@ pub mod fields;
 
 #[cfg(feature = "python")]
 mod bindings;
+#[cfg(feature = "python")]
+mod hydro_bindings;
 
 /// The compiled module `twolink._core`.
 #[cfg(feature = "python")]

@@ -12,6 +12,7 @@ use std::ops::AddAssign;
 use nalgebra::{Matrix3, Vector2, Vector3};
 
 use crate::error::{check_open, Error};
+use crate::hydrodynamics::CoefficientTable;
 
 /// The paper's drag ratio η∥/η⊥.
 pub const PAPER_DRAG_RATIO: f64 = 0.5;
@@ -165,6 +166,9 @@ pub enum Kinematics {
     ClosedForm,
     /// The general 3×3 RFT solve at every evaluation (the reference path).
     RftSolve,
+    /// Coefficient functions a, r, k and the dissipation D from a resistance model's table
+    /// (`hydrodynamics`: slender-body theory with the links' interactions, or RFT).
+    Table(&'static CoefficientTable),
 }
 
 /// The swimmer's physical parameters: γ = m g l / (η⊥ L³ σ) and the drag ratio η∥/η⊥.
@@ -203,8 +207,17 @@ impl Swimmer {
     }
 
     pub fn with_kinematics(mut self, kinematics: Kinematics) -> Self {
+        if let Kinematics::Table(t) = kinematics {
+            self.drag_ratio = t.rft_ratio;
+        }
         self.kinematics = kinematics;
         self
+    }
+
+    /// A swimmer whose coefficients come from `table` (its drag ratio is the table's RFT one,
+    /// used only for reporting); checks γ finite and > 0.
+    pub fn with_table(gamma: f64, table: &'static CoefficientTable) -> Result<Self, Error> {
+        Ok(Swimmer::new(gamma, table.rft_ratio)?.with_kinematics(Kinematics::Table(table)))
     }
 
     #[inline]
@@ -212,6 +225,7 @@ impl Swimmer {
         match self.kinematics {
             Kinematics::ClosedForm => closed_form(alpha, self.drag_ratio),
             Kinematics::RftSolve => rft_coefficients(alpha, self.drag_ratio),
+            Kinematics::Table(t) => t.coefficients(alpha),
         }
     }
 
@@ -221,6 +235,7 @@ impl Swimmer {
         let k = match self.kinematics {
             Kinematics::ClosedForm => closed_form(alpha, self.drag_ratio).k,
             Kinematics::RftSolve => rft_coefficients(alpha, self.drag_ratio).k,
+            Kinematics::Table(t) => t.coefficients(alpha).k,
         };
         let (s, c) = (0.5 * alpha - theta).sin_cos();
         let g = self.gamma * k;
@@ -238,6 +253,23 @@ impl Swimmer {
         let (sp, cp) = (0.5 * alpha - theta).sin_cos();
         let g = self.gamma * co.k;
         let (theta_dot, v_body) = match self.kinematics {
+            Kinematics::Table(t) => {
+                // P = D α̇² + k G² with the buoyant torque G = θ̇/k; the hinge puts in
+                // τ α̇ with τ = D α̇ + G/2 (minus the drag arm's drag moment about the hinge:
+                // Q_α = (M_d - M_b)/2 and M_d + M_b = -G).
+                let td = g * sp;
+                let hinge = side * (co.r * td) + axis * (co.a * alpha_dot);
+                let d = t.dissipation(alpha);
+                let torque = self.gamma * sp;
+                return Rates {
+                    theta_dot: td,
+                    theta_dot_theta: -g * cp,
+                    centre: axis * (co.b * alpha_dot),
+                    hinge,
+                    power: d * alpha_dot * alpha_dot + co.k * torque * torque,
+                    hinge_power: (d * alpha_dot + 0.5 * torque) * alpha_dot,
+                };
+            }
             Kinematics::ClosedForm => {
                 let td = g * sp;
                 (td, Vector2::new(co.r * td, co.a * alpha_dot))
@@ -256,7 +288,10 @@ impl Swimmer {
 
     /// Power to tow the straightened swimmer (length 2L) along its axis at speed `speed`.
     pub fn towing_power(&self, speed: f64) -> f64 {
-        self.drag_ratio * 2.0 * speed * speed
+        match self.kinematics {
+            Kinematics::Table(t) => t.tow * speed * speed,
+            _ => self.drag_ratio * 2.0 * speed * speed,
+        }
     }
 }
 
@@ -297,5 +332,32 @@ mod tests {
                 assert!((fd - closed_form(al, ratio).dr).abs() < 1e-9, "ratio {ratio} α {al}");
             }
         }
+    }
+
+    #[test]
+    fn a_table_of_the_papers_rft_is_the_closed_form_swimmer() {
+        // The table path (ℛ reduced to a, r, k, D; powers from D and k) against the closed
+        // forms and `power` (RFT summed over the links).
+        let t = crate::hydrodynamics::table(crate::hydrodynamics::Model::Paper, 50.0).unwrap();
+        let (sw, tab) = (Swimmer::new(0.7, 0.5).unwrap(), Swimmer::with_table(0.7, t).unwrap());
+        assert_eq!(tab.drag_ratio, 0.5);
+        let mut s = 11;
+        for _ in 0..300 {
+            let (al, ad, th) = (6.28 * lcg(&mut s), 4.0 * lcg(&mut s) - 2.0, 6.0 * lcg(&mut s) - 3.0);
+            let (p, q) = (sw.rates(al, ad, th), tab.rates(al, ad, th));
+            for (x, y) in [
+                (p.theta_dot, q.theta_dot),
+                (p.theta_dot_theta, q.theta_dot_theta),
+                (p.centre[0], q.centre[0]),
+                (p.centre[1], q.centre[1]),
+                (p.hinge[0], q.hinge[0]),
+                (p.hinge[1], q.hinge[1]),
+                (p.power, q.power),
+                (p.hinge_power, q.hinge_power),
+            ] {
+                assert!((x - y).abs() < 1e-11, "α {al} α̇ {ad} θ {th}: {x} vs {y}");
+            }
+        }
+        assert!((sw.towing_power(0.3) - tab.towing_power(0.3)).abs() < 1e-14);
     }
 }

@@ -1,0 +1,259 @@
+"""Hydrodynamic interactions between the links: slender-body theory (SBT) beside resistive-force
+theory (RFT), reduced to the same reconstruction equation (MODEL.md), so that limit cycles and
+maps run with either at the same cost.
+
+Models (``model=``):
+  "sbt":   slender-body theory of two tubes of radius R = L/aspect_ratio, each link with itself
+           (ends included) and with the other link (Rust: ``rust/hydrodynamics.rs``).
+  "rft":   RFT with the slender-body drag per length η⊥ = 4πμ/(ln(L/R) + ½),
+           η∥ = 2πμ/(ln(L/R) - ½) (what `twolink.physical` uses).
+  "paper": RFT with the paper's η⊥ = 1, η∥ = ½ (independent of L/R).
+
+Units and γ: `resistance` returns ℛ for L = 1 and μ = 1 ("sbt", "rft"), or in the paper's
+η⊥ = 1 ("paper"). The coefficient functions, limit cycles and maps are in units of the drag per
+length η⊥ of the model's unit (`Hydrodynamics.eta_perp`): for "sbt" and "rft" the slender-body
+η⊥ = 4πμ/(ln(L/R) + ½), so γ = m g l/(η⊥ L³ σ) is the same number for the same physical
+swimmer under both, and maps at equal γ compare the same swimmer; for "paper" η⊥ itself.
+
+Where SBT stops: it needs the arms apart compared with R. `valid_alpha` is the range in which
+at most a quarter of each arm lies within one radius of the other arm's surface,
+sin(α/2) ≥ 6R/L. Outside it the coefficients are continued by the RFT ones scaled to join
+continuously; a stroke that goes there is warned about and flagged (``hydrodynamics_valid``
+False, ``hydrodynamics_outside`` the fraction of the period spent there).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import sys
+import tempfile
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import _core
+from ._validate import TWO_PI, real
+
+MODELS = ("sbt", "rft", "paper")
+#: L/R accepted: above e^{3/2} (so η∥ <= η⊥ with the slender-body coefficients), at most 1e20.
+MIN_ASPECT = math.exp(1.5)
+MAX_ASPECT = 1e20
+
+_CACHE_FORMAT = "twolink.hydrodynamics-table"
+
+
+class HydrodynamicsWarning(UserWarning):
+    """A stroke goes where slender-body theory does not hold (the arms within a few radii)."""
+
+
+def _model(model) -> str:
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {', '.join(repr(m) for m in MODELS)}, got {model!r}")
+    return model
+
+
+def _aspect(aspect_ratio) -> float:
+    return real("aspect_ratio", aspect_ratio, lo=MIN_ASPECT, hi=MAX_ASPECT, hi_open=False,
+                allowed=f"finite, > e^(3/2) ≈ {MIN_ASPECT:.3f} and <= 1e20")
+
+
+def cache_dir() -> Path:
+    """Where tables are cached: $TWOLINK_CACHE_DIR, else the user's cache directory
+    (%LOCALAPPDATA% on Windows, ~/Library/Caches on macOS, $XDG_CACHE_HOME or ~/.cache)/twolink."""
+    env = os.environ.get("TWOLINK_CACHE_DIR")
+    if env:
+        return Path(env)
+    if sys.platform == "win32":
+        base = Path(os.environ.get("LOCALAPPDATA", Path.home() / "AppData" / "Local"))
+    elif sys.platform == "darwin":
+        base = Path.home() / "Library" / "Caches"
+    else:
+        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "twolink"
+
+
+def _cache_path(model: str, aspect: float, version: int) -> Path:
+    return cache_dir() / f"hydro-v{version}-{model}-{aspect.hex()}.json"
+
+
+def _payload(model, aspect, version, series, tow) -> dict:
+    return {"format": _CACHE_FORMAT, "version": version, "model": model, "aspect_ratio": aspect.hex(),
+            "series": [[float(x).hex() for x in s] for s in series], "tow": float(tow).hex()}
+
+
+def _digest(d: dict) -> str:
+    return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
+
+
+def _load_cached(model: str, aspect: float) -> bool:
+    """Registers the cached table of (model, L/R) if there is a sound one; False otherwise."""
+    version = _core.hydro_table_version()
+    path = _cache_path(model, aspect, version)
+    try:
+        d = json.loads(path.read_text())
+        digest = d.pop("sha256")
+        if (digest != _digest(d) or d["format"] != _CACHE_FORMAT or d["version"] != version
+                or d["model"] != model or d["aspect_ratio"] != aspect.hex()):
+            raise ValueError("mismatch")
+        series = [[float.fromhex(x) for x in s] for s in d["series"]]
+        _core.hydro_register(aspect, model, version, series, float.fromhex(d["tow"]))
+        return True
+    except FileNotFoundError:
+        return False
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        warnings.warn(f"damaged hydrodynamics table cache {path} ignored (recomputed)", UserWarning, stacklevel=4)
+        return False
+
+
+def _save_cached(model: str, aspect: float) -> None:
+    version, series, tow = _core.hydro_table_parts(aspect, model)
+    d = _payload(model, aspect, version, series, tow)
+    d["sha256"] = _digest(d)
+    path = _cache_path(model, aspect, version)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w") as f:
+                json.dump(d, f)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    except OSError as e:  # a read-only or full cache is no reason to fail
+        warnings.warn(f"could not cache the hydrodynamics table in {path.parent}: {e}", UserWarning, stacklevel=4)
+
+
+def _ensure_table(model: str, aspect: float, cache: bool) -> None:
+    if _core.hydro_is_registered(aspect, model):
+        return
+    if cache and model == "sbt" and _load_cached(model, aspect):
+        return
+    _core.hydro_table(aspect, model)
+    if cache and model == "sbt":
+        _save_cached(model, aspect)
+
+
+@dataclass(frozen=True)
+class Hydrodynamics:
+    """The resistance model of a swimmer: ``Hydrodynamics(aspect_ratio, model="sbt")``.
+
+    aspect_ratio: L/R of each link, finite, > e^{3/2} and <= 1e20.
+    model: "sbt", "rft" or "paper" (module docstring).
+    cache: keep the slender-body table in `cache_dir()` (computed once per L/R, ~1 s).
+
+    Pass it as ``hydrodynamics=`` to `twolink.limit_cycle` and `twolink.efficiency_map`.
+    """
+
+    aspect_ratio: float
+    model: str = "sbt"
+    cache: bool = field(default=True, compare=False)
+    valid_alpha: tuple = field(init=False, compare=False)
+    eta_perp: float = field(init=False, compare=False)
+    drag_ratio: float = field(init=False, compare=False)
+    towing: float = field(init=False, compare=False)
+
+    def __post_init__(self):
+        aspect = _aspect(self.aspect_ratio)
+        model = _model(self.model)
+        if not isinstance(self.cache, (bool, np.bool_)):
+            raise TypeError(f"cache must be a bool, got {type(self.cache).__name__}")
+        _ensure_table(model, aspect, bool(self.cache))
+        lo, unit, tow, ratio = _core.hydro_info(aspect, model)
+        object.__setattr__(self, "aspect_ratio", aspect)
+        object.__setattr__(self, "valid_alpha", (lo, TWO_PI - lo))
+        object.__setattr__(self, "eta_perp", unit)
+        object.__setattr__(self, "drag_ratio", ratio)
+        object.__setattr__(self, "towing", tow)
+
+    @property
+    def kinematics(self) -> str:
+        """The core's name of this model's table."""
+        return f"hydro:{self.model}:{self.aspect_ratio!r}"
+
+    def valid(self, alpha) -> np.ndarray:
+        """Whether each α lies in the model's valid range."""
+        lo, hi = self.valid_alpha
+        a = np.asarray(alpha, dtype=float)
+        return (a >= lo - 1e-12) & (a <= hi + 1e-12)
+
+    def outside(self, stroke, samples: int = 2048) -> float:
+        """The fraction of the stroke's period spent outside the valid range."""
+        t = np.linspace(0.0, TWO_PI, samples, endpoint=False)
+        alpha, _ = stroke(t)
+        return float(np.mean(~self.valid(alpha)))
+
+    def check(self, stroke, stacklevel: int = 3) -> tuple[bool, float]:
+        """(valid, outside) of a stroke; warns (`HydrodynamicsWarning`) if it leaves the range."""
+        out = self.outside(stroke)
+        if out > 0.0:
+            lo, hi = self.valid_alpha
+            warnings.warn(
+                f"the stroke spends {100 * out:.3g}% of its period with α outside [{lo:.4g}, {hi:.4g}], where the "
+                f"arms come within a few radii and slender-body theory (L/R = {self.aspect_ratio:g}) does not hold; "
+                "there the coefficients are RFT's scaled to join continuously", HydrodynamicsWarning,
+                stacklevel=stacklevel)
+        return out == 0.0, out
+
+
+def as_hydrodynamics(value, aspect_ratio=None) -> Hydrodynamics | None:
+    """None, a `Hydrodynamics`, or a model name (with ``aspect_ratio``)."""
+    if value is None or isinstance(value, Hydrodynamics):
+        return value
+    if isinstance(value, str):
+        if aspect_ratio is None:
+            raise TypeError(f"hydrodynamics={value!r} needs an aspect_ratio (or pass twolink.Hydrodynamics(aspect_ratio, model))")
+        return Hydrodynamics(aspect_ratio, value)
+    raise TypeError(f"hydrodynamics must be a twolink.Hydrodynamics, a model name or None, got {type(value).__name__}")
+
+
+def _alpha(alpha, *, closed: bool) -> np.ndarray:
+    if isinstance(alpha, (bool, np.bool_)):
+        raise TypeError("alpha must be a real number or an array of them, got bool")
+    try:
+        a = np.asarray(alpha, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"alpha must be a real number or an array of them, got {type(alpha).__name__}") from None
+    ok = (a >= 0.0) & (a <= TWO_PI) if closed else (a > 0.0) & (a < TWO_PI)
+    if not np.all(np.isfinite(a) & ok):
+        bad = a[~(np.isfinite(a) & ok)].ravel()[0]
+        raise ValueError(f"alpha must be finite and in {'[0, 2π]' if closed else '(0, 2π)'}, got {bad}")
+    return a
+
+
+def resistance(alpha, aspect_ratio, model: str = "sbt", *, theta: float = 0.0, level: int | None = None) -> np.ndarray:
+    """ℛ(α), shape alpha.shape + (4, 4): Q = -ℛ q for q = (ẋ, ẏ, θ̇, α̇), at orientation θ.
+
+    L = 1, μ = 1 ("sbt", "rft"); η⊥ = 1 ("paper"). alpha finite in (0, 2π). ``level`` sets the
+    slender-body refinement (0-6; None: the tables' resolution). Solved in parallel, ~0.05 s
+    per α for "sbt" (no table: use `coefficients` for many α).
+    """
+    a = _alpha(alpha, closed=False)
+    aspect, model = _aspect(aspect_ratio), _model(model)
+    th = real("theta", theta)
+    if level is not None:
+        from ._validate import integer
+        level = integer("level", level, lo=0, hi=6)
+    flat = np.ascontiguousarray(a.ravel())
+    r = _core.hydro_resistance(flat, aspect, model, theta=th, level=level)
+    return np.asarray(r).reshape(a.shape + (4, 4))
+
+
+def coefficients(alpha, aspect_ratio, model: str = "sbt") -> dict[str, np.ndarray]:
+    """The coefficient functions at α (any shape, finite in [0, 2π]), from the model's table:
+    a (hinge speed along the medial line per α̇), r (centre of buoyant rotation along the
+    medial line), dr = r', b = a + r', c (θ̇ = c γ sin(α/2 - θ); the code's k), D (dissipation,
+    P = D α̇² + c G² for the buoyant torque G) and valid (α in `Hydrodynamics.valid_alpha`).
+    Forces in units of the model's η⊥ (module docstring)."""
+    a = _alpha(alpha, closed=True)
+    h = Hydrodynamics(aspect_ratio, model)
+    d = _core.hydro_coefficients(np.ascontiguousarray(a.ravel()), h.aspect_ratio, h.model)
+    names = {"a": "a", "r": "r", "dr": "dr", "b": "b", "c": "k", "D": "d", "valid": "valid"}
+    return {k: np.asarray(d[v]).reshape(a.shape) for k, v in names.items()}
