@@ -239,8 +239,10 @@ impl Resolution {
     }
 }
 
-/// The resolution the tables use (its accuracy: `tests::converges`).
-pub const TABLE_RESOLUTION: Resolution = Resolution { order: 10, grading: 8 };
+/// The resolution the tables use: level 1, within ~3e-6 of the converged ℛ
+/// (`tests::converges_under_refinement`), far below the model's own O(R²) and the
+/// interactions' 10-40 % effect.
+pub const TABLE_RESOLUTION: Resolution = Resolution { order: 8, grading: 6 };
 
 /// Panel breakpoints on [0, 1]: doubling from R·2^-g at both ends up to panels of length ≤ 1/4.
 fn breakpoints(radius: f64, grading: i32) -> Vec<f64> {
@@ -554,6 +556,21 @@ fn cheb_coeffs(v: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// Chebyshev coefficients of the derivative d/dx of Σ c_k T_k(x).
+fn cheb_derivative(c: &[f64]) -> Vec<f64> {
+    let n = c.len();
+    if n < 2 {
+        return vec![0.0];
+    }
+    let mut d = vec![0.0; n];
+    for k in (0..n - 1).rev() {
+        d[k] = (if k + 2 < n { d[k + 2] } else { 0.0 }) + 2.0 * (k + 1) as f64 * c[k + 1];
+    }
+    d[0] *= 0.5;
+    d.truncate(n - 1);
+    d
+}
+
 /// Σ c_k T_k(x) and its derivative d/dx (Clenshaw for both).
 #[inline]
 fn clenshaw(c: &[f64], x: f64) -> (f64, f64) {
@@ -569,9 +586,20 @@ fn clenshaw(c: &[f64], x: f64) -> (f64, f64) {
     (x * b1 - b2 + c[0], x * d1 - d2 + b1)
 }
 
-/// Number of Chebyshev nodes of a slender-body table (in ln α) and of an RFT table (in α).
+/// Number of Chebyshev nodes of a slender-body table (in ln α) and of an RFT table (in α) to
+/// start with, and the most a table doubles to.
 pub const SBT_NODES: usize = 40;
 pub const RFT_NODES: usize = 48;
+pub const MAX_NODES: usize = 320;
+
+/// Drops the trailing coefficients below 1e-16 of the largest (evaluation cost only).
+fn chop(mut s: Vec<f64>) -> Vec<f64> {
+    let top = s.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+    while s.len() > 2 && s.last().unwrap().abs() <= 1e-16 * top {
+        s.pop();
+    }
+    s
+}
 
 /// The coefficient functions of one model and aspect ratio, as Chebyshev series over the half
 /// range α ∈ [lo, π] (α → 2π - α maps a, k, D to themselves and r to -r; `tests`), in ln α
@@ -593,6 +621,10 @@ pub struct CoefficientTable {
     pub tow: f64,
     /// The valid range starts here (`valid_alpha_min`).
     pub valid_min: f64,
+    /// The continuation below `lo`: f = f_RFT · exp(p0 + p1 d + p2 d²/2), d = α - lo, for
+    /// a, r, k, D, matching value, slope and curvature of the series at `lo` (C², so that
+    /// spectral time integration does not see a kink where the stroke crosses `lo`).
+    join: [[f64; 3]; 4],
 }
 
 impl PartialEq for CoefficientTable {
@@ -615,29 +647,38 @@ impl CoefficientTable {
             Model::Sbt => (valid_min, true, SBT_NODES),
             _ => (0.0, false, RFT_NODES),
         };
-        let nodes = cheb_nodes(n);
-        let alphas: Vec<f64> = nodes.iter().map(|&x| Self::from_unit(lo, log_map, x)).collect();
-        let reduced: Vec<Reduced> =
-            alphas.par_iter().map(|&al| reduce(&(resistance_at(model, al, 0.0, aspect_ratio, TABLE_RESOLUTION) / unit))).collect();
-        let pick = |f: fn(&Reduced) -> f64| cheb_coeffs(&reduced.iter().map(f).collect::<Vec<_>>());
-        let series = [pick(|c| c.a), pick(|c| c.r), pick(|c| c.k), pick(|c| c.d)];
+        // Double the nodes until the series' tails are below round-off of the interpolation
+        // target (1e-9 relative is asked; the tail test asks 1e-11 of the largest coefficient).
+        let mut n = n;
+        let series = loop {
+            let nodes = cheb_nodes(n);
+            let alphas: Vec<f64> = nodes.iter().map(|&x| Self::from_unit(lo, log_map, x)).collect();
+            let reduced: Vec<Reduced> =
+                alphas.par_iter().map(|&al| reduce(&(resistance_at(model, al, 0.0, aspect_ratio, TABLE_RESOLUTION) / unit))).collect();
+            let pick = |f: fn(&Reduced) -> f64| cheb_coeffs(&reduced.iter().map(f).collect::<Vec<_>>());
+            let series = [pick(|c| c.a), pick(|c| c.r), pick(|c| c.k), pick(|c| c.d)];
+            let resolved = series.iter().all(|s| {
+                let top = s.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+                s[n - 4..].iter().all(|c| c.abs() <= 1e-11 * top)
+            });
+            if resolved || n >= MAX_NODES {
+                break series.map(chop);
+            }
+            n *= 2;
+        };
         let tow = resistance_at(model, PI, 0.0, aspect_ratio, TABLE_RESOLUTION)[(0, 0)] / unit;
         let (ep, ea) = match model {
             Model::Paper => (1.0, 0.5),
             _ => slender_coefficients(aspect_ratio),
         };
-        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min })
+        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min, join: [[0.0; 3]; 4] }.joined())
     }
 
     /// A table from stored series (a disk cache), checked for shape and finiteness.
     pub fn from_parts(model: Model, aspect_ratio: f64, series: [Vec<f64>; 4], tow: f64) -> Result<CoefficientTable, Error> {
         check_aspect(aspect_ratio)?;
-        let n = match model {
-            Model::Sbt => SBT_NODES,
-            _ => RFT_NODES,
-        };
-        if series.iter().any(|s| s.len() != n || s.iter().any(|x| !x.is_finite())) || !(tow.is_finite() && tow > 0.0) {
-            return Err(Error::invalid("series", format!("{n} finite Chebyshev coefficients per function"), "a damaged table"));
+        if series.iter().any(|s| s.len() < 2 || s.len() > MAX_NODES || s.iter().any(|x| !x.is_finite())) || !(tow.is_finite() && tow > 0.0) {
+            return Err(Error::invalid("series", format!("2 to {MAX_NODES} finite Chebyshev coefficients per function"), "a damaged table"));
         }
         let valid_min = valid_alpha_min(model, aspect_ratio);
         let (lo, log_map) = match model {
@@ -648,7 +689,40 @@ impl CoefficientTable {
             Model::Paper => (1.0, 0.5),
             _ => slender_coefficients(aspect_ratio),
         };
-        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min })
+        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min, join: [[0.0; 3]; 4] }.joined())
+    }
+
+    /// The RFT functions a, r, k, D at drag ratio `rft_ratio`.
+    fn rft_values(&self, alpha: f64) -> [f64; 4] {
+        let c = crate::model::closed_form(alpha, self.rft_ratio);
+        [c.a, c.r, c.k, rft_dissipation(alpha, self.rft_ratio)]
+    }
+
+    /// Sets `join` from the series at `lo` (no continuation needed when lo = 0).
+    fn joined(mut self) -> Self {
+        if self.lo <= 0.0 {
+            return self;
+        }
+        let (x, dx) = self.to_unit(self.lo);
+        // d²x/dα² of the map (0 for the linear one).
+        let ddx = if self.log_map { -dx / self.lo } else { 0.0 };
+        let h = 1e-4 * self.lo;
+        let (fm, f0, fp) = (self.rft_values(self.lo - h), self.rft_values(self.lo), self.rft_values(self.lo + h));
+        for i in 0..4 {
+            let c = &self.series[i];
+            let d1 = cheb_derivative(c);
+            let d2 = cheb_derivative(&d1);
+            let (v, vx, vxx) = (clenshaw(c, x).0, clenshaw(&d1, x).0, clenshaw(&d2, x).0);
+            let (v1, v2) = (vx * dx, vxx * dx * dx + vx * ddx);
+            let (g, g1, g2) = (f0[i], (fp[i] - fm[i]) / (2.0 * h), (fp[i] - 2.0 * f0[i] + fm[i]) / (h * h));
+            // p = ln(f/g): p' = f'/f - g'/g, p'' = f''/f - (f'/f)² - g''/g + (g'/g)².
+            self.join[i] = [
+                (v / g).ln(),
+                v1 / v - g1 / g,
+                v2 / v - (v1 / v).powi(2) - g2 / g + (g1 / g).powi(2),
+            ];
+        }
+        self
     }
 
     fn from_unit(lo: f64, log_map: bool, x: f64) -> f64 {
@@ -687,16 +761,27 @@ impl CoefficientTable {
         let [a, r, dr, k, d] = if al >= self.lo {
             self.series_at(al)
         } else {
-            let edge = self.series_at(self.lo);
-            let (ce, c) = (crate::model::closed_form(self.lo, self.rft_ratio), crate::model::closed_form(al, self.rft_ratio));
-            let (de, dd) = (rft_dissipation(self.lo, self.rft_ratio), rft_dissipation(al, self.rft_ratio));
-            let (sa, sr, sk, sd) = (edge[0] / ce.a, edge[1] / ce.r, edge[3] / ce.k, edge[4] / de);
-            // r joins with its slope too, so b = a + r' has no jump.
-            let slope = edge[2] - sr * ce.dr;
-            [c.a * sa, c.r * sr + slope * (al - self.lo), c.dr * sr + slope, c.k * sk, dd * sd]
+            let g = self.rft_values(al);
+            let dd = al - self.lo;
+            let e = self.join.map(|p| (p[0] + p[1] * dd + 0.5 * p[2] * dd * dd).exp());
+            let [p0, p1, p2] = self.join[1];
+            let _ = p0;
+            let dr_rft = crate::model::closed_form(al, self.rft_ratio).dr;
+            [g[0] * e[0], g[1] * e[1], (dr_rft + g[1] * (p1 + p2 * dd)) * e[1], g[2] * e[2], g[3] * e[3]]
         };
         // a, k, D even about π; r odd, so r' even.
         [a, flip * r, dr, k, d]
+    }
+
+    /// k(α) alone (the rotation rate's coefficient, evaluated at every step).
+    #[inline]
+    pub fn k(&self, alpha: f64) -> f64 {
+        let al = if alpha > PI { 2.0 * PI - alpha } else { alpha };
+        if al >= self.lo {
+            clenshaw(&self.series[2], self.to_unit(al).0).0
+        } else {
+            self.evaluate(alpha)[3]
+        }
     }
 
     /// The model's coefficients in `model.rs`'s form.
@@ -720,7 +805,8 @@ impl CoefficientTable {
 
 /// D(α) of RFT in η⊥ units at drag ratio ε (the hinge held at zero force: P at q = (0, a, 0, 1)).
 pub fn rft_dissipation(alpha: f64, ratio: f64) -> f64 {
-    reduce(&rft_resistance(alpha, 0.0, 1.0, ratio)).d
+    let a = crate::model::closed_form(alpha, ratio).a;
+    crate::model::power(alpha, 1.0, Vector2::new(0.0, a), 0.0, ratio).0
 }
 
 /// The process-wide tables, built once per (model, L/R) and kept for the process's life (a
@@ -936,6 +1022,19 @@ mod tests {
         // Continuous where the series hand over to the scaled RFT continuation.
         let (below, above) = (t.evaluate(t.lo * (1.0 - 1e-12)), t.evaluate(t.lo));
         assert!((0..5).all(|i| (below[i] - above[i]).abs() < 1e-9 * (1.0 + above[i].abs())), "{below:?} {above:?}");
+        // Slopes and curvatures join too (second differences across lo).
+        let h = 1e-3 * t.lo;
+        for i in [0usize, 1, 3, 4] {
+            let f = |x: f64| t.evaluate(x)[i];
+            let (l1, r1) = ((f(t.lo) - f(t.lo - h)) / h, (f(t.lo + h) - f(t.lo)) / h);
+            let (l2, r2) = ((f(t.lo) - 2.0 * f(t.lo - h) + f(t.lo - 2.0 * h)) / (h * h), (f(t.lo + 2.0 * h) - 2.0 * f(t.lo + h) + f(t.lo)) / (h * h));
+            assert!((l1 - r1).abs() < 1e-2 * (1.0 + r1.abs()) && (l2 - r2).abs() < 0.05 * (1.0 + r2.abs()), "function {i}: slopes {l1} {r1}, curvatures {l2} {r2}");
+        }
+        // The continuation stays finite and signed as RFT's down to α = 0.
+        for x in [0.0, 0.25 * t.lo, 0.5 * t.lo] {
+            let v = t.evaluate(x);
+            assert!(v.iter().all(|y| y.is_finite()) && v[3] > 0.0 && v[4] > 0.0 && v[0] >= 0.0, "{v:?}");
+        }
         let start = std::time::Instant::now();
         let _ = CoefficientTable::build(Model::Sbt, 100.0).unwrap();
         println!("table at L/R = 100 built in {:?}", start.elapsed());

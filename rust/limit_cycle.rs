@@ -121,7 +121,10 @@ impl CycleOptions {
     pub fn method(&self, swimmer: &Swimmer, stroke: &Stroke) -> Integrator {
         match self.integrator {
             Integrator::Auto => {
-                if swimmer.kinematics != Kinematics::ClosedForm {
+                // Dopri5 for the RFT solve, and for slender-body tables, whose functions vary on
+                // the scale of α itself near contact (collocation then needs many modes).
+                let slender = matches!(swimmer.kinematics, Kinematics::Table(t) if t.model == crate::hydrodynamics::Model::Sbt);
+                if swimmer.kinematics == Kinematics::RftSolve || slender {
                     return Integrator::Dopri5;
                 }
                 let (lo, hi) = stroke.range();

@@ -235,7 +235,7 @@ impl Swimmer {
         let k = match self.kinematics {
             Kinematics::ClosedForm => closed_form(alpha, self.drag_ratio).k,
             Kinematics::RftSolve => rft_coefficients(alpha, self.drag_ratio).k,
-            Kinematics::Table(t) => t.coefficients(alpha).k,
+            Kinematics::Table(t) => t.k(alpha),
         };
         let (s, c) = (0.5 * alpha - theta).sin_cos();
         let g = self.gamma * k;
@@ -246,6 +246,9 @@ impl Swimmer {
     /// dissipated and hinge powers.
     #[inline]
     pub fn rates(&self, alpha: f64, alpha_dot: f64, theta: f64) -> Rates {
+        if let Kinematics::Table(t) = self.kinematics {
+            return self.table_rates(t, alpha, alpha_dot, theta);
+        }
         let co = self.coefficients(alpha);
         let (sth, cth) = theta.sin_cos();
         let axis = Vector2::new(-sth, cth); // e(θ)
@@ -253,23 +256,7 @@ impl Swimmer {
         let (sp, cp) = (0.5 * alpha - theta).sin_cos();
         let g = self.gamma * co.k;
         let (theta_dot, v_body) = match self.kinematics {
-            Kinematics::Table(t) => {
-                // P = D α̇² + k G² with the buoyant torque G = θ̇/k; the hinge puts in
-                // τ α̇ with τ = D α̇ + G/2 (minus the drag arm's drag moment about the hinge:
-                // Q_α = (M_d - M_b)/2 and M_d + M_b = -G).
-                let td = g * sp;
-                let hinge = side * (co.r * td) + axis * (co.a * alpha_dot);
-                let d = t.dissipation(alpha);
-                let torque = self.gamma * sp;
-                return Rates {
-                    theta_dot: td,
-                    theta_dot_theta: -g * cp,
-                    centre: axis * (co.b * alpha_dot),
-                    hinge,
-                    power: d * alpha_dot * alpha_dot + co.k * torque * torque,
-                    hinge_power: (d * alpha_dot + 0.5 * torque) * alpha_dot,
-                };
-            }
+            Kinematics::Table(_) => unreachable!("handled above"),
             Kinematics::ClosedForm => {
                 let td = g * sp;
                 (td, Vector2::new(co.r * td, co.a * alpha_dot))
@@ -284,6 +271,29 @@ impl Swimmer {
         let centre = axis * (co.b * alpha_dot);
         let (power, hinge_power) = power(alpha, alpha_dot, v_body, theta_dot, self.drag_ratio);
         Rates { theta_dot, theta_dot_theta: -g * cp, centre, hinge, power, hinge_power }
+    }
+
+    /// `rates` from a coefficient table, evaluated once: P = D α̇² + k G² with the buoyant
+    /// torque G = γ sin(α/2 - θ); the hinge puts in τ α̇ with τ = D α̇ + G/2 (minus the drag
+    /// arm's drag moment about the hinge: Q_α = (M_d - M_b)/2 and M_d + M_b = -G).
+    #[inline]
+    fn table_rates(&self, t: &CoefficientTable, alpha: f64, alpha_dot: f64, theta: f64) -> Rates {
+        let [a, r, dr, k, d] = t.evaluate(alpha);
+        let (sth, cth) = theta.sin_cos();
+        let axis = Vector2::new(-sth, cth);
+        let side = Vector2::new(cth, sth);
+        let (sp, cp) = (0.5 * alpha - theta).sin_cos();
+        let g = self.gamma * k;
+        let td = g * sp;
+        let torque = self.gamma * sp;
+        Rates {
+            theta_dot: td,
+            theta_dot_theta: -g * cp,
+            centre: axis * ((a + dr) * alpha_dot),
+            hinge: side * (r * td) + axis * (a * alpha_dot),
+            power: d * alpha_dot * alpha_dot + k * torque * torque,
+            hinge_power: (d * alpha_dot + 0.5 * torque) * alpha_dot,
+        }
     }
 
     /// Power to tow the straightened swimmer (length 2L) along its axis at speed `speed`.

@@ -62,6 +62,10 @@ class LimitCycle:
     hinge_x: np.ndarray = field(repr=False)
     hinge_y: np.ndarray = field(repr=False)
     power: np.ndarray = field(repr=False)
+    #: False if the stroke leaves the valid α range of the resistance model (`twolink.hydrodynamics`).
+    hydrodynamics_valid: bool = True
+    #: The fraction of the period spent outside it.
+    hydrodynamics_outside: float = 0.0
 
     @property
     def converged(self) -> bool:
@@ -113,7 +117,7 @@ class LimitCycle:
 
 def limit_cycle(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, atol: float = 1e-10,
                 samples: int = 0, theta_guess: float | None = None, max_periods: int = 60,
-                kinematics: str = "closed_form", integrator: str = "auto") -> LimitCycle:
+                kinematics: str = "closed_form", integrator: str = "auto", hydrodynamics=None) -> LimitCycle:
     """The limit cycle of the swimmer for the stroke ``alpha0`` at buoyancy ratio ``gamma``.
 
     alpha0: the paper's stroke amplitude, α(t) = α0/2 (1 + sin t), finite in (0, 2π); or any
@@ -132,6 +136,11 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, a
         paper's drag ratio; Dormand-Prince there and wherever collocation does not resolve
         the cycle). With collocation, ``periods`` counts Newton iterations and ``residual`` is the
         spectral truncation estimate of θ.
+    hydrodynamics: None (RFT at ``drag_ratio``) or a `twolink.Hydrodynamics` (slender-body theory
+        with the links' interactions, or RFT with slender-body coefficients), which then sets
+        the coefficients, the drag ratio and the towing power (leave drag_ratio and kinematics
+        at their defaults). A stroke leaving its valid α range is warned about and flagged
+        (``hydrodynamics_valid``, ``hydrodynamics_outside``).
 
     A cycle that is not found comes back with ``converged == False``, a ``status`` and a
     ``message``; bad input raises ValueError or TypeError naming the argument.
@@ -145,11 +154,20 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, a
     guess = None if theta_guess is None else real("theta_guess", theta_guess)
     kin = _check_kinematics(kinematics)
     integrator = _check_integrator(integrator)
+    flags = {}
+    if hydrodynamics is not None:
+        from .hydrodynamics import as_hydrodynamics
+        hyd = as_hydrodynamics(hydrodynamics)
+        if kin != "closed_form" or ratio != 0.5:
+            raise TypeError("limit_cycle: drag_ratio and kinematics are set by hydrodynamics, not keywords")
+        kin, ratio = hyd.kinematics, hyd.drag_ratio
+        valid, outside = hyd.check(stroke)
+        flags = {"hydrodynamics_valid": valid, "hydrodynamics_outside": outside}
     d = _core.limit_cycle(stroke.kind, stroke.coefficients(), g, drag_ratio=ratio, kinematics_name=kin,
                           rtol=r, atol=a, samples=n, theta_guess=guess, max_periods=mp,
                           integrator_name=integrator)
     if n == 0:  # the core sends sample arrays only when asked for
         d.update(_NO_SAMPLES)
-    return LimitCycle(stroke=stroke, gamma=g, drag_ratio=ratio, rtol=r, atol=a, kinematics=kin, **d)
+    return LimitCycle(stroke=stroke, gamma=g, drag_ratio=ratio, rtol=r, atol=a, kinematics=kin, **d, **flags)
 
 

@@ -257,3 +257,35 @@ def coefficients(alpha, aspect_ratio, model: str = "sbt") -> dict[str, np.ndarra
     d = _core.hydro_coefficients(np.ascontiguousarray(a.ravel()), h.aspect_ratio, h.model)
     names = {"a": "a", "r": "r", "dr": "dr", "b": "b", "c": "k", "D": "d", "valid": "valid"}
     return {k: np.asarray(d[v]).reshape(a.shape) for k, v in names.items()}
+
+
+def _settings_stroke(described: dict, alpha0: float):
+    from .strokes import Fourier, Sinusoid
+    if described.get("kind", "sinusoid") == "sinusoid":
+        return Sinusoid(alpha0)
+    shape = Fourier(described["c0"], tuple(described["a"]), tuple(described["b"]))
+    return shape.scaled(alpha0 / shape.range()[1])
+
+
+def map_outside(settings: dict, alpha0, n_gamma: int) -> np.ndarray:
+    """Per map point (alpha0 × gamma), the fraction of the period outside the valid α range of
+    the map's resistance model (zeros without one): a function of alpha0 alone."""
+    a = np.asarray(alpha0, dtype=float)
+    h = settings.get("hydrodynamics")
+    if not h:
+        return np.zeros((a.size, n_gamma))
+    hyd = Hydrodynamics(h["aspect_ratio"], h["model"])
+    rows = np.array([hyd.outside(_settings_stroke(settings.get("stroke", {}), x)) for x in a])
+    return np.repeat(rows[:, None], n_gamma, axis=1)
+
+
+def warn_map(settings: dict, alpha0) -> None:
+    """Warns if any stroke of a map leaves its resistance model's valid α range."""
+    out = map_outside(settings, alpha0, 1)[:, 0]
+    if np.any(out > 0):
+        h = settings["hydrodynamics"]
+        lo, hi = Hydrodynamics(h["aspect_ratio"], h["model"]).valid_alpha
+        warnings.warn(
+            f"{int(np.sum(out > 0))} of {out.size} strokes (alpha0 rows) spend up to {100 * out.max():.3g}% of the "
+            f"period with α outside [{lo:.4g}, {hi:.4g}], where slender-body theory (L/R = {h['aspect_ratio']:g}) does "
+            "not hold; see EfficiencyMap.hydrodynamics_valid", HydrodynamicsWarning, stacklevel=3)

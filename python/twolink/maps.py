@@ -112,6 +112,18 @@ class EfficiencyMap:
         """True where the limit cycle was found (status 0)."""
         return self.status == 0
 
+    @property
+    def hydrodynamics_outside(self) -> np.ndarray:
+        """Per point, the fraction of the period its stroke spends outside the valid α range of
+        the map's resistance model (`twolink.hydrodynamics`; 0 for RFT)."""
+        from .hydrodynamics import map_outside
+        return map_outside(self.settings, self.alpha0, self.gamma.size)
+
+    @property
+    def hydrodynamics_valid(self) -> np.ndarray:
+        """Per point, whether its stroke stays in the resistance model's valid α range."""
+        return self.hydrodynamics_outside == 0.0
+
     def best(self, quantity: str = "efficiency") -> tuple[float, float, float]:
         """(value, alpha0, gamma) of the largest ``quantity`` over the converged points
         (NaNs if none converged)."""
@@ -205,7 +217,7 @@ def _column(m: EfficiencyMap, name: str) -> np.ndarray:
 def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, atol: float = 1e-10,
                    threads: int | None = None, progress: bool = True, executor: cf.Executor | None = None,
                    checkpoint=None, stroke=None, tile: int | None = None,
-                   integrator: str = "auto") -> EfficiencyMap:
+                   integrator: str = "auto", hydrodynamics=None) -> EfficiencyMap:
     """The limit cycles over the grid alpha0 × gamma (the paper's Fig. 4), in parallel.
 
     alpha0: 1-D, strictly increasing stroke amplitudes, finite in (0, 2π).
@@ -229,6 +241,9 @@ def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8
     tile: points per unit of work: per chunk of the Rust sweep (default 16) or, with an
         executor, per submitted task (default 256).
     integrator: "auto", "dopri5" or "collocation", as `limit_cycle`.
+    hydrodynamics: None or a `twolink.Hydrodynamics`, as `limit_cycle` (drag_ratio then left at
+        its default); points whose stroke leaves the model's valid α range are warned about
+        and flagged (``hydrodynamics_valid``, ``hydrodynamics_outside``).
 
     Ctrl-C raises KeyboardInterrupt within a fraction of a second; with a checkpoint,
     everything finished so far is in it.
@@ -243,9 +258,20 @@ def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8
     size = integer("tile", tile, lo=1) if tile is not None else (_TILE if executor is not None else _CHUNK)
     kind, coeffs, described = _family(stroke)
     integrator = _check_integrator(integrator)
-    settings = {"drag_ratio": ratio, "rtol": r, "atol": at, "kinematics": _KINEMATICS,
+    kin = _KINEMATICS
+    if hydrodynamics is not None:
+        from .hydrodynamics import as_hydrodynamics
+        hyd = as_hydrodynamics(hydrodynamics)
+        if ratio != 0.5:
+            raise TypeError("efficiency_map: drag_ratio is set by hydrodynamics, not a keyword")
+        kin, ratio = hyd.kinematics, hyd.drag_ratio
+    settings = {"drag_ratio": ratio, "rtol": r, "atol": at, "kinematics": kin,
                 "max_periods": _MAX_PERIODS, "stroke": described, "version": _core.__version__,
                 "integrator": integrator}
+    if hydrodynamics is not None:
+        from .hydrodynamics import warn_map
+        settings["hydrodynamics"] = {"model": hyd.model, "aspect_ratio": hyd.aspect_ratio}
+        warn_map(settings, a)
 
     n = a.size * g.size
     state = _State(n)
@@ -254,7 +280,7 @@ def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8
     if missing.size:
         A = np.repeat(a, g.size)[missing]
         G = np.tile(g, a.size)[missing]
-        kw = dict(drag_ratio=ratio, kinematics_name=_KINEMATICS, rtol=r, atol=at, max_periods=_MAX_PERIODS,
+        kw = dict(drag_ratio=ratio, kinematics_name=kin, rtol=r, atol=at, max_periods=_MAX_PERIODS,
                   threads=nthreads, integrator_name=integrator)
         bar = _bar(progress, n, n - missing.size)
         try:

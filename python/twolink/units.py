@@ -179,7 +179,9 @@ class Physical:
 
     def limit_cycle(self, alpha0, **kw):
         """`twolink.limit_cycle` of ``alpha0`` (an amplitude or a `Stroke`) at this swimmer's γ and
-        drag ratio (``kw``: the other keywords, e.g. rtol, samples, kinematics).
+        drag ratio (``kw``: the other keywords, e.g. rtol, samples, kinematics;
+        ``hydrodynamics="sbt"`` for slender-body theory with the links' interactions at this
+        swimmer's L/R, or "rft", the default's model).
 
         Returns (cycle, si): si holds the cycle's figures in SI units: dx, dy (m, per period,
         Δx' and Δy'), mean_speed (m/s), mean_power (W), work (J per period), period (s),
@@ -191,7 +193,17 @@ class Physical:
                 raise TypeError(f"limit_cycle: {name} is set by the physical parameters, not a keyword")
         from .cycle import limit_cycle
 
-        c = limit_cycle(alpha0, self.gamma, drag_ratio=self.drag_ratio, **kw)
+        if kw.get("hydrodynamics") is not None:
+            # "sbt", "rft" or "paper" at this swimmer's L/R; γ keeps the slender-body η⊥ for
+            # "sbt" and "rft" (the unit of `twolink.hydrodynamics`), so the SI figures agree.
+            from .hydrodynamics import as_hydrodynamics
+            hyd = as_hydrodynamics(kw.pop("hydrodynamics"), self.aspect_ratio)
+            if hyd.model == "paper" or hyd.aspect_ratio != self.aspect_ratio:
+                raise ValueError("hydrodynamics must be 'sbt' or 'rft' at this swimmer's aspect ratio "
+                                 f"{self.aspect_ratio:g} (its γ and units use the slender-body η⊥)")
+            c = limit_cycle(alpha0, self.gamma, hydrodynamics=hyd, **kw)
+        else:
+            c = limit_cycle(alpha0, self.gamma, drag_ratio=self.drag_ratio, **kw)
         _, alpha_dot = c.stroke(np.linspace(0.0, TWO_PI, 512))
         stroke_speed = self.speed(float(np.max(np.abs(alpha_dot))))
         si = {
