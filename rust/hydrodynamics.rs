@@ -11,8 +11,10 @@
 //! boundary-integral form of slender-body theory of Koens & Lauga, J. Fluid Mech. 850 R1, 2018).
 //! The fluid velocity averaged over a cross-section is the prescribed rigid-link velocity:
 //!
-//!     8πμ u(s) = Σ_links ∫ 𝒦(X(s) - X(s')) f(s') ds',
-//!     𝒦(X) = A(|X|) X̂X̂ + B(|X|) (I - X̂X̂),
+//! ```text
+//! 8πμ u(s) = Σ_links ∫ 𝒦(X(s) - X(s')) f(s') ds',
+//! 𝒦(X) = A(|X|) X̂X̂ + B(|X|) (I - X̂X̂),
+//! ```
 //!
 //! where A, B are the Stokeslet averaged over two coaxial rings of radius R a distance |X|
 //! apart (complete elliptic integrals, `ring`). For |X| ≫ R, 𝒦 is the Stokeslet

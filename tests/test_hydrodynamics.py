@@ -1,0 +1,223 @@
+"""Hydrodynamic interactions (twolink.hydrodynamics): the resistance matrix against physics
+(reciprocity, symmetry, Tirado & García de la Torre's cylinders), the RFT models against the
+closed forms by an independent path, and the tables inside limit cycles and maps."""
+
+import json
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+import twolink
+from twolink import _core
+from twolink import hydrodynamics as hd
+from twolink.hydrodynamics import Hydrodynamics, HydrodynamicsWarning
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _cache(tmp_path_factory):
+    mp = pytest.MonkeyPatch()
+    mp.setenv("TWOLINK_CACHE_DIR", str(tmp_path_factory.mktemp("hydro-cache")))
+    yield
+    mp.undo()
+
+
+def _slender_ratio(aspect):
+    ln = math.log(aspect)
+    return (2 * math.pi / (ln - 0.5)) / (4 * math.pi / (ln + 0.5))
+
+
+# Tirado & García de la Torre, J. Chem. Phys. 71, 2581 (1979); 73, 1986 (1980): end corrections
+# by 1/p for a cylinder of length l, radius a, p = l/(2a) (shared/data/cylinder_drag.json).
+_TR = [0.50, 0.46, 0.42, 0.38, 0.33, 0.30, 0.25, 0.20, 0.17, 0.10, 0.06, 0.02, 0.00]
+_GPERP = [0.99, 0.97, 0.96, 0.94, 0.92, 0.91, 0.90, 0.88, 0.87, 0.86, 0.85, 0.84, 0.84]
+_GPAR = [0.25, 0.21, 0.18, 0.14, 0.10, 0.07, 0.03, -0.02, -0.05, -0.11, -0.15, -0.18, -0.20]
+_RT = [0.50, 0.45, 0.40, 0.35, 0.30, 0.25, 0.20, 0.15, 0.10, 0.05, 0.00]
+_DPERP = [-0.216, -0.260, -0.303, -0.348, -0.392, -0.436, -0.481, -0.526, -0.571, -0.616, -0.662]
+
+
+@pytest.mark.parametrize("aspect", [20.0, 40.0, 100.0])
+def test_straight_rod_is_a_cylinder_of_tirado_and_garcia_de_la_torre(aspect):
+    # α = π: one rod of length l = 2L, radius R, p = l/(2R) = L/R, lying along x (μ = 1).
+    R = hd.resistance(math.pi, aspect, "sbt")
+    x = 1.0 / aspect
+    gp = np.interp(x, _TR[::-1], _GPERP[::-1])
+    ga = np.interp(x, _TR[::-1], _GPAR[::-1])
+    dp = np.interp(x, _RT[::-1], _DPERP[::-1])
+    lnp, l = math.log(aspect), 2.0
+    across = 4 * math.pi * l / (lnp + gp)
+    along = 2 * math.pi * l / (lnp + ga)
+    rotation = math.pi * l ** 3 / (3 * (lnp + dp))
+    assert R[1, 1] == pytest.approx(across, rel=0.03)
+    assert R[0, 0] == pytest.approx(along, rel=0.03)
+    assert R[2, 2] == pytest.approx(rotation, rel=0.03)
+
+
+def test_resistance_is_reciprocal_positive_and_mirror_symmetric():
+    alpha = np.array([[0.9, 2.0], [3.5, 5.0]])
+    R = hd.resistance(alpha, 30.0, "sbt")
+    assert R.shape == (2, 2, 4, 4)
+    for m in R.reshape(-1, 4, 4):
+        assert np.max(np.abs(m - m.T)) < 1e-9 * np.max(np.abs(m))  # mirror-reduced solve: Galerkin-like
+        assert np.linalg.eigvalsh(0.5 * (m + m.T)).min() > 0
+        # Mirror about the medial line: (ẋ, θ̇) do not couple with (ẏ, α̇).
+        assert np.max(np.abs(m[np.ix_([0, 2], [1, 3])])) < 1e-12 * np.max(np.abs(m))
+    # At θ ≠ 0 (the full, unreduced solve) reciprocity holds to the discretisation error, and
+    # turning the body turns ℛ.
+    th = 0.6
+    full = hd.resistance(2.0, 30.0, "sbt", theta=th)
+    c, s = math.cos(th), math.sin(th)
+    P = np.eye(4)
+    P[:2, :2] = [[c, -s], [s, c]]
+    assert np.max(np.abs(full - full.T)) < 1e-5 * np.max(np.abs(full))
+    assert np.allclose(full, P @ R[0, 1] @ P.T, rtol=0, atol=1e-6 * np.max(np.abs(full)))
+
+
+def test_reflection_two_pi_minus_alpha():
+    # α → 2π - α is the mirror image turned by π: ℛ(2π - α) = T ℛ(α) T, T = diag(1, -1, -1, -1),
+    # so a, c, D are unchanged and r changes sign.
+    T = np.diag([1.0, -1.0, -1.0, -1.0])
+    for al in (0.9, 2.2):
+        R1, R2 = hd.resistance(np.array([al, 2 * math.pi - al]), 20.0, "sbt")
+        assert np.allclose(R2, T @ R1 @ T, rtol=0, atol=1e-10 * np.abs(R1).max())
+    c = hd.coefficients(np.array([1.0, 2 * math.pi - 1.0]), 20.0)
+    assert c["a"][0] == pytest.approx(c["a"][1], rel=1e-12)
+    assert c["c"][0] == pytest.approx(c["c"][1], rel=1e-12)
+    assert c["D"][0] == pytest.approx(c["D"][1], rel=1e-12)
+    assert c["r"][0] == pytest.approx(-c["r"][1], rel=1e-12)
+
+
+@pytest.mark.parametrize("model,aspect", [("paper", 30.0), ("rft", 30.0), ("rft", 500.0)])
+def test_rft_models_reduce_to_the_closed_forms(model, aspect):
+    # ℛ of RFT reduced by the tables (Chebyshev) against the core's closed forms (paper Eq. 3-4
+    # generalised), a different path.
+    ratio = 0.5 if model == "paper" else _slender_ratio(aspect)
+    alpha = np.linspace(0.01, 2 * math.pi - 0.01, 97)
+    c = hd.coefficients(alpha, aspect, model)
+    ref = _core.coefficients(alpha, ratio, "closed_form")
+    for k, ours in (("a", "a"), ("r", "r"), ("dr", "dr"), ("b", "b"), ("k", "c")):
+        assert np.allclose(c[ours], ref[k], rtol=1e-11, atol=1e-11), k
+    assert c["valid"].all()
+    # D against the power of the hinge motion at zero force and torque, from `velocities`.
+    v = _core.velocities(alpha, alpha / 2, np.ones_like(alpha), 1.0, ratio, "closed_form")
+    assert np.allclose(c["D"], v["power"], rtol=1e-11)
+
+
+def test_interactions_lower_the_rotation_mobility_and_tend_to_rft():
+    # The issue's measurements: c 15-40 % below RFT (slender-body coefficients) at α >= 1,
+    # a larger at small α; the difference shrinks as the links get slender.
+    alpha = np.array([1.0, 2.0, 3.0])
+    for aspect in (20.0, 100.0):
+        s, r = hd.coefficients(alpha, aspect, "sbt"), hd.coefficients(alpha, aspect, "rft")
+        lower = 1 - s["c"] / r["c"]
+        assert np.all((lower > 0.1) & (lower < 0.45))
+        assert s["a"][0] > 1.1 * r["a"][0]
+    # Beyond the tables: the rotation resistance ℛ_θθ (and the opening one) against RFT's.
+    gaps = []
+    for aspect in (20.0, 1e3, 1e6):
+        s, r = hd.resistance(alpha, aspect, "sbt", level=0), hd.resistance(alpha, aspect, "rft")
+        gaps.append(np.max(np.abs(s[:, 2, 2] / r[:, 2, 2] - 1)))
+    assert gaps[0] > gaps[1] > gaps[2]
+
+
+def test_bad_input_names_the_argument():
+    with pytest.raises(ValueError, match="aspect_ratio"):
+        Hydrodynamics(4.0)
+    with pytest.raises(ValueError, match="aspect_ratio"):
+        hd.resistance(1.0, math.nan)
+    with pytest.raises(ValueError, match="model"):
+        Hydrodynamics(20.0, "stokes")
+    with pytest.raises(ValueError, match="alpha"):
+        hd.resistance(0.0, 20.0)
+    with pytest.raises(ValueError, match="alpha"):
+        hd.coefficients([1.0, 7.0], 20.0)
+    with pytest.raises(TypeError, match="alpha"):
+        hd.coefficients(True, 20.0)
+    with pytest.raises(ValueError, match="level"):
+        hd.resistance(1.0, 20.0, level=9)
+    with pytest.raises(TypeError, match="drag_ratio"):
+        twolink.limit_cycle(1.0, 0.5, drag_ratio=0.7, hydrodynamics=Hydrodynamics(20.0, "rft"))
+    with pytest.raises(TypeError, match="hydrodynamics"):
+        twolink.limit_cycle(1.0, 0.5, hydrodynamics=3)
+
+
+def test_rft_hydrodynamics_is_the_drag_ratio_path():
+    h = Hydrodynamics(50.0, "rft")
+    assert h.drag_ratio == pytest.approx(_slender_ratio(50.0), rel=1e-14)
+    for a0, g in ((1.0, 0.2), (3.0, 1.5), (5.0, 0.4)):
+        c = twolink.limit_cycle(a0, g, hydrodynamics=h)
+        ref = twolink.limit_cycle(a0, g, drag_ratio=h.drag_ratio)
+        assert c.converged and c.hydrodynamics_valid and c.hydrodynamics_outside == 0.0
+        for name in ("theta0", "dx", "dy", "mean_power", "efficiency"):
+            assert getattr(c, name) == pytest.approx(getattr(ref, name), rel=1e-7, abs=1e-12), name
+    p = twolink.limit_cycle(2.0, 0.3, hydrodynamics=Hydrodynamics(50.0, "paper"))
+    q = twolink.limit_cycle(2.0, 0.3)
+    assert p.efficiency == pytest.approx(q.efficiency, rel=1e-7)
+
+
+def test_slender_body_cycle_is_consistent_and_flagged():
+    h = Hydrodynamics(100.0)
+    lo, hi = h.valid_alpha
+    assert 0 < lo < 0.2 and hi == pytest.approx(2 * math.pi - lo)
+    # The paper's sinusoid starts at α = 0: warned about and flagged.
+    with pytest.warns(HydrodynamicsWarning, match="outside"):
+        c = twolink.limit_cycle(3.0, 0.4, hydrodynamics=h, samples=4001)
+    assert c.converged and not c.hydrodynamics_valid
+    assert 0 < c.hydrodynamics_outside < 0.2
+    # Δx', Δy' as -∫ sin θ b α̇ dt, ∫ cos θ b α̇ dt with b from `coefficients` (Eq. 5).
+    b = hd.coefficients(c.alpha, 100.0)["b"]
+    _, ad = c.stroke(c.t)
+    dx = np.trapezoid(-np.sin(c.theta) * b * ad, c.t)
+    dy = np.trapezoid(np.cos(c.theta) * b * ad, c.t)
+    assert dx == pytest.approx(c.dx, rel=1e-5, abs=1e-9)
+    assert dy == pytest.approx(c.dy, rel=1e-5, abs=1e-9)
+    # Mean power = mean hinge power on a cycle (the buoyant couple does no net work).
+    assert c.work == pytest.approx(c.hinge_work, rel=1e-6)
+    # A stroke inside the valid range: no warning.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", HydrodynamicsWarning)
+        d = twolink.limit_cycle(twolink.Fourier(1.5, [0.0], [1.0]), 0.4, hydrodynamics=h)
+    assert d.converged and d.hydrodynamics_valid
+
+
+def test_map_with_interactions_flags_each_point():
+    h = Hydrodynamics(100.0)
+    a0, g = np.array([1.0, 3.0]), np.array([0.3, 2.0])
+    with pytest.warns(HydrodynamicsWarning):
+        m = twolink.efficiency_map(a0, g, hydrodynamics=h, progress=False)
+    assert m.settings["hydrodynamics"] == {"model": "sbt", "aspect_ratio": 100.0}
+    assert m.hydrodynamics_valid.shape == (2, 2) and not m.hydrodynamics_valid.any()
+    with pytest.warns(HydrodynamicsWarning):
+        c = twolink.limit_cycle(3.0, 2.0, hydrodynamics=h)
+    assert m.efficiency[1, 1] == pytest.approx(c.efficiency, rel=1e-12)
+    assert m.hydrodynamics_outside[1, 0] == pytest.approx(c.hydrodynamics_outside)
+
+
+def test_physical_passes_the_aspect_ratio_through():
+    p = twolink.physical(mu=1.0, length=0.01, radius=5e-4, mass=1e-5, g=9.81, offset=1e-3, frequency=0.1)
+    c, si = p.limit_cycle(2.0, hydrodynamics="rft")
+    c0, si0 = p.limit_cycle(2.0)
+    assert si["mean_speed"] == pytest.approx(si0["mean_speed"], rel=1e-7)
+    with pytest.warns(HydrodynamicsWarning):
+        c1, si1 = p.limit_cycle(2.0, hydrodynamics="sbt")
+    assert c1.kinematics == "hydro:sbt:20.0" and c1.converged
+    with pytest.raises(ValueError, match="hydrodynamics"):
+        p.limit_cycle(2.0, hydrodynamics="paper")
+
+
+def test_cache_is_written_atomically_and_a_damaged_one_recomputed(tmp_path, monkeypatch):
+    monkeypatch.setenv("TWOLINK_CACHE_DIR", str(tmp_path))
+    Hydrodynamics(20.0)  # registered already in this process, or built now
+    hd._save_cached("sbt", 20.0)
+    files = list(tmp_path.iterdir())
+    assert len(files) == 1 and files[0].suffix == ".json"
+    assert hd._load_cached("sbt", 20.0)
+    d = json.loads(files[0].read_text())
+    d["series"][0][3] = (1.5).hex()  # tampered: the digest no longer matches
+    files[0].write_text(json.dumps(d))
+    with pytest.warns(UserWarning, match="damaged"):
+        assert not hd._load_cached("sbt", 20.0)
+    files[0].write_text("{not json")
+    with pytest.warns(UserWarning, match="damaged"):
+        assert not hd._load_cached("sbt", 20.0)
