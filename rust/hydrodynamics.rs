@@ -1003,7 +1003,7 @@ mod tests {
 
     #[test]
     fn table_interpolates_the_solves() {
-        let aspect = 20.0;
+      for aspect in [20.0, 100.0] {
         let t = table(Model::Sbt, aspect).unwrap();
         let unit = unit_drag(Model::Sbt, aspect);
         let mut worst: f64 = 0.0;
@@ -1019,7 +1019,7 @@ mod tests {
             let fd = (rr(al + h) - rr(al - h)) / (2.0 * h);
             assert!((fd - t.evaluate(al)[2]).abs() < 1e-6, "r' at {al}: {fd} vs {}", t.evaluate(al)[2]);
         }
-        println!("table: worst relative interpolation error {worst:.2e}");
+        println!("table at L/R = {aspect}: worst relative interpolation error {worst:.2e}");
         assert!(worst < 1e-9, "{worst}");
         // Continuous where the series hand over to the scaled RFT continuation.
         let (below, above) = (t.evaluate(t.lo * (1.0 - 1e-12)), t.evaluate(t.lo));
@@ -1037,8 +1037,6 @@ mod tests {
             let v = t.evaluate(x);
             assert!(v.iter().all(|y| y.is_finite()) && v[3] > 0.0 && v[4] > 0.0 && v[0] >= 0.0, "{v:?}");
         }
-        let start = std::time::Instant::now();
-        let _ = CoefficientTable::build(Model::Sbt, 100.0).unwrap();
-        println!("table at L/R = 100 built in {:?}", start.elapsed());
+      }
     }
 }

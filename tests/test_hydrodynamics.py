@@ -221,3 +221,21 @@ def test_cache_is_written_atomically_and_a_damaged_one_recomputed(tmp_path, monk
     files[0].write_text("{not json")
     with pytest.warns(UserWarning, match="damaged"):
         assert not hd._load_cached("sbt", 20.0)
+
+
+def test_cli_map_with_hydrodynamics(tmp_path, capsys):
+    from twolink.cli import main
+    out, data = tmp_path / "m.png", tmp_path / "m.npz"
+    with pytest.warns(HydrodynamicsWarning):
+        rc = main(["map", "--alpha0", "1:3:3", "--gamma", "0.2:2:3:log", "--hydrodynamics", "sbt", "--aspect-ratio", "100",
+                   "--out", str(out), "--data", str(data), "--no-progress"])
+    assert rc == 0 and out.exists()
+    assert "hydrodynamics sbt at L/R = 100" in capsys.readouterr().out
+    m = twolink.EfficiencyMap.load(data)
+    assert m.settings["kinematics"] == "hydro:sbt:100.0" and not m.hydrodynamics_valid.any()
+    assert main(["map", "--hydrodynamics", "sbt", "--no-progress"]) == 2
+    assert "--aspect-ratio" in capsys.readouterr().err
+
+
+def test_top_level_names():
+    assert twolink.Hydrodynamics is Hydrodynamics and twolink.hydrodynamics is hd

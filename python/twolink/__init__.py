@@ -7,7 +7,8 @@ Fluids 22, 091703 (2010). The model and its convention: MODEL.md. The numerical 
 Public API (submodules are imported on first use, so `import twolink` stays light):
 limit_cycle, LimitCycle, Stroke, Sinusoid, Fourier, efficiency_map, EfficiencyMap,
 connection, curl, buoyant_rotation, linearized, geometry, physical, Physical, optimize_stroke,
-plot (figures), units (the module of physical).
+plot (figures), units (the module of physical), Hydrodynamics and hydrodynamics (slender-body
+theory with the links' interactions).
 """
 
 from importlib import import_module
@@ -25,6 +26,8 @@ _LAZY = {
     "physical": ("units", "physical"),
     "Physical": ("units", "Physical"),
     "optimize_stroke": ("optimize", "optimize_stroke"),
+    "Hydrodynamics": ("hydrodynamics", "Hydrodynamics"),
+    "hydrodynamics": ("hydrodynamics", None),
     "linearized": ("linearized", None),
     "geometry": ("geometry", None),
     "plot": ("plot", None),

@@ -88,6 +88,30 @@ def _common_tolerances(p):
     p.add_argument("--atol", type=_positive, default=1e-10, help="absolute tolerance (default 1e-10)")
 
 
+def _hydrodynamics_options(p):
+    p.add_argument("--hydrodynamics", choices=("sbt", "rft", "paper"), default=None,
+                   help="resistance model: sbt (slender-body theory with the links' interactions), rft (RFT with "
+                   "slender-body coefficients) or paper (η⊥ = 1, η∥ = 1/2); sets the drag ratio (default: RFT at "
+                   "--drag-ratio)")
+    p.add_argument("--aspect-ratio", type=_positive, default=None, metavar="L/R",
+                   help="link length over radius, for --hydrodynamics (required with it)")
+
+
+def _hydrodynamics(args):
+    """The `Hydrodynamics` of --hydrodynamics/--aspect-ratio, or None."""
+    if args.hydrodynamics is None:
+        if args.aspect_ratio is not None:
+            raise ValueError("--aspect-ratio needs --hydrodynamics")
+        return None
+    if args.aspect_ratio is None:
+        raise ValueError("--hydrodynamics needs --aspect-ratio")
+    if args.drag_ratio != 0.5:
+        raise ValueError("--drag-ratio is set by --hydrodynamics; give one of them")
+    from .hydrodynamics import Hydrodynamics
+
+    return Hydrodynamics(args.aspect_ratio, args.hydrodynamics)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="twolink", description="The buoyant two-link swimmer at low Reynolds number "
                 "(Burton, Hatton, Choset & Hosoi, Phys. Fluids 22, 091703, 2010).")
@@ -112,6 +136,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--resume", action="store_true",
                    help="keep finished tiles in a checkpoint beside FILE and resume from it")
     m.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _hydrodynamics_options(m)
     m.set_defaults(func=cmd_map)
 
     f2 = sub.add_parser("fig2", help="the paper's Fig. 2: connection fields, curls, C_θ",
@@ -181,10 +206,11 @@ def cmd_map(args) -> int:
     from .maps import efficiency_map
 
     partial = args.data.with_name(args.data.name + ".partial")
+    hyd = _hydrodynamics(args)
     try:
         m = efficiency_map(args.alpha0, args.gamma, drag_ratio=args.drag_ratio, rtol=args.rtol, atol=args.atol,
                            threads=args.threads, progress=not args.no_progress,
-                           checkpoint=partial if args.resume else None)
+                           checkpoint=partial if args.resume else None, hydrodynamics=hyd)
     except KeyboardInterrupt:
         if args.resume:
             print(f"finished points are kept in {partial}; run the same command again to resume", file=sys.stderr)
@@ -214,6 +240,10 @@ def cmd_map(args) -> int:
     print(f"best efficiency E = {100 * e:.4g} % at α0 = {ea:.4g}, γ = {eg:.4g}")
     print(f"best mean speed ŝ = {s:.4g} L σ at α0 = {sa:.4g}, γ = {sg:.4g}")
     print(f"points not converged: {bad} of {m.converged.size}")
+    if hyd is not None:
+        outside = int((~m.hydrodynamics_valid).sum())
+        print(f"hydrodynamics {hyd.model} at L/R = {hyd.aspect_ratio:g}: valid α in [{hyd.valid_alpha[0]:.4g}, "
+              f"{hyd.valid_alpha[1]:.4g}]; points whose stroke leaves it: {outside} of {m.converged.size}")
     return 0
 
 
