@@ -611,8 +611,8 @@ fn chop(mut s: Vec<f64>) -> Vec<f64> {
 pub struct CoefficientTable {
     pub model: Model,
     pub aspect_ratio: f64,
-    /// Where the series start; below, the RFT functions scaled to join continuously (r with
-    /// its slope), outside the valid range (`valid_alpha_min`), so flagged.
+    /// Where the series start; below, the RFT functions scaled to join smoothly (`join`),
+    /// outside the valid range (`valid_alpha_min`), so flagged.
     pub lo: f64,
     pub log_map: bool,
     /// Chebyshev coefficients of a, r, k, D.
@@ -623,10 +623,11 @@ pub struct CoefficientTable {
     pub tow: f64,
     /// The valid range starts here (`valid_alpha_min`).
     pub valid_min: f64,
-    /// The continuation below `lo`: f = f_RFT · exp(p0 + p1 d + p2 d²/2), d = α - lo, for
-    /// a, r, k, D, matching value, slope and curvature of the series at `lo` (C², so that
-    /// spectral time integration does not see a kink where the stroke crosses `lo`).
-    join: [[f64; 3]; 4],
+    /// The continuation below `lo`: f = f_RFT · exp(p0 + p1 d + p2 d²/2 + p3 d³/6),
+    /// d = α - lo, for a, r, k, D, matching the series at `lo` to the third derivative (so
+    /// b = a + r' is C² and the integrators' error control is not fooled where a stroke
+    /// crosses `lo`).
+    join: [[f64; 4]; 4],
 }
 
 impl PartialEq for CoefficientTable {
@@ -673,7 +674,7 @@ impl CoefficientTable {
             Model::Paper => (1.0, 0.5),
             _ => slender_coefficients(aspect_ratio),
         };
-        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min, join: [[0.0; 3]; 4] }.joined())
+        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min, join: [[0.0; 4]; 4] }.joined())
     }
 
     /// A table from stored series (a disk cache), checked for shape and finiteness.
@@ -691,7 +692,7 @@ impl CoefficientTable {
             Model::Paper => (1.0, 0.5),
             _ => slender_coefficients(aspect_ratio),
         };
-        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min, join: [[0.0; 3]; 4] }.joined())
+        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min, join: [[0.0; 4]; 4] }.joined())
     }
 
     /// The RFT functions a, r, k, D at drag ratio `rft_ratio`.
@@ -705,24 +706,36 @@ impl CoefficientTable {
         if self.lo <= 0.0 {
             return self;
         }
-        let (x, dx) = self.to_unit(self.lo);
-        // d²x/dα² of the map (0 for the linear one).
-        let ddx = if self.log_map { -dx / self.lo } else { 0.0 };
-        let h = 1e-4 * self.lo;
-        let (fm, f0, fp) = (self.rft_values(self.lo - h), self.rft_values(self.lo), self.rft_values(self.lo + h));
+        let lo = self.lo;
+        let (x, x1) = self.to_unit(lo);
+        // Derivatives of the map x(α) (0 for the linear one).
+        let (x2, x3) = if self.log_map { (-x1 / lo, 2.0 * x1 / (lo * lo)) } else { (0.0, 0.0) };
+        let h = 1e-3 * lo;
+        let g: Vec<[f64; 4]> = (-2..=2).map(|k| self.rft_values(lo + k as f64 * h)).collect();
         for i in 0..4 {
             let c = &self.series[i];
             let d1 = cheb_derivative(c);
             let d2 = cheb_derivative(&d1);
-            let (v, vx, vxx) = (clenshaw(c, x).0, clenshaw(&d1, x).0, clenshaw(&d2, x).0);
-            let (v1, v2) = (vx * dx, vxx * dx * dx + vx * ddx);
-            let (g, g1, g2) = (f0[i], (fp[i] - fm[i]) / (2.0 * h), (fp[i] - 2.0 * f0[i] + fm[i]) / (h * h));
-            // p = ln(f/g): p' = f'/f - g'/g, p'' = f''/f - (f'/f)² - g''/g + (g'/g)².
-            self.join[i] = [
-                (v / g).ln(),
-                v1 / v - g1 / g,
-                v2 / v - (v1 / v).powi(2) - g2 / g + (g1 / g).powi(2),
+            let d3 = cheb_derivative(&d2);
+            let (v, vx, vxx, vxxx) = (clenshaw(c, x).0, clenshaw(&d1, x).0, clenshaw(&d2, x).0, clenshaw(&d3, x).0);
+            let f = [v, vx * x1, vxx * x1 * x1 + vx * x2, vxxx * x1.powi(3) + 3.0 * vxx * x1 * x2 + vx * x3];
+            let gi = |k: usize| g[k][i];
+            // r' of RFT exactly, so that r' joins exactly too.
+            let slope = if i == 1 { crate::model::closed_form(lo, self.rft_ratio).dr } else { (gi(3) - gi(1)) / (2.0 * h) };
+            let q = [
+                gi(2),
+                slope,
+                (gi(3) - 2.0 * gi(2) + gi(1)) / (h * h),
+                (gi(4) - 2.0 * gi(3) + 2.0 * gi(1) - gi(0)) / (2.0 * h.powi(3)),
             ];
+            // Derivatives 1-3 of ln f from those of f: u1, u2 - u1², u3 - 3 u1 u2 + 2 u1³ with
+            // u_k = f⁽ᵏ⁾/f.
+            let logd = |f: &[f64; 4]| {
+                let (u1, u2, u3) = (f[1] / f[0], f[2] / f[0], f[3] / f[0]);
+                [u1, u2 - u1 * u1, u3 - 3.0 * u1 * u2 + 2.0 * u1.powi(3)]
+            };
+            let (lf, lg) = (logd(&f), logd(&q));
+            self.join[i] = [(v / q[0]).ln(), lf[0] - lg[0], lf[1] - lg[1], lf[2] - lg[2]];
         }
         self
     }
@@ -757,7 +770,7 @@ impl CoefficientTable {
     }
 
     /// (a, r, r', k, D) at any α in [0, 2π]: the series on [lo, 2π - lo] (reflected about π),
-    /// the RFT closed forms times the ratio at `lo` that joins them continuously outside.
+    /// outside, the RFT closed forms times the smooth factor `join`.
     pub fn evaluate(&self, alpha: f64) -> [f64; 5] {
         let (al, flip) = if alpha > PI { (2.0 * PI - alpha, -1.0) } else { (alpha, 1.0) };
         let [a, r, dr, k, d] = if al >= self.lo {
@@ -765,11 +778,11 @@ impl CoefficientTable {
         } else {
             let g = self.rft_values(al);
             let dd = al - self.lo;
-            let e = self.join.map(|p| (p[0] + p[1] * dd + 0.5 * p[2] * dd * dd).exp());
-            let [p0, p1, p2] = self.join[1];
-            let _ = p0;
+            let e = self.join.map(|p| (p[0] + dd * (p[1] + dd * (p[2] / 2.0 + dd * p[3] / 6.0))).exp());
+            let p = self.join[1];
             let dr_rft = crate::model::closed_form(al, self.rft_ratio).dr;
-            [g[0] * e[0], g[1] * e[1], (dr_rft + g[1] * (p1 + p2 * dd)) * e[1], g[2] * e[2], g[3] * e[3]]
+            let slope = p[1] + dd * (p[2] + dd * p[3] / 2.0);
+            [g[0] * e[0], g[1] * e[1], (dr_rft + g[1] * slope) * e[1], g[2] * e[2], g[3] * e[3]]
         };
         // a, k, D even about π; r odd, so r' even.
         [a, flip * r, dr, k, d]

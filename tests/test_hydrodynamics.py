@@ -172,6 +172,10 @@ def test_slender_body_cycle_is_consistent_and_flagged():
     dy = np.trapezoid(np.cos(c.theta) * b * ad, c.t)
     assert dx == pytest.approx(c.dx, rel=1e-5, abs=1e-9)
     assert dy == pytest.approx(c.dy, rel=1e-5, abs=1e-9)
+    # Stokes's theorem: the area integrals of the curls cos θ b, sin θ b over the loop.
+    sx, sy = c.stokes_displacement()
+    assert sx == pytest.approx(c.dx, rel=1e-6, abs=1e-10)
+    assert sy == pytest.approx(c.dy, rel=1e-6, abs=1e-10)
     # Mean power = mean hinge power on a cycle (the buoyant couple does no net work).
     assert c.work == pytest.approx(c.hinge_work, rel=1e-6)
     # A stroke inside the valid range: no warning.

@@ -121,7 +121,7 @@ def loop_area(stroke: Stroke, theta: Callable, *, nodes: int = NODES) -> float:
 
 
 def loop_displacement(stroke: Stroke, theta: Callable, *, drag_ratio: float = 0.5,
-                      nodes: int = NODES) -> tuple[float, float]:
+                      nodes: int = NODES, kinematics: str = "closed_form") -> tuple[float, float]:
     """(Δx', Δy') per period for the loop (α(t), θ(t)) by Stokes's theorem: the area integrals
     of the curls cos θ·b(α), sin θ·b(α) over the enclosed region (2-D Gauss-Legendre, ``nodes``
     per direction), with the orientation's sign. In lengths L. ``theta`` as in `loop_area`."""
@@ -133,7 +133,12 @@ def loop_displacement(stroke: Stroke, theta: Callable, *, drag_ratio: float = 0.
     mid, half = 0.5 * (hi + lo), 0.5 * (hi - lo)
     th = mid[:, None] + half[:, None] * xi[None, :]
     al = np.broadcast_to(s["alpha"][:, None], th.shape)
-    cx, cy = _core.curl(np.ascontiguousarray(al.ravel()), np.ascontiguousarray(th.ravel()), ratio)
+    if kinematics.startswith("hydro:"):  # b(α) from a resistance model's table (twolink.hydrodynamics)
+        _, model, aspect = kinematics.split(":")
+        b = _core.hydro_coefficients(np.ascontiguousarray(al.ravel()), float(aspect), model)["b"]
+        cx, cy = np.cos(th.ravel()) * b, np.sin(th.ravel()) * b
+    else:
+        cx, cy = _core.curl(np.ascontiguousarray(al.ravel()), np.ascontiguousarray(th.ravel()), ratio)
     weight = (s["w"] * s["alpha_dot"] * half)[:, None] * wj[None, :]
     return float(np.sum(weight * cx.reshape(th.shape))), float(np.sum(weight * cy.reshape(th.shape)))
 
@@ -161,7 +166,8 @@ def stokes_displacement(cycle, *, nodes: int = NODES) -> tuple[float, float]:
     """(Δx', Δy') of a limit cycle from Stokes's theorem: the area integrals of the curls over
     the region its (α, θ) loop encloses, by 2-D Gauss-Legendre quadrature with ``nodes`` per
     direction. Agrees with ``(cycle.dx, cycle.dy)`` from the time integral of Eq. 5."""
-    return loop_displacement(cycle.stroke, _cycle_theta(cycle), drag_ratio=cycle.drag_ratio, nodes=nodes)
+    return loop_displacement(cycle.stroke, _cycle_theta(cycle), drag_ratio=cycle.drag_ratio, nodes=nodes,
+                             kinematics=cycle.kinematics)
 
 
 def shoelace_area(alpha, theta) -> float:
