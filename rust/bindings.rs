@@ -34,7 +34,7 @@ const POLL: Duration = Duration::from_millis(50);
 /// Runs `work` on another thread with the interpreter detached; meanwhile the calling thread
 /// calls `poll` every `POLL` and checks for signals. A signal (Ctrl-C) or an error from `poll`
 /// sets `progress.cancel`, waits for the workers to stop, and is returned.
-fn run_watched<R: Send>(
+pub(crate) fn run_watched<R: Send>(
     py: Python<'_>,
     progress: &Progress,
     work: impl FnOnce() -> R + Send,

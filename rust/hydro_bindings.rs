@@ -8,7 +8,10 @@ use pyo3::types::PyDict;
 use rayon::prelude::*;
 
 use crate::hydrodynamics::{self, CoefficientTable, Model, Resolution, TABLE_RESOLUTION, TABLE_VERSION};
+use crate::bindings::run_watched;
 use crate::model::Kinematics;
+use crate::sweep::Progress;
+use std::sync::atomic::Ordering;
 
 fn model(name: &str) -> PyResult<Model> {
     Ok(Model::parse(name)?)
@@ -64,12 +67,25 @@ fn hydro_resistance<'py>(
 }
 
 /// Builds (or finds) the table of (model, L/R) and registers it; returns whether it was new.
+/// `on_progress(solves)` is called every poll while it builds; Ctrl-C stops it promptly.
 #[pyfunction]
-fn hydro_table(py: Python<'_>, aspect_ratio: f64, model_name: &str) -> PyResult<bool> {
+#[pyo3(signature = (aspect_ratio, model_name, on_progress=None))]
+fn hydro_table(py: Python<'_>, aspect_ratio: f64, model_name: &str, on_progress: Option<Bound<'_, PyAny>>) -> PyResult<bool> {
     let m = model(model_name)?;
+    hydrodynamics::check_aspect(aspect_ratio)?;
     let had = hydrodynamics::is_registered(m, aspect_ratio);
-    py.detach(|| hydrodynamics::table(m, aspect_ratio))?;
-    Ok(!had)
+    if had {
+        return Ok(false);
+    }
+    let progress = Progress::default();
+    let poll = |_: Python<'_>| -> PyResult<()> {
+        if let Some(cb) = &on_progress {
+            cb.call1((progress.done.load(Ordering::Relaxed),))?;
+        }
+        Ok(())
+    };
+    run_watched(py, &progress, || hydrodynamics::table_watched(m, aspect_ratio, &progress), poll)??;
+    Ok(true)
 }
 
 /// The registered table's stored form: (version, [4 series], tow).

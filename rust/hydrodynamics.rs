@@ -32,6 +32,7 @@
 
 use std::collections::HashMap;
 use std::f64::consts::PI;
+use std::sync::atomic::Ordering;
 use std::sync::{Mutex, OnceLock};
 
 use nalgebra::{DMatrix, Matrix2, Matrix3, Matrix4, Vector2, Vector3};
@@ -39,6 +40,7 @@ use rayon::prelude::*;
 
 use crate::error::Error;
 use crate::model::{e, Coefficients};
+use crate::sweep::Progress;
 
 /// The resistance model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -542,18 +544,20 @@ pub fn valid_alpha_min(model: Model, aspect_ratio: f64) -> f64 {
 // ---------------------------------------------------------------------------------------------
 // Tables
 
-/// Chebyshev points on [-1, 1] (first kind), n of them.
-fn cheb_nodes(n: usize) -> Vec<f64> {
-    (0..n).map(|i| (PI * (i as f64 + 0.5) / n as f64).cos()).collect()
+/// Chebyshev–Lobatto points cos(π j/N), j = 0..N, on [-1, 1]: doubling N keeps them all.
+fn lobatto(n_intervals: usize) -> Vec<f64> {
+    (0..=n_intervals).map(|j| (PI * j as f64 / n_intervals as f64).cos()).collect()
 }
 
-/// Chebyshev coefficients of the values at `cheb_nodes(n)`.
+/// Chebyshev coefficients of the interpolant through values at `lobatto(N)` (a DCT-I).
 fn cheb_coeffs(v: &[f64]) -> Vec<f64> {
-    let n = v.len();
-    (0..n)
+    let n = v.len() - 1;
+    (0..=n)
         .map(|k| {
-            let s: f64 = (0..n).map(|i| v[i] * (PI * k as f64 * (i as f64 + 0.5) / n as f64).cos()).sum();
-            s * if k == 0 { 1.0 } else { 2.0 } / n as f64
+            let s: f64 = (0..=n)
+                .map(|j| v[j] * (PI * (j * k) as f64 / n as f64).cos() * if j == 0 || j == n { 0.5 } else { 1.0 })
+                .sum();
+            s * 2.0 / n as f64 * if k == 0 || k == n { 0.5 } else { 1.0 }
         })
         .collect()
 }
@@ -590,9 +594,9 @@ fn clenshaw(c: &[f64], x: f64) -> (f64, f64) {
 
 /// Number of Chebyshev nodes of a slender-body table (in ln α) and of an RFT table (in α) to
 /// start with, and the most a table doubles to.
-pub const SBT_NODES: usize = 40;
-pub const RFT_NODES: usize = 48;
-pub const MAX_NODES: usize = 320;
+pub const SBT_NODES: usize = 41;
+pub const RFT_NODES: usize = 49;
+pub const MAX_NODES: usize = 321;
 
 /// Drops the trailing coefficients below 1e-16 of the largest (evaluation cost only).
 fn chop(mut s: Vec<f64>) -> Vec<f64> {
@@ -643,6 +647,12 @@ pub const TABLE_VERSION: u32 = 1;
 impl CoefficientTable {
     /// Computes the table (slender-body solves in parallel over the nodes).
     pub fn build(model: Model, aspect_ratio: f64) -> Result<CoefficientTable, Error> {
+        Self::build_watched(model, aspect_ratio, &Progress::default())
+    }
+
+    /// `build`, counting solves in `progress.done` and stopping (`Error::Interrupted`) soon
+    /// after `progress.cancel` is set.
+    pub fn build_watched(model: Model, aspect_ratio: f64, progress: &Progress) -> Result<CoefficientTable, Error> {
         check_aspect(aspect_ratio)?;
         let unit = unit_drag(model, aspect_ratio);
         let valid_min = valid_alpha_min(model, aspect_ratio);
@@ -650,23 +660,36 @@ impl CoefficientTable {
             Model::Sbt => (valid_min, true, SBT_NODES),
             _ => (0.0, false, RFT_NODES),
         };
-        // Double the nodes until the series' tails are below round-off of the interpolation
-        // target (1e-9 relative is asked; the tail test asks 1e-11 of the largest coefficient).
-        let mut n = n;
+        let solve = |xs: &[f64]| -> Result<Vec<Reduced>, Error> {
+            xs.par_iter()
+                .map(|&x| {
+                    if progress.cancel.load(Ordering::Relaxed) {
+                        return Err(Error::Interrupted);
+                    }
+                    let al = Self::from_unit(lo, log_map, x);
+                    let r = reduce(&(resistance_at(model, al, 0.0, aspect_ratio, TABLE_RESOLUTION) / unit));
+                    progress.done.fetch_add(1, Ordering::Relaxed);
+                    Ok(r)
+                })
+                .collect()
+        };
+        // Double the intervals (the Lobatto points nest, so only the new ones are solved)
+        // until the series' tails are below 1e-11 of their largest coefficient (1e-9 relative
+        // interpolation is asked).
+        let mut n = n - 1;
+        let mut values = solve(&lobatto(n))?;
         let series = loop {
-            let nodes = cheb_nodes(n);
-            let alphas: Vec<f64> = nodes.iter().map(|&x| Self::from_unit(lo, log_map, x)).collect();
-            let reduced: Vec<Reduced> =
-                alphas.par_iter().map(|&al| reduce(&(resistance_at(model, al, 0.0, aspect_ratio, TABLE_RESOLUTION) / unit))).collect();
-            let pick = |f: fn(&Reduced) -> f64| cheb_coeffs(&reduced.iter().map(f).collect::<Vec<_>>());
+            let pick = |f: fn(&Reduced) -> f64| cheb_coeffs(&values.iter().map(f).collect::<Vec<_>>());
             let series = [pick(|c| c.a), pick(|c| c.r), pick(|c| c.k), pick(|c| c.d)];
             let resolved = series.iter().all(|s| {
                 let top = s.iter().fold(0.0f64, |m, c| m.max(c.abs()));
-                s[n - 4..].iter().all(|c| c.abs() <= 1e-11 * top)
+                s[n - 3..].iter().all(|c| c.abs() <= 1e-11 * top)
             });
-            if resolved || n >= MAX_NODES {
+            if resolved || 2 * n + 1 > MAX_NODES {
                 break series.map(chop);
             }
+            let fresh = solve(&lobatto(2 * n).into_iter().skip(1).step_by(2).collect::<Vec<_>>())?;
+            values = (0..=2 * n).map(|j| if j % 2 == 0 { values[j / 2] } else { fresh[j / 2] }).collect();
             n *= 2;
         };
         let tow = resistance_at(model, PI, 0.0, aspect_ratio, TABLE_RESOLUTION)[(0, 0)] / unit;
@@ -833,12 +856,17 @@ fn registry() -> &'static Mutex<HashMap<(Model, u64), &'static CoefficientTable>
 
 /// The table of (model, L/R): the registered one, or built now and registered.
 pub fn table(model: Model, aspect_ratio: f64) -> Result<&'static CoefficientTable, Error> {
+    table_watched(model, aspect_ratio, &Progress::default())
+}
+
+/// `table`, building with `CoefficientTable::build_watched`.
+pub fn table_watched(model: Model, aspect_ratio: f64, progress: &Progress) -> Result<&'static CoefficientTable, Error> {
     check_aspect(aspect_ratio)?;
     let key = (model, aspect_ratio.to_bits());
     if let Some(t) = registry().lock().unwrap().get(&key) {
         return Ok(t);
     }
-    let t: &'static CoefficientTable = Box::leak(Box::new(CoefficientTable::build(model, aspect_ratio)?));
+    let t: &'static CoefficientTable = Box::leak(Box::new(CoefficientTable::build_watched(model, aspect_ratio, progress)?));
     Ok(*registry().lock().unwrap().entry(key).or_insert(t))
 }
 

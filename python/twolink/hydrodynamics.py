@@ -131,12 +131,25 @@ def _save_cached(model: str, aspect: float) -> None:
         warnings.warn(f"could not cache the hydrodynamics table in {path.parent}: {e}", UserWarning, stacklevel=4)
 
 
-def _ensure_table(model: str, aspect: float, cache: bool) -> None:
+def _ensure_table(model: str, aspect: float, cache: bool, progress: bool) -> None:
     if _core.hydro_is_registered(aspect, model):
         return
     if cache and model == "sbt" and _load_cached(model, aspect):
         return
-    _core.hydro_table(aspect, model)
+    bar = None
+    if progress and model == "sbt":
+        from tqdm import tqdm
+        bar = tqdm(desc=f"slender-body table L/R = {aspect:g}", unit="solve", dynamic_ncols=True)
+
+    def on_progress(done):
+        if bar is not None:
+            bar.update(done - bar.n)
+
+    try:
+        _core.hydro_table(aspect, model, on_progress=on_progress)
+    finally:
+        if bar is not None:
+            bar.close()
     if cache and model == "sbt":
         _save_cached(model, aspect)
 
@@ -147,7 +160,9 @@ class Hydrodynamics:
 
     aspect_ratio: L/R of each link, finite, > e^{3/2} and <= 1e20.
     model: "sbt", "rft" or "paper" (module docstring).
-    cache: keep the slender-body table in `cache_dir()` (computed once per L/R, ~1 s).
+    cache: keep the slender-body table in `cache_dir()` (computed once per L/R: 1.5 s at
+        L/R = 20, 3 s at 100, ~20-30 s at 10⁴-10⁶ on two cores; Ctrl-C stops it).
+    progress: show a progress bar (tqdm, on stderr) while a slender-body table is computed.
 
     Pass it as ``hydrodynamics=`` to `twolink.limit_cycle` and `twolink.efficiency_map`.
     """
@@ -155,6 +170,7 @@ class Hydrodynamics:
     aspect_ratio: float
     model: str = "sbt"
     cache: bool = field(default=True, compare=False)
+    progress: bool = field(default=True, compare=False, repr=False)
     valid_alpha: tuple = field(init=False, compare=False)
     eta_perp: float = field(init=False, compare=False)
     drag_ratio: float = field(init=False, compare=False)
@@ -165,7 +181,7 @@ class Hydrodynamics:
         model = _model(self.model)
         if not isinstance(self.cache, (bool, np.bool_)):
             raise TypeError(f"cache must be a bool, got {type(self.cache).__name__}")
-        _ensure_table(model, aspect, bool(self.cache))
+        _ensure_table(model, aspect, bool(self.cache), bool(self.progress))
         lo, unit, tow, ratio = _core.hydro_info(aspect, model)
         object.__setattr__(self, "aspect_ratio", aspect)
         object.__setattr__(self, "valid_alpha", (lo, TWO_PI - lo))
