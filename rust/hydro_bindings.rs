@@ -43,7 +43,7 @@ fn hydro_resistance<'py>(
     level: Option<usize>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let m = model(model_name)?;
-    hydrodynamics::check_aspect(aspect_ratio)?;
+    hydrodynamics::check_aspect_for(m, aspect_ratio)?;
     let al = values("alpha", &alpha)?.to_vec();
     for &x in &al {
         crate::error::check_open("alpha", x, 0.0, 2.0 * std::f64::consts::PI, "in (0, 2π)")?;
@@ -72,7 +72,7 @@ fn hydro_resistance<'py>(
 #[pyo3(signature = (aspect_ratio, model_name, on_progress=None))]
 fn hydro_table(py: Python<'_>, aspect_ratio: f64, model_name: &str, on_progress: Option<Bound<'_, PyAny>>) -> PyResult<bool> {
     let m = model(model_name)?;
-    hydrodynamics::check_aspect(aspect_ratio)?;
+    hydrodynamics::check_aspect_for(m, aspect_ratio)?;
     let had = hydrodynamics::is_registered(m, aspect_ratio);
     if had {
         return Ok(false);

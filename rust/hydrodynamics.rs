@@ -77,6 +77,10 @@ pub const MIN_ASPECT: f64 = 4.4816890703380645; // e^{3/2}
 /// Largest aspect ratio accepted (ln(L/R) ≤ 46; far beyond any physical link).
 pub const MAX_ASPECT: f64 = 1e20;
 
+/// Largest aspect ratio of the slender-body model: its mesh grows as ln(L/R) and a table
+/// takes ~20 s at 1e6 (and the model is within a few per cent of RFT there anyway).
+pub const MAX_SBT_ASPECT: f64 = 1e6;
+
 /// Checks L/R in (e^{3/2}, 1e20].
 pub fn check_aspect(aspect_ratio: f64) -> Result<f64, Error> {
     if aspect_ratio.is_finite() && aspect_ratio > MIN_ASPECT && aspect_ratio <= MAX_ASPECT {
@@ -84,6 +88,15 @@ pub fn check_aspect(aspect_ratio: f64) -> Result<f64, Error> {
     } else {
         Err(Error::invalid("aspect_ratio", "finite, > e^(3/2) ≈ 4.482 and <= 1e20", aspect_ratio))
     }
+}
+
+/// `check_aspect`, and at most `MAX_SBT_ASPECT` for slender-body theory.
+pub fn check_aspect_for(model: Model, aspect_ratio: f64) -> Result<f64, Error> {
+    check_aspect(aspect_ratio)?;
+    if model == Model::Sbt && aspect_ratio > MAX_SBT_ASPECT {
+        return Err(Error::invalid("aspect_ratio", "at most 1e6 for model 'sbt'", aspect_ratio));
+    }
+    Ok(aspect_ratio)
 }
 
 /// The slender-body drag coefficients per length (η⊥, η∥) of a rod of aspect L/R, μ = 1.
@@ -459,9 +472,8 @@ pub fn sbt_resistance(alpha: f64, radius: f64, res: Resolution) -> Matrix4<f64> 
             }
         }
         let f = m.lu().solve(&rhs).expect("the collocation matrix is invertible");
-        for (ca, &qa) in motions.iter().enumerate() {
+        for &qa in motions.iter() {
             for (cb, &qb) in motions.iter().enumerate() {
-                let _ = ca;
                 let mut sum = 0.0;
                 for i in 0..n0 {
                     let v = unit_velocity(qa, 0, mesh.s[i], &n);
@@ -490,7 +502,7 @@ pub fn resistance_at(model: Model, alpha: f64, theta: f64, aspect_ratio: f64, re
 /// Checks α in (0, 2π) and L/R, then ℛ(α) at θ = 0 (`resistance_at`).
 pub fn resistance(model: Model, alpha: f64, aspect_ratio: f64) -> Result<Matrix4<f64>, Error> {
     crate::error::check_open("alpha", alpha, 0.0, 2.0 * PI, "in (0, 2π)")?;
-    check_aspect(aspect_ratio)?;
+    check_aspect_for(model, aspect_ratio)?;
     Ok(resistance_at(model, alpha, 0.0, aspect_ratio, TABLE_RESOLUTION))
 }
 
@@ -653,7 +665,7 @@ impl CoefficientTable {
     /// `build`, counting solves in `progress.done` and stopping (`Error::Interrupted`) soon
     /// after `progress.cancel` is set.
     pub fn build_watched(model: Model, aspect_ratio: f64, progress: &Progress) -> Result<CoefficientTable, Error> {
-        check_aspect(aspect_ratio)?;
+        check_aspect_for(model, aspect_ratio)?;
         let unit = unit_drag(model, aspect_ratio);
         let valid_min = valid_alpha_min(model, aspect_ratio);
         let (lo, log_map, n) = match model {
@@ -702,7 +714,7 @@ impl CoefficientTable {
 
     /// A table from stored series (a disk cache), checked for shape and finiteness.
     pub fn from_parts(model: Model, aspect_ratio: f64, series: [Vec<f64>; 4], tow: f64) -> Result<CoefficientTable, Error> {
-        check_aspect(aspect_ratio)?;
+        check_aspect_for(model, aspect_ratio)?;
         if series.iter().any(|s| s.len() < 2 || s.len() > MAX_NODES || s.iter().any(|x| !x.is_finite())) || !(tow.is_finite() && tow > 0.0) {
             return Err(Error::invalid("series", format!("2 to {MAX_NODES} finite Chebyshev coefficients per function"), "a damaged table"));
         }
@@ -861,7 +873,7 @@ pub fn table(model: Model, aspect_ratio: f64) -> Result<&'static CoefficientTabl
 
 /// `table`, building with `CoefficientTable::build_watched`.
 pub fn table_watched(model: Model, aspect_ratio: f64, progress: &Progress) -> Result<&'static CoefficientTable, Error> {
-    check_aspect(aspect_ratio)?;
+    check_aspect_for(model, aspect_ratio)?;
     let key = (model, aspect_ratio.to_bits());
     if let Some(t) = registry().lock().unwrap().get(&key) {
         return Ok(t);

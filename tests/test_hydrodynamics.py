@@ -115,7 +115,7 @@ def test_interactions_lower_the_rotation_mobility_and_tend_to_rft():
         assert s["a"][0] > 1.1 * r["a"][0]
     # Beyond the tables: the rotation resistance ℛ_θθ (and the opening one) against RFT's.
     gaps = []
-    for aspect in (20.0, 1e3, 1e6):
+    for aspect in (20.0, 1e3, 1e6):  # 1e6: the largest "sbt" accepts
         s, r = hd.resistance(alpha, aspect, "sbt", level=0), hd.resistance(alpha, aspect, "rft")
         gaps.append(np.max(np.abs(s[:, 2, 2] / r[:, 2, 2] - 1)))
     assert gaps[0] > gaps[1] > gaps[2]
@@ -128,6 +128,9 @@ def test_bad_input_names_the_argument():
         hd.resistance(1.0, math.nan)
     with pytest.raises(ValueError, match="model"):
         Hydrodynamics(20.0, "stokes")
+    with pytest.raises(ValueError, match="aspect_ratio must be at most 1e6"):
+        Hydrodynamics(1e7, "sbt")
+    assert Hydrodynamics(1e7, "rft").drag_ratio == pytest.approx(_slender_ratio(1e7))
     with pytest.raises(ValueError, match="alpha"):
         hd.resistance(0.0, 20.0)
     with pytest.raises(ValueError, match="alpha"):

@@ -43,6 +43,8 @@ MODELS = ("sbt", "rft", "paper")
 #: L/R accepted: above e^{3/2} (so η∥ <= η⊥ with the slender-body coefficients), at most 1e20.
 MIN_ASPECT = math.exp(1.5)
 MAX_ASPECT = 1e20
+#: ... and at most 1e6 for "sbt".
+MAX_SBT_ASPECT = 1e6
 
 _CACHE_FORMAT = "twolink.hydrodynamics-table"
 
@@ -57,9 +59,13 @@ def _model(model) -> str:
     return model
 
 
-def _aspect(aspect_ratio) -> float:
-    return real("aspect_ratio", aspect_ratio, lo=MIN_ASPECT, hi=MAX_ASPECT, hi_open=False,
-                allowed=f"finite, > e^(3/2) ≈ {MIN_ASPECT:.3f} and <= 1e20")
+def _aspect(aspect_ratio, model: str = "rft") -> float:
+    x = real("aspect_ratio", aspect_ratio, lo=MIN_ASPECT, hi=MAX_ASPECT, hi_open=False,
+             allowed=f"finite, > e^(3/2) ≈ {MIN_ASPECT:.3f} and <= 1e20")
+    if model == "sbt" and x > MAX_SBT_ASPECT:
+        raise ValueError(f"aspect_ratio must be at most 1e6 for model 'sbt' (its tables grow with ln(L/R); RFT "
+                         f"is within a few per cent there), got {x:g}")
+    return x
 
 
 def cache_dir() -> Path:
@@ -158,7 +164,7 @@ def _ensure_table(model: str, aspect: float, cache: bool, progress: bool) -> Non
 class Hydrodynamics:
     """The resistance model of a swimmer: ``Hydrodynamics(aspect_ratio, model="sbt")``.
 
-    aspect_ratio: L/R of each link, finite, > e^{3/2} and <= 1e20.
+    aspect_ratio: L/R of each link, finite, > e^{3/2} and <= 1e20 (1e6 for "sbt").
     model: "sbt", "rft" or "paper" (module docstring).
     cache: keep the slender-body table in `cache_dir()` (computed once per L/R: 1.5 s at
         L/R = 20, 3 s at 100, ~20-30 s at 10⁴-10⁶ on two cores; Ctrl-C stops it).
@@ -177,8 +183,8 @@ class Hydrodynamics:
     towing: float = field(init=False, compare=False)
 
     def __post_init__(self):
-        aspect = _aspect(self.aspect_ratio)
         model = _model(self.model)
+        aspect = _aspect(self.aspect_ratio, model)
         if not isinstance(self.cache, (bool, np.bool_)):
             raise TypeError(f"cache must be a bool, got {type(self.cache).__name__}")
         _ensure_table(model, aspect, bool(self.cache), bool(self.progress))
@@ -252,7 +258,8 @@ def resistance(alpha, aspect_ratio, model: str = "sbt", *, theta: float = 0.0, l
     per α for "sbt" (no table: use `coefficients` for many α).
     """
     a = _alpha(alpha, closed=False)
-    aspect, model = _aspect(aspect_ratio), _model(model)
+    model = _model(model)
+    aspect = _aspect(aspect_ratio, model)
     th = real("theta", theta)
     if level is not None:
         from ._validate import integer
