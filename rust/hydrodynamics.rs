@@ -653,7 +653,8 @@ impl PartialEq for CoefficientTable {
 }
 impl Eq for CoefficientTable {}
 
-/// The table's format version (part of any cache key).
+/// The table's format version (part of any cache key): bump it whenever the discretisation,
+/// `TABLE_RESOLUTION`, the nodes or the model change, so that stale caches are not read.
 pub const TABLE_VERSION: u32 = 1;
 
 impl CoefficientTable {
