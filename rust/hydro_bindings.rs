@@ -30,8 +30,8 @@ fn values<'a>(name: &str, a: &'a PyReadonlyArray1<'_, f64>) -> PyResult<&'a [f64
     a.as_slice().map_err(|_| PyValueError::new_err(format!("{name} must be a contiguous float64 array")))
 }
 
-/// ℛ(α) (n × 4 × 4, flattened row-major) at θ for each α, solved in parallel; `level` None is
-/// the tables' resolution, else refinement level ℓ (`Resolution::level`).
+/// ℛ(α) (n × 4 × 4, flattened row-major) at θ for each α, solved in parallel (Ctrl-C stops
+/// it); `level` None is the tables' resolution, else refinement level ℓ (`Resolution::level`).
 #[pyfunction]
 #[pyo3(signature = (alpha, aspect_ratio, model_name, theta=0.0, level=None))]
 fn hydro_resistance<'py>(
@@ -55,14 +55,21 @@ fn hydro_resistance<'py>(
         return Err(PyValueError::new_err(format!("level must be in [0, 6], got {}", level.unwrap())));
     }
     let res = level.map(Resolution::level).unwrap_or(TABLE_RESOLUTION);
-    let out: Vec<f64> = py.detach(|| {
-        al.par_iter()
-            .flat_map_iter(|&x| {
+    let progress = Progress::default();
+    let work = || -> Result<Vec<f64>, crate::error::Error> {
+        let blocks: Vec<[f64; 16]> = al
+            .par_iter()
+            .map(|&x| {
+                if progress.cancel.load(Ordering::Relaxed) {
+                    return Err(crate::error::Error::Interrupted);
+                }
                 let r = hydrodynamics::resistance_at(m, x, theta, aspect_ratio, res);
-                (0..16).map(move |k| r[(k / 4, k % 4)]).collect::<Vec<_>>()
+                Ok(std::array::from_fn(|k| r[(k / 4, k % 4)]))
             })
-            .collect()
-    });
+            .collect::<Result<_, _>>()?;
+        Ok(blocks.concat())
+    };
+    let out = run_watched(py, &progress, work, |_| Ok(()))??;
     Ok(out.into_pyarray(py))
 }
 
