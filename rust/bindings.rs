@@ -153,7 +153,7 @@ impl SignalWatch {
 /// Runs `work` on another thread with the interpreter detached; meanwhile the calling thread
 /// calls `poll` every `POLL` and checks for signals. A signal (Ctrl-C) or an error from `poll`
 /// sets `progress.cancel`, waits for the workers to stop, and is returned.
-fn run_watched<R: Send>(
+pub(crate) fn run_watched<R: Send>(
     py: Python<'_>,
     progress: &Progress,
     work: impl FnOnce() -> R + Send,
@@ -192,6 +192,9 @@ fn run_watched<R: Send>(
 }
 
 fn kinematics(name: &str) -> PyResult<Kinematics> {
+    if let Some(spec) = name.strip_prefix("hydro:") {
+        return crate::hydro_bindings::table_kinematics(spec);
+    }
     Ok(Kinematics::from_name(name)?)
 }
 
@@ -676,6 +679,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rft_velocity, m)?)?;
     m.add_function(wrap_pyfunction!(stroke_eval, m)?)?;
     m.add_function(wrap_pyfunction!(stroke_range, m)?)?;
+    crate::hydro_bindings::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("DEFAULTS", defaults(m.py())?)?;
     Ok(())

@@ -27,3 +27,12 @@ impl Error {
         }
     }
 }
+
+/// Checks `lo < x < hi` (finite), naming the argument on failure.
+pub fn check_open(name: &'static str, x: f64, lo: f64, hi: f64, allowed: &str) -> Result<f64, Error> {
+    if x.is_finite() && x > lo && x < hi {
+        Ok(x)
+    } else {
+        Err(Error::invalid(name, allowed, x))
+    }
+}

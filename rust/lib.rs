@@ -1,15 +1,17 @@
 //! twolink: the buoyant two-link swimmer at low Reynolds number (Burton, Hatton, Choset &
 //! Hosoi, Phys. Fluids 22, 091703, 2010); the model is written down in docs/model.md.
 //!
-//! Modules, from the bottom up: `error`; the model (`model`, `stroke`, `fields`, `linearised`);
+//! Modules, from the bottom up: `error`; the model (`model`, `stroke`, `fields`, `linearised`,
+//! and `hydrodynamics`, the slender-body resistance of the two links with their interactions);
 //! the integrator (`tableau`, `controller`, `stepper`); the limit cycle (`cycle`: options,
 //! results and the accuracy contract; the solvers `shooting` and `collocation`; the dispatcher
 //! `limit_cycle`); parallel sweeps (`sweep`). The Python bindings (`bindings`) are behind the
-//! `python` feature that maturin turns on.
+//! `python` feature that maturin turns on (`hydro_bindings` for the hydrodynamics).
 
 pub mod error;
 
 pub mod fields;
+pub mod hydrodynamics;
 pub mod linearised;
 pub mod model;
 pub mod stroke;
@@ -27,6 +29,8 @@ pub mod sweep;
 
 #[cfg(feature = "python")]
 mod bindings;
+#[cfg(feature = "python")]
+mod hydro_bindings;
 
 pub use error::Error;
 pub use limit_cycle::{limit_cycle, CycleOptions, LimitCycle, Status};

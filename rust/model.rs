@@ -12,6 +12,7 @@ use std::ops::AddAssign;
 use nalgebra::{Matrix3, Vector2, Vector3};
 
 use crate::error::Error;
+use crate::hydrodynamics::CoefficientTable;
 
 /// The paper's drag ratio η∥/η⊥.
 pub const PAPER_DRAG_RATIO: f64 = 0.5;
@@ -26,7 +27,7 @@ pub const DRAG_RATIO_MIN: f64 = 1e-3;
 
 /// e(φ) = (-sin φ, cos φ): the unit vector at angle φ from the vertical.
 #[inline]
-fn e(phi: f64) -> Vector2<f64> {
+pub(crate) fn e(phi: f64) -> Vector2<f64> {
     let (s, c) = phi.sin_cos();
     Vector2::new(-s, c)
 }
@@ -153,6 +154,9 @@ pub enum Kinematics {
     ClosedForm,
     /// The general 3×3 RFT solve at every evaluation (the reference path).
     RftSolve,
+    /// Coefficient functions a, r, k and the dissipation D from a resistance model's table
+    /// (`hydrodynamics`: slender-body theory with the links' interactions, or RFT).
+    Table(&'static CoefficientTable),
 }
 
 impl Kinematics {
@@ -210,8 +214,17 @@ impl Swimmer {
     }
 
     pub fn with_kinematics(mut self, kinematics: Kinematics) -> Self {
+        if let Kinematics::Table(t) = kinematics {
+            self.drag_ratio = t.rft_ratio;
+        }
         self.kinematics = kinematics;
         self
+    }
+
+    /// A swimmer whose coefficients come from `table` (its drag ratio is the table's RFT one,
+    /// used only for reporting); checks γ.
+    pub fn with_table(gamma: f64, table: &'static CoefficientTable) -> Result<Self, Error> {
+        Ok(Swimmer::new(gamma, table.rft_ratio)?.with_kinematics(Kinematics::Table(table)))
     }
 
     #[inline]
@@ -219,6 +232,7 @@ impl Swimmer {
         match self.kinematics {
             Kinematics::ClosedForm => closed_form(alpha, self.drag_ratio),
             Kinematics::RftSolve => rft_coefficients(alpha, self.drag_ratio),
+            Kinematics::Table(t) => t.coefficients(alpha),
         }
     }
 
@@ -228,6 +242,7 @@ impl Swimmer {
         let k = match self.kinematics {
             Kinematics::ClosedForm => closed_form(alpha, self.drag_ratio).k,
             Kinematics::RftSolve => rft_coefficients(alpha, self.drag_ratio).k,
+            Kinematics::Table(t) => t.k(alpha),
         };
         let (s, c) = (0.5 * alpha - theta).sin_cos();
         let g = self.gamma * k;
@@ -247,6 +262,9 @@ impl Swimmer {
     /// γ or α0, where the net displacement is a small remainder of the stroke's motion).
     #[inline]
     pub fn rates_about(&self, alpha: f64, alpha_dot: f64, theta0: f64, u: f64) -> Rates {
+        if let Kinematics::Table(t) = self.kinematics {
+            return self.table_rates_about(t, alpha, alpha_dot, theta0, u);
+        }
         let theta = theta0 + u;
         let co = self.coefficients(alpha);
         let (sth, cth) = theta.sin_cos();
@@ -263,6 +281,7 @@ impl Swimmer {
                 let turn = side * v_body[0];
                 (td, v_body, turn + axis * v_body[1], turn + swing * v_body[1])
             }
+            Kinematics::Table(_) => unreachable!("handled above"),
             Kinematics::RftSolve => {
                 let v = rft_velocity(alpha, theta, alpha_dot, self.gamma, self.drag_ratio);
                 let h = Vector2::new(v[0], v[1]);
@@ -276,9 +295,41 @@ impl Swimmer {
         Rates { theta_dot, theta_dot_theta: -g * cp, centre, hinge, centre_net, hinge_net, power, hinge_power }
     }
 
+    /// `rates_about` from a coefficient table, evaluated once: P = D α̇² + k G² with the
+    /// buoyant torque G = γ sin(α/2 - θ); the hinge puts in τ α̇ with τ = D α̇ + G/2 (minus the
+    /// drag arm's drag moment about the hinge: Q_α = (M_d - M_b)/2 and M_d + M_b = -G).
+    #[inline]
+    fn table_rates_about(&self, t: &CoefficientTable, alpha: f64, alpha_dot: f64, theta0: f64, u: f64) -> Rates {
+        let [a, r, dr, k, d] = t.evaluate(alpha);
+        let theta = theta0 + u;
+        let (sth, cth) = theta.sin_cos();
+        let axis = Vector2::new(-sth, cth);
+        let side = Vector2::new(cth, sth);
+        let (sm, cm) = (theta0 + 0.5 * u).sin_cos();
+        let swing = Vector2::new(cm, sm) * (-2.0 * (0.5 * u).sin()); // e(θ) - e(θ0)
+        let (sp, cp) = (0.5 * alpha - theta).sin_cos();
+        let g = self.gamma * k;
+        let td = g * sp;
+        let torque = self.gamma * sp;
+        let turn = side * (r * td);
+        Rates {
+            theta_dot: td,
+            theta_dot_theta: -g * cp,
+            centre: axis * ((a + dr) * alpha_dot),
+            hinge: turn + axis * (a * alpha_dot),
+            centre_net: swing * ((a + dr) * alpha_dot),
+            hinge_net: turn + swing * (a * alpha_dot),
+            power: d * alpha_dot * alpha_dot + k * torque * torque,
+            hinge_power: (d * alpha_dot + 0.5 * torque) * alpha_dot,
+        }
+    }
+
     /// Power to tow the straightened swimmer (length 2L) along its axis at speed `speed`.
     pub fn towing_power(&self, speed: f64) -> f64 {
-        self.drag_ratio * 2.0 * speed * speed
+        match self.kinematics {
+            Kinematics::Table(t) => t.tow * speed * speed,
+            _ => self.drag_ratio * 2.0 * speed * speed,
+        }
     }
 }
 
@@ -349,5 +400,32 @@ mod tests {
                 assert!((fd - closed_form(al, ratio).dr).abs() < 1e-9, "ratio {ratio} α {al}");
             }
         }
+    }
+
+    #[test]
+    fn a_table_of_the_papers_rft_is_the_closed_form_swimmer() {
+        // The table path (ℛ reduced to a, r, k, D; powers from D and k) against the closed
+        // forms and `power` (RFT summed over the links).
+        let t = crate::hydrodynamics::table(crate::hydrodynamics::Model::Paper, 50.0).unwrap();
+        let (sw, tab) = (Swimmer::new(0.7, 0.5).unwrap(), Swimmer::with_table(0.7, t).unwrap());
+        assert_eq!(tab.drag_ratio, 0.5);
+        let mut s = 11;
+        for _ in 0..300 {
+            let (al, ad, th) = (6.28 * lcg(&mut s), 4.0 * lcg(&mut s) - 2.0, 6.0 * lcg(&mut s) - 3.0);
+            let (p, q) = (sw.rates(al, ad, th), tab.rates(al, ad, th));
+            for (x, y) in [
+                (p.theta_dot, q.theta_dot),
+                (p.theta_dot_theta, q.theta_dot_theta),
+                (p.centre[0], q.centre[0]),
+                (p.centre[1], q.centre[1]),
+                (p.hinge[0], q.hinge[0]),
+                (p.hinge[1], q.hinge[1]),
+                (p.power, q.power),
+                (p.hinge_power, q.hinge_power),
+            ] {
+                assert!((x - y).abs() < 1e-11, "α {al} α̇ {ad} θ {th}: {x} vs {y}");
+            }
+        }
+        assert!((sw.towing_power(0.3) - tab.towing_power(0.3)).abs() < 1e-14);
     }
 }

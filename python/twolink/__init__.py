@@ -8,6 +8,8 @@ Public API (submodules are imported on first use, so `import twolink` stays ligh
 limit_cycle, LimitCycle, Stroke, Sinusoid, Fourier, efficiency_map, EfficiencyMap,
 connection, curl, buoyant_rotation, linearized, geometry, physical, Physical, optimize_stroke,
 optimize_design, plot (figures), units (the module of physical).
+plot (figures), units (the module of physical), Hydrodynamics and hydrodynamics (slender-body
+theory with the links' interactions).
 """
 
 from importlib import import_module
@@ -26,6 +28,8 @@ _LAZY = {
     "Physical": ("units", "Physical"),
     "optimize_stroke": ("optimize", "optimize_stroke"),
     "optimize_design": ("optimize", "optimize_design"),
+    "Hydrodynamics": ("hydrodynamics", "Hydrodynamics"),
+    "hydrodynamics": ("hydrodynamics", None),
     "linearized": ("linearized", None),
     "geometry": ("geometry", None),
     "plot": ("plot", None),

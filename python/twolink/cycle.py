@@ -66,6 +66,10 @@ class LimitCycle:
     hinge_x: np.ndarray = field(repr=False)
     hinge_y: np.ndarray = field(repr=False)
     power: np.ndarray = field(repr=False)
+    #: False if the stroke leaves the valid α range of the resistance model (`twolink.hydrodynamics`).
+    hydrodynamics_valid: bool = True
+    #: The fraction of the period spent outside it.
+    hydrodynamics_outside: float = 0.0
 
     @property
     def converged(self) -> bool:
@@ -122,7 +126,7 @@ _D = _core.DEFAULTS
 def limit_cycle(alpha0, gamma, *, drag_ratio: float = _D["paper_drag_ratio"], rtol: float = _D["rtol"],
                 atol: float = _D["atol"], samples: int = 0, theta_guess: float | None = None,
                 max_periods: int = _D["max_periods"], kinematics: str = "closed_form",
-                integrator: str = "auto") -> LimitCycle:
+                integrator: str = "auto", hydrodynamics=None) -> LimitCycle:
     """The limit cycle of the swimmer for the stroke ``alpha0`` at buoyancy ratio ``gamma``.
 
     alpha0: the paper's stroke amplitude, α(t) = α0/2 (1 + sin t), in [1e-4, 2π); or any
@@ -140,6 +144,11 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _D["paper_drag_ratio"], rt
         where it is measured faster: strokes spanning at most 5 rad, and larger ones unless
         2 < γ·max k(α) ≤ 9; Dormand-Prince there and wherever collocation does not vouch for
         its result, which ``message`` then says). A solver named explicitly never gives way.
+    hydrodynamics: None (RFT at ``drag_ratio``) or a `twolink.Hydrodynamics` (slender-body theory
+        with the links' interactions, or RFT with slender-body coefficients), which then sets
+        the coefficients, the drag ratio and the towing power (leave drag_ratio and kinematics
+        at their defaults). A stroke leaving its valid α range is warned about and flagged
+        (``hydrodynamics_valid``, ``hydrodynamics_outside``).
 
     **The accuracy contract.** When ``converged`` is True, every figure lies within
     K·(rtol·s + atol) of the exact limit cycle of the model, K = 10 (``_core.DEFAULTS
@@ -166,9 +175,20 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _D["paper_drag_ratio"], rt
     guess = None if theta_guess is None else real("theta_guess", theta_guess)
     kin = _check_kinematics(kinematics)
     integrator = _check_integrator(integrator)
+    flags = {}
+    if hydrodynamics is not None:
+        from .hydrodynamics import as_hydrodynamics
+        hyd = as_hydrodynamics(hydrodynamics)
+        if kin != "closed_form" or ratio != 0.5:
+            raise TypeError("limit_cycle: drag_ratio and kinematics are set by hydrodynamics, not keywords")
+        kin, ratio = hyd.kinematics, hyd.drag_ratio
+        valid, outside = hyd.check(stroke)
+        flags = {"hydrodynamics_valid": valid, "hydrodynamics_outside": outside}
     d = _core.limit_cycle(stroke.kind, stroke.coefficients(), g, drag_ratio=ratio, kinematics_name=kin,
                           rtol=r, atol=a, samples=n, theta_guess=guess, max_periods=mp,
                           integrator_name=integrator)
     if n == 0:  # the core sends sample arrays only when asked for
         d.update(_NO_SAMPLES)
-    return LimitCycle(stroke=stroke, gamma=g, drag_ratio=ratio, rtol=r, atol=a, kinematics=kin, **d)
+    return LimitCycle(stroke=stroke, gamma=g, drag_ratio=ratio, rtol=r, atol=a, kinematics=kin, **d, **flags)
+
+
