@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._validate import GAMMA_RANGE, TWO_PI, choice, drag_ratio as _check_ratio, gamma as _check_gamma, integer, positive, real, tolerances
+from ._validate import DEFAULTS, GAMMA_RANGE, TWO_PI, choice, drag_ratio as _check_ratio, gamma as _check_gamma, integer, positive, real, tolerances
 from .cycle import LimitCycle, limit_cycle
 from .strokes import Fourier, Sinusoid, Stroke
 
@@ -760,7 +760,7 @@ def _random_seed(p: _Problem, rng) -> np.ndarray:
 
 def optimize_stroke(gamma, *, objective: str = "efficiency", direction=None, harmonics: int = 3,
                     alpha_range=None, max_rate=None, hydrodynamics=None, drag_ratio: float = 0.5,
-                    rtol: float = 1e-8, atol: float = 1e-10, starts: int = 8, restarts: int = 3,
+                    rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"], starts: int = 8, restarts: int = 3,
                     maxiter: int = 100, ftol: float = 1e-10, start=None, seed: int = 0, workers: int | None = None,
                     fd_step: float | None = None, progress: bool = False) -> OptimizeResult:
     """The Fourier stroke with K = ``harmonics`` harmonics of best efficiency (or speed) along
@@ -907,7 +907,7 @@ def _optimize(p: _Problem, hydrodynamics, starts, restarts, maxiter, ftol, start
 
 
 def best_sinusoid(gamma, *, objective: str = "efficiency", direction=None, alpha_range=None, max_rate=None,
-                  hydrodynamics=None, drag_ratio: float = 0.5, rtol: float = 1e-8, atol: float = 1e-10,
+                  hydrodynamics=None, drag_ratio: float = 0.5, rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"],
                   maxiter: int = 200, ftol: float = 1e-10, workers: int | None = None,
                   fd_step: float | None = None) -> tuple[Fourier, LimitCycle, float]:
     """The sinusoid α = c + A sin t (c, A free within the bounds; the paper's has c = A) of
@@ -986,7 +986,7 @@ class DesignResult:
 
 def optimize_design(gammas=None, *, objective: str = "efficiency", direction=None, harmonics: int = 3,
                     alpha_range=None, max_rate=None, hydrodynamics=None, drag_ratio: float = 0.5,
-                    rtol: float = 1e-8, atol: float = 1e-10, starts: int = 4, maxiter: int = 200,
+                    rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"], starts: int = 4, maxiter: int = 200,
                     ftol: float = 1e-10, seed: int = 0, workers: int | None = None,
                     fd_step: float | None = None, polish: bool = True, progress: bool = False) -> DesignResult:
     """The best stroke and γ together (γ: the flapping frequency for a given body, since the

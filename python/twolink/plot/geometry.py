@@ -14,7 +14,7 @@ from matplotlib.lines import Line2D
 
 from ..strokes import Stroke
 from .. import linearized
-from .._validate import ALPHA0_RANGE, alpha0 as _alpha0, drag_ratio as _check_ratio, gamma as check_gamma, integer, real, reals
+from .._validate import ALPHA0_RANGE, DEFAULTS, alpha0 as _alpha0, drag_ratio as _check_ratio, gamma as check_gamma, integer, real, reals
 from ..cycle import limit_cycle as _limit_cycle
 from ..fields import buoyant_rotation, connection as _connection, curl as _curl
 
@@ -105,7 +105,7 @@ def connection(gamma: float = 1.0, *, drag_ratio: float = 0.5, alpha_range=(0.0,
 
 
 def limit_cycles(gamma: float = 1 / 6, alpha0=FIG3_ALPHA0, *, drag_ratio: float = 0.5, samples: int = 400,
-                 rtol: float = 1e-8, atol: float = 1e-10, figsize=(7.0, 5.0)) -> Figure:
+                 rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"], figsize=(7.0, 5.0)) -> Figure:
     """The paper's Fig. 3: the exact limit cycles (solid) at buoyancy ratio ``gamma`` for the
     strokes α = α0/2 (1 + sin t), against the linearised ellipses of Eq. 7 (dashed, same
     colour), in the (α, θ) plane, with the equilibrium θ = α/2 dotted. They agree for α0
