@@ -12,6 +12,7 @@ use std::ops::AddAssign;
 use nalgebra::{Matrix3, Vector2, Vector3};
 
 use crate::error::Error;
+use crate::hydrodynamics::CoefficientTable;
 
 /// The paper's drag ratio η∥/η⊥.
 pub const PAPER_DRAG_RATIO: f64 = 0.5;
@@ -26,7 +27,7 @@ pub const DRAG_RATIO_MIN: f64 = 1e-3;
 
 /// e(φ) = (-sin φ, cos φ): the unit vector at angle φ from the vertical.
 #[inline]
-pub fn e(phi: f64) -> Vector2<f64> {
+pub(crate) fn e(phi: f64) -> Vector2<f64> {
     let (s, c) = phi.sin_cos();
     Vector2::new(-s, c)
 }
@@ -35,34 +36,6 @@ pub fn e(phi: f64) -> Vector2<f64> {
 #[inline]
 fn normal(u: &Vector2<f64>) -> Vector2<f64> {
     Vector2::new(-u[1], u[0])
-}
-
-/// a(α), the hinge speed along the medial line per unit α̇ (paper Eq. 3 at ε = 1/2).
-pub fn a(alpha: f64) -> f64 {
-    (alpha / 2.0).sin() / (3.0 - alpha.cos())
-}
-
-/// r(α), the distance along the medial line from the hinge to the centre of buoyant rotation
-/// (paper Eq. 4).
-pub fn r(alpha: f64) -> f64 {
-    2.0 * (alpha / 2.0).cos() / (3.0 + alpha.cos())
-}
-
-/// r'(α), derivative of Eq. 4.
-pub fn dr(alpha: f64) -> f64 {
-    let (s, c) = (alpha / 2.0).sin_cos();
-    let d = 3.0 + alpha.cos();
-    (-s * d + 2.0 * c * alpha.sin()) / (d * d)
-}
-
-/// b(α) = a(α) + r'(α), the translation per unit α̇ of the centre of rotation (paper Eq. 5).
-pub fn b(alpha: f64) -> f64 {
-    a(alpha) + dr(alpha)
-}
-
-/// C_θ(α, θ) = 3γ (3 + cos α)/(3 - cos α) · sin(α/2 - θ), the buoyant rotation rate (Eq. 3).
-pub fn c_theta(alpha: f64, theta: f64, gamma: f64) -> f64 {
-    3.0 * gamma * (3.0 + alpha.cos()) / (3.0 - alpha.cos()) * (alpha / 2.0 - theta).sin()
 }
 
 /// The shape-dependent coefficients of the equations of motion at one hinge angle α:
@@ -181,6 +154,20 @@ pub enum Kinematics {
     ClosedForm,
     /// The general 3×3 RFT solve at every evaluation (the reference path).
     RftSolve,
+    /// Coefficient functions a, r, k and the dissipation D from a resistance model's table
+    /// (`hydrodynamics`: slender-body theory with the links' interactions, or RFT).
+    Table(&'static CoefficientTable),
+}
+
+impl Kinematics {
+    /// The Python name: "closed_form" or "rft".
+    pub fn from_name(name: &str) -> Result<Self, Error> {
+        match name {
+            "closed_form" => Ok(Kinematics::ClosedForm),
+            "rft" => Ok(Kinematics::RftSolve),
+            other => Err(Error::invalid("kinematics", "'closed_form' or 'rft'", format!("{other:?}"))),
+        }
+    }
 }
 
 /// The swimmer's physical parameters: γ = m g l / (η⊥ L³ σ) and the drag ratio η∥/η⊥.
@@ -227,8 +214,17 @@ impl Swimmer {
     }
 
     pub fn with_kinematics(mut self, kinematics: Kinematics) -> Self {
+        if let Kinematics::Table(t) = kinematics {
+            self.drag_ratio = t.rft_ratio;
+        }
         self.kinematics = kinematics;
         self
+    }
+
+    /// A swimmer whose coefficients come from `table` (its drag ratio is the table's RFT one,
+    /// used only for reporting); checks γ.
+    pub fn with_table(gamma: f64, table: &'static CoefficientTable) -> Result<Self, Error> {
+        Ok(Swimmer::new(gamma, table.rft_ratio)?.with_kinematics(Kinematics::Table(table)))
     }
 
     #[inline]
@@ -236,6 +232,7 @@ impl Swimmer {
         match self.kinematics {
             Kinematics::ClosedForm => closed_form(alpha, self.drag_ratio),
             Kinematics::RftSolve => rft_coefficients(alpha, self.drag_ratio),
+            Kinematics::Table(t) => t.coefficients(alpha),
         }
     }
 
@@ -245,6 +242,7 @@ impl Swimmer {
         let k = match self.kinematics {
             Kinematics::ClosedForm => closed_form(alpha, self.drag_ratio).k,
             Kinematics::RftSolve => rft_coefficients(alpha, self.drag_ratio).k,
+            Kinematics::Table(t) => t.k(alpha),
         };
         let (s, c) = (0.5 * alpha - theta).sin_cos();
         let g = self.gamma * k;
@@ -264,6 +262,9 @@ impl Swimmer {
     /// γ or α0, where the net displacement is a small remainder of the stroke's motion).
     #[inline]
     pub fn rates_about(&self, alpha: f64, alpha_dot: f64, theta0: f64, u: f64) -> Rates {
+        if let Kinematics::Table(t) = self.kinematics {
+            return self.table_rates_about(t, alpha, alpha_dot, theta0, u);
+        }
         let theta = theta0 + u;
         let co = self.coefficients(alpha);
         let (sth, cth) = theta.sin_cos();
@@ -280,6 +281,7 @@ impl Swimmer {
                 let turn = side * v_body[0];
                 (td, v_body, turn + axis * v_body[1], turn + swing * v_body[1])
             }
+            Kinematics::Table(_) => unreachable!("handled above"),
             Kinematics::RftSolve => {
                 let v = rft_velocity(alpha, theta, alpha_dot, self.gamma, self.drag_ratio);
                 let h = Vector2::new(v[0], v[1]);
@@ -293,15 +295,77 @@ impl Swimmer {
         Rates { theta_dot, theta_dot_theta: -g * cp, centre, hinge, centre_net, hinge_net, power, hinge_power }
     }
 
+    /// `rates_about` from a coefficient table, evaluated once: P = D α̇² + k G² with the
+    /// buoyant torque G = γ sin(α/2 - θ); the hinge puts in τ α̇ with τ = D α̇ + G/2 (minus the
+    /// drag arm's drag moment about the hinge: Q_α = (M_d - M_b)/2 and M_d + M_b = -G).
+    #[inline]
+    fn table_rates_about(&self, t: &CoefficientTable, alpha: f64, alpha_dot: f64, theta0: f64, u: f64) -> Rates {
+        let [a, r, dr, k, d] = t.evaluate(alpha);
+        let theta = theta0 + u;
+        let (sth, cth) = theta.sin_cos();
+        let axis = Vector2::new(-sth, cth);
+        let side = Vector2::new(cth, sth);
+        let (sm, cm) = (theta0 + 0.5 * u).sin_cos();
+        let swing = Vector2::new(cm, sm) * (-2.0 * (0.5 * u).sin()); // e(θ) - e(θ0)
+        let (sp, cp) = (0.5 * alpha - theta).sin_cos();
+        let g = self.gamma * k;
+        let td = g * sp;
+        let torque = self.gamma * sp;
+        let turn = side * (r * td);
+        Rates {
+            theta_dot: td,
+            theta_dot_theta: -g * cp,
+            centre: axis * ((a + dr) * alpha_dot),
+            hinge: turn + axis * (a * alpha_dot),
+            centre_net: swing * ((a + dr) * alpha_dot),
+            hinge_net: turn + swing * (a * alpha_dot),
+            power: d * alpha_dot * alpha_dot + k * torque * torque,
+            hinge_power: (d * alpha_dot + 0.5 * torque) * alpha_dot,
+        }
+    }
+
     /// Power to tow the straightened swimmer (length 2L) along its axis at speed `speed`.
     pub fn towing_power(&self, speed: f64) -> f64 {
-        self.drag_ratio * 2.0 * speed * speed
+        match self.kinematics {
+            Kinematics::Table(t) => t.tow * speed * speed,
+            _ => self.drag_ratio * 2.0 * speed * speed,
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // The paper's Eq. 3-4 at ε = 1/2, written out as printed, for the closed forms to meet.
+    /// a(α), the hinge speed along the medial line per unit α̇ (paper Eq. 3 at ε = 1/2).
+    fn a(alpha: f64) -> f64 {
+        (alpha / 2.0).sin() / (3.0 - alpha.cos())
+    }
+
+    /// r(α), the distance along the medial line from the hinge to the centre of buoyant rotation
+    /// (paper Eq. 4).
+    fn r(alpha: f64) -> f64 {
+        2.0 * (alpha / 2.0).cos() / (3.0 + alpha.cos())
+    }
+
+    /// r'(α), derivative of Eq. 4.
+    fn dr(alpha: f64) -> f64 {
+        let (s, c) = (alpha / 2.0).sin_cos();
+        let d = 3.0 + alpha.cos();
+        (-s * d + 2.0 * c * alpha.sin()) / (d * d)
+    }
+
+    /// b(α) = a(α) + r'(α), the translation per unit α̇ of the centre of rotation (paper Eq. 5).
+    fn b(alpha: f64) -> f64 {
+        a(alpha) + dr(alpha)
+    }
+
+    /// C_θ(α, θ) = 3γ (3 + cos α)/(3 - cos α) · sin(α/2 - θ), the buoyant rotation rate (Eq. 3).
+    fn c_theta(alpha: f64, theta: f64, gamma: f64) -> f64 {
+        3.0 * gamma * (3.0 + alpha.cos()) / (3.0 - alpha.cos()) * (alpha / 2.0 - theta).sin()
+    }
+
 
     fn lcg(seed: &mut u64) -> f64 {
         *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -336,5 +400,32 @@ mod tests {
                 assert!((fd - closed_form(al, ratio).dr).abs() < 1e-9, "ratio {ratio} α {al}");
             }
         }
+    }
+
+    #[test]
+    fn a_table_of_the_papers_rft_is_the_closed_form_swimmer() {
+        // The table path (ℛ reduced to a, r, k, D; powers from D and k) against the closed
+        // forms and `power` (RFT summed over the links).
+        let t = crate::hydrodynamics::table(crate::hydrodynamics::Model::Paper, 50.0).unwrap();
+        let (sw, tab) = (Swimmer::new(0.7, 0.5).unwrap(), Swimmer::with_table(0.7, t).unwrap());
+        assert_eq!(tab.drag_ratio, 0.5);
+        let mut s = 11;
+        for _ in 0..300 {
+            let (al, ad, th) = (6.28 * lcg(&mut s), 4.0 * lcg(&mut s) - 2.0, 6.0 * lcg(&mut s) - 3.0);
+            let (p, q) = (sw.rates(al, ad, th), tab.rates(al, ad, th));
+            for (x, y) in [
+                (p.theta_dot, q.theta_dot),
+                (p.theta_dot_theta, q.theta_dot_theta),
+                (p.centre[0], q.centre[0]),
+                (p.centre[1], q.centre[1]),
+                (p.hinge[0], q.hinge[0]),
+                (p.hinge[1], q.hinge[1]),
+                (p.power, q.power),
+                (p.hinge_power, q.hinge_power),
+            ] {
+                assert!((x - y).abs() < 1e-11, "α {al} α̇ {ad} θ {th}: {x} vs {y}");
+            }
+        }
+        assert!((sw.towing_power(0.3) - tab.towing_power(0.3)).abs() < 1e-14);
     }
 }

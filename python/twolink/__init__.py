@@ -9,6 +9,8 @@ limit_cycle, LimitCycle, Stroke, Sinusoid, Fourier, efficiency_map, EfficiencyMa
 open_sweep, limit_cycles,
 connection, curl, buoyant_rotation, linearized, geometry, physical, Physical, optimize_stroke,
 optimize_design, plot (figures), units (the module of physical).
+plot (figures), units (the module of physical), Hydrodynamics and hydrodynamics (slender-body
+theory with the links' interactions).
 """
 
 from importlib import import_module
@@ -31,6 +33,8 @@ _LAZY = {
     "Physical": ("units", "Physical"),
     "optimize_stroke": ("optimize", "optimize_stroke"),
     "optimize_design": ("optimize", "optimize_design"),
+    "Hydrodynamics": ("hydrodynamics", "Hydrodynamics"),
+    "hydrodynamics": ("hydrodynamics", None),
     "linearized": ("linearized", None),
     "geometry": ("geometry", None),
     "plot": ("plot", None),

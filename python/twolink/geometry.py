@@ -142,7 +142,21 @@ def strips(stroke: Stroke, nodes: int = 64) -> dict[str, np.ndarray]:
     return {"t": t, "w": w * half, "t_fall": partner(t, alpha), "alpha": alpha, "alpha_dot": alpha_dot}
 
 
-def _strip_integrals(stroke, partner, theta, ratio, t, rules):
+def _curls(drag_ratio: float, kinematics: str = "closed_form") -> Callable:
+    """(α, θ) ↦ the curls (cos θ·b(α), sin θ·b(α)): RFT at the drag ratio, or b(α) from a
+    resistance model's table (kinematics "hydro:<model>:<L/R>", `twolink.hydrodynamics`)."""
+    if kinematics.startswith("hydro:"):
+        _, model, aspect = kinematics.split(":")
+
+        def table(al, th):
+            b = _core.hydro_coefficients(al, float(aspect), model)["b"]
+            return np.cos(th) * b, np.sin(th) * b
+        return table
+    ratio = _check_ratio(drag_ratio)
+    return lambda al, th: _core.curl(al, th, ratio)
+
+
+def _strip_integrals(stroke, partner, theta, curls, t, rules):
     """At the times t on the rising branch: α̇(t) times the integrals across the strip from
     θ(t) to θ(t') of (1, cos θ·b(α), sin θ·b(α)), by Gauss-Legendre with each node count in
     ``rules``; a list of arrays of shape (len(t), 3), one per rule."""
@@ -155,14 +169,14 @@ def _strip_integrals(stroke, partner, theta, ratio, t, rules):
         xi, wj = np.polynomial.legendre.leggauss(m)
         th = mid[:, None] + half[:, None] * xi[None, :]
         al = np.broadcast_to(alpha[:, None], th.shape)
-        cx, cy = _core.curl(np.ascontiguousarray(al.ravel()), np.ascontiguousarray(th.ravel()), ratio)
+        cx, cy = curls(np.ascontiguousarray(al.ravel()), np.ascontiguousarray(th.ravel()))
         scale = alpha_dot * half
         out.append(np.stack([alpha_dot * (hi - lo), scale * (cx.reshape(th.shape) @ wj),
                              scale * (cy.reshape(th.shape) @ wj)], axis=1))
     return out
 
 
-def _loop_integrals(stroke: Stroke, theta: Callable, ratio: float, rtol, atol, nodes, which) -> np.ndarray:
+def _loop_integrals(stroke: Stroke, theta: Callable, curls: Callable, rtol, atol, nodes, which) -> np.ndarray:
     """(area, Δx', Δy') of the loop; the components ``which`` are error-controlled."""
     r = real("rtol", rtol, lo=1e-15, lo_open=False, hi=1e-2, hi_open=False)
     a = positive("atol", atol)
@@ -171,7 +185,7 @@ def _loop_integrals(stroke: Stroke, theta: Callable, ratio: float, rtol, atol, n
     if n is not None:  # a fixed rule, as asked
         x, w = np.polynomial.legendre.leggauss(n)
         half = 0.5 * (t_hi - t_lo)
-        (f,) = _strip_integrals(stroke, partner, theta, ratio, t_lo + half * (x + 1), [n])
+        (f,) = _strip_integrals(stroke, partner, theta, curls, t_lo + half * (x + 1), [n])
         return (w * half) @ f
     which = list(which)
 
@@ -180,7 +194,7 @@ def _loop_integrals(stroke: Stroke, theta: Callable, ratio: float, rtol, atol, n
         half = 0.5 * (hi - lo)
         t = (0.5 * (hi + lo))[:, None] + half[:, None] * GK_NODES[None, :]
         f, coarse = (v.reshape(*t.shape, 3) for v in
-                     _strip_integrals(stroke, partner, theta, ratio, t.ravel(), [STRIP_NODES, STRIP_NODES // 2]))
+                     _strip_integrals(stroke, partner, theta, curls, t.ravel(), [STRIP_NODES, STRIP_NODES // 2]))
         k15 = half[:, None] * np.einsum("j,ijc->ic", GK_WEIGHTS, f)
         g7 = half[:, None] * np.einsum("j,ijc->ic", G7_WEIGHTS, f)
         # Error in t (Kronrod against Gauss) plus across the strips (24 against 12 nodes).
@@ -225,18 +239,17 @@ def loop_area(stroke: Stroke, theta: Callable, *, rtol: float = RTOL, atol: floa
     runs counter-clockwise (α across, θ up), in rad². ``theta`` maps an array of times (any
     real t; θ is 2π-periodic) to θ(t). Adaptive to rtol, atol; ``nodes``: a fixed
     Gauss-Legendre rule instead."""
-    return float(_loop_integrals(stroke, theta, 0.5, rtol, atol, nodes, [0])[0])
+    return float(_loop_integrals(stroke, theta, _curls(0.5), rtol, atol, nodes, [0])[0])
 
 
 def loop_displacement(stroke: Stroke, theta: Callable, *, drag_ratio: float = 0.5, rtol: float = RTOL,
-                      atol: float = ATOL, nodes: int | None = None) -> tuple[float, float]:
+                      atol: float = ATOL, nodes: int | None = None, kinematics: str = "closed_form") -> tuple[float, float]:
     """(Δx', Δy') per period for the loop (α(t), θ(t)) by Stokes's theorem: the area integrals
     of the curls cos θ·b(α), sin θ·b(α) over the enclosed region, with the orientation's
     sign, in lengths L. Adaptive quadrature until the error estimate of each component is
     within atol + rtol·|value| (RuntimeError if not reached); ``nodes``: a fixed
     Gauss-Legendre rule with that many nodes per direction instead. ``theta`` as in `loop_area`."""
-    ratio = _check_ratio(drag_ratio)
-    _, dx, dy = _loop_integrals(stroke, theta, ratio, rtol, atol, nodes, [1, 2])
+    _, dx, dy = _loop_integrals(stroke, theta, _curls(drag_ratio, kinematics), rtol, atol, nodes, [1, 2])
     return float(dx), float(dy)
 
 
@@ -266,7 +279,7 @@ def stokes_displacement(cycle, *, rtol: float = RTOL, atol: float = ATOL,
     rule with ``nodes`` per direction). Agrees with ``(cycle.dx, cycle.dy)`` from the time
     integral of Eq. 5 to the accuracy of the cycle's θ and the quadrature's tolerance."""
     return loop_displacement(cycle.stroke, _cycle_theta(cycle), drag_ratio=cycle.drag_ratio, rtol=rtol,
-                             atol=atol, nodes=nodes)
+                             atol=atol, nodes=nodes, kinematics=cycle.kinematics)
 
 
 def shoelace_area(alpha, theta) -> float:
