@@ -194,3 +194,14 @@ def test_load_refuses_every_damaged_file(small, tmp_path):
             twolink.EfficiencyMap.load(path)
             pytest.fail(f"{name}: loaded")
     assert_same(twolink.EfficiencyMap.load(tmp_path / "good.npz"), small)
+
+
+def test_a_map_with_hydrodynamics_saves_and_loads(tmp_path):
+    from twolink.hydrodynamics import Hydrodynamics, HydrodynamicsWarning
+
+    with pytest.warns(HydrodynamicsWarning):
+        m = twolink.efficiency_map(np.array([1.0, 3.0]), np.array([0.3, 2.0]), hydrodynamics=Hydrodynamics(100.0),
+                                   progress=False)
+    back = twolink.EfficiencyMap.load(m.save(tmp_path / "h.npz"))
+    assert_same(back, m)
+    assert back.settings["hydrodynamics"] == {"model": "sbt", "aspect_ratio": 100.0}
