@@ -55,3 +55,13 @@ def test_errors_are_one_line(tmp_path, capsys, argv, match):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith(f"twolink {argv[0]}: error:"), err
     assert __import__("re").search(match, err), err
+
+
+def test_sweep_over_the_aspect_ratio(tmp_path, capsys):
+    store = tmp_path / "h.zarr"
+    assert main(["sweep", "--alpha0", "1,2", "--gamma", "0.5", "--hydrodynamics", "sbt", "--aspect-ratio", "20,100",
+                 "--store", str(store), "--no-progress"]) == 0
+    ds = twolink.open_sweep(store)
+    assert ds["efficiency"].dims == ("alpha0", "aspect_ratio")
+    s = twolink.sweep(alpha0=[1.0, 2.0], gamma=0.5, hydrodynamics="sbt", aspect_ratio=[20.0, 100.0], progress=False)
+    assert np.array_equal(ds["efficiency"].values, s.efficiency)

@@ -327,3 +327,22 @@ def test_store_of_a_killed_process_resumes_bitwise(tmp_path, monkeypatch):
     monkeypatch.undo()
     assert count.points == 12 * (flags.size - flags.sum())
     assert_store_equals(ds, twolink.sweep(**kw))
+
+
+def test_aspect_ratio_as_an_axis():
+    from twolink.hydrodynamics import Hydrodynamics, HydrodynamicsWarning
+
+    ratios = [20.0, 100.0]
+    s = twolink.sweep(alpha0=[2.0, 3.0], aspect_ratio=ratios, gamma=0.5, hydrodynamics="sbt", progress=False)
+    assert s.dims == ("alpha0", "aspect_ratio")
+    for i, a0 in enumerate([2.0, 3.0]):
+        for j, r in enumerate(ratios):
+            with pytest.warns(HydrodynamicsWarning):  # α reaches 0: the arms touch, outside SBT's range
+                c = twolink.limit_cycle(a0, 0.5, hydrodynamics=Hydrodynamics(r))
+            assert_point(s, (i, j), c)
+    h = twolink.sweep(alpha0=[2.0, 3.0], gamma=0.5, hydrodynamics=Hydrodynamics(100.0), progress=False)
+    assert same(h.efficiency, s.efficiency[:, 1])
+    with pytest.raises(TypeError, match="drag_ratio is set by hydrodynamics"):
+        twolink.sweep(alpha0=2.0, gamma=[0.5], hydrodynamics="sbt", aspect_ratio=20.0, drag_ratio=0.4)
+    with pytest.raises(TypeError, match="aspect_ratio needs hydrodynamics"):
+        twolink.sweep(alpha0=2.0, gamma=[0.5], aspect_ratio=20.0)

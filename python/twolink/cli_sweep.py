@@ -11,7 +11,8 @@ from .cli import _FIGURE_SUFFIXES, _float, _save, _threads, grid
 
 _NUMERIC = {"alpha0": "stroke amplitude α0 in (0, 2π)", "gamma": "buoyancy ratio γ > 0",
             "drag_ratio": "drag ratio η∥/η⊥ in (0, 1]", "rtol": "relative tolerance", "atol": "absolute tolerance",
-            "max_periods": "periods of the period map, at most"}
+            "max_periods": "periods of the period map, at most",
+            "aspect_ratio": "L/R of the links (with --hydrodynamics)"}
 _NAMES = {"kinematics": "closed_form or rft", "integrator": "auto, dopri5 or collocation"}
 
 
@@ -48,6 +49,8 @@ def add_parsers(sub) -> None:
                        metavar="VALUES", help=what)
     for name, what in _NAMES.items():
         s.add_argument(f"--{name}", dest=f"axis_{name}", type=_names, action=_Ordered, default=None, metavar="NAMES", help=what)
+    s.add_argument("--hydrodynamics", choices=("sbt", "rft", "paper"), default=None,
+                   help="resistance model (twolink.Hydrodynamics), with --aspect-ratio")
     s.add_argument("--store", type=Path, required=True, metavar="PATH.zarr", help="the Zarr store (created or resumed)")
     s.add_argument("--chunk", type=_threads, default=None, help="points per chunk of the store (default 16384)")
     s.add_argument("--threads", type=_threads, default=None, help="worker threads (default: every core)")
@@ -79,6 +82,8 @@ def cmd_sweep(args) -> int:
     if "max_periods" in arguments:
         mp = arguments["max_periods"]
         arguments["max_periods"] = [int(v) for v in mp] if not isinstance(mp, float) else int(mp)
+    if args.hydrodynamics is not None:
+        arguments["hydrodynamics"] = args.hydrodynamics
     try:
         ds = sweep(store=args.store, threads=args.threads, progress=not args.no_progress, chunk=args.chunk, **arguments)
     except KeyboardInterrupt:

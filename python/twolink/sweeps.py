@@ -60,6 +60,7 @@ class Grid:
     coords: dict
     scalars: dict
     stroke: dict  # {"kind": "sinusoid"} | {"kind": "fourier", "shape": "scaled"|"absolute", "harmonics": K}
+    hydrodynamics: str | None = None  # the resistance model ("sbt", ...), its aspect_ratio an argument
     layout: tuple = field(init=False)
     shape: tuple = field(init=False)  # in layout order
     points: int = field(init=False)  # per group
@@ -92,6 +93,11 @@ class Grid:
         gd = self.group_dims
         idx = dict(zip(gd, np.unravel_index(g, self.shape[:len(gd)]))) if gd else {}
         v = {k: self.value(k, idx) for k in DEFAULTS}
+        if self.hydrodynamics is not None:  # drag ratio and kinematics are the model's
+            from .hydrodynamics import Hydrodynamics
+
+            h = Hydrodynamics(self.value("aspect_ratio", idx), self.hydrodynamics)
+            v["drag_ratio"], v["kinematics"] = h.drag_ratio, h.kinematics
         rtol, atol = tolerances(v["rtol"], v["atol"])
         kw = dict(drag_ratio=v["drag_ratio"], kinematics_name=v["kinematics"], rtol=rtol, atol=atol,
                   max_periods=v["max_periods"], integrator_name=v["integrator"])
@@ -139,7 +145,8 @@ class Grid:
         """JSON-able record of the grid (the fingerprint of a store)."""
         return {"dims": list(self.dims), "layout": list(self.layout),
                 "coords": {k: _json_values(v) for k, v in self.coords.items()},
-                "scalars": {k: _json_value(v) for k, v in self.scalars.items()}, "stroke": self.stroke}
+                "scalars": {k: _json_value(v) for k, v in self.scalars.items()}, "stroke": self.stroke,
+                "hydrodynamics": self.hydrodynamics}
 
 
 def _json_value(v):
@@ -155,8 +162,9 @@ def _json_values(x: np.ndarray):
 def _grid(arguments: dict) -> Grid:
     """Validate the arguments of `sweep` (each a scalar or a 1-D axis) into a `Grid`."""
     stroke = arguments.pop("stroke", None)
+    model = _hydrodynamics(arguments)
     family, scaled_shape = _stroke_family(stroke, arguments)
-    allowed = set(DEFAULTS) | set(_POINT_AXES)
+    allowed = set(DEFAULTS) | set(_POINT_AXES) | ({"aspect_ratio"} if model is not None else set())
     for name in arguments:
         if name not in allowed and not (family["kind"] == "fourier" and _COEFFICIENT.match(name)):
             hint = " (Fourier coefficients need stroke='fourier')" if _COEFFICIENT.match(name) else ""
@@ -186,7 +194,33 @@ def _grid(arguments: dict) -> Grid:
     for name in ("rtol", "atol"):
         if name in scalars:
             tolerances(scalars.get("rtol", DEFAULTS["rtol"]), scalars.get("atol", DEFAULTS["atol"]))
-    return Grid(dims=tuple(coords), coords=coords, scalars=scalars, stroke=family)
+    return Grid(dims=tuple(coords), coords=coords, scalars=scalars, stroke=family, hydrodynamics=model)
+
+
+def _hydrodynamics(arguments) -> str | None:
+    """The resistance model of `sweep`'s ``hydrodynamics`` argument (removed from
+    ``arguments``; a `Hydrodynamics` leaves its aspect_ratio there), or None for RFT."""
+    value = arguments.pop("hydrodynamics", None)
+    if value is None:
+        if "aspect_ratio" in arguments:
+            raise TypeError("aspect_ratio needs hydrodynamics (a model name, e.g. 'sbt', or a twolink.Hydrodynamics)")
+        return None
+    for name in ("drag_ratio", "kinematics"):
+        if name in arguments:
+            raise TypeError(f"sweep: {name} is set by hydrodynamics, not an argument")
+    from .hydrodynamics import Hydrodynamics
+
+    if isinstance(value, Hydrodynamics):
+        if "aspect_ratio" in arguments:
+            raise TypeError("sweep: pass hydrodynamics as a model name to give aspect_ratio as an argument")
+        arguments["aspect_ratio"] = value.aspect_ratio
+        return value.model
+    if isinstance(value, str):
+        if "aspect_ratio" not in arguments:
+            raise TypeError(f"hydrodynamics={value!r} needs aspect_ratio (a value or an axis)")
+        Hydrodynamics(float(np.ravel(arguments["aspect_ratio"])[0]), value)  # validates the model name
+        return value
+    raise TypeError(f"hydrodynamics must be None, a model name or a twolink.Hydrodynamics, got {type(value).__name__}")
 
 
 def _stroke_family(stroke, arguments):
@@ -327,6 +361,9 @@ def sweep(*, threads: int | None = None, progress: bool = True, executor: cf.Exe
         (as `limit_cycle`), each a scalar or a 1-D array of values (an axis: numbers strictly
         increasing, strings distinct); the result has one dimension per axis, in the order
         the arguments are given. alpha0 and gamma are required.
+        hydrodynamics: a `twolink.Hydrodynamics`, or a model name ("sbt", ...) with
+        aspect_ratio (L/R) a value or an axis; drag ratio and kinematics are then the model's.
+        (The per-point validity flags of `limit_cycle` are not kept: `Hydrodynamics.valid`.)
         stroke: None (the paper's sinusoid); a `twolink.Fourier` used as a shape scaled at
         each point to largest angle alpha0 (as `efficiency_map`); or "fourier", with the
         coefficients c0, a1, b1, a2, b2, ... as arguments (each a scalar or an axis; missing
