@@ -20,7 +20,7 @@ from ._validate import integer
 from .strokes import Fourier, Sinusoid
 
 CHUNK = 16  # points per unit of work of the Rust sweep (the granularity of checkpoints)
-TILE = 1024  # points per task submitted to an executor (benches/dask_scaling.py: ~4 ms a tile of overhead)
+TILE = 1024  # points per task submitted to an executor (benches/dask_scaling.py: ~5 ms a tile of overhead)
 BLOCK = 1 << 14  # points per local call of the Rust sweep: bounds its transient memory (~400 bytes a point)
 THREADS_PER_CORE = 4  # more threads than this per core only add switching
 MAX_THREADS = 65536
