@@ -8,6 +8,14 @@ Public API (submodules are imported on first use, so `import twolink` stays ligh
 limit_cycle, LimitCycle, Stroke, Sinusoid, Fourier, efficiency_map, EfficiencyMap,
 connection, curl, buoyant_rotation, linearized, geometry, physical, Physical, optimize_stroke,
 optimize_design, plot (figures), units (the module of physical).
+
+    >>> import twolink
+    >>> c = twolink.limit_cycle(2.0, 0.3)         # α(t) = α0/2 (1 + sin t) at γ = 0.3
+    >>> c.converged, round(100 * c.efficiency, 3)  # E in percent
+    (True, 0.314)
+    >>> m = twolink.efficiency_map([1.0, 2.0, 3.0], [0.1, 0.3, 1.0], progress=False)
+    >>> m.shape, bool(m.converged.all()), m.best("efficiency")[1:]   # (value, α0, γ) of the best
+    ((3, 3), True, (2.0, 0.3))
 """
 
 from importlib import import_module

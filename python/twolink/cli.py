@@ -16,7 +16,9 @@ from pathlib import Path
 
 from . import _validate as check
 
-DEFAULT_ALPHA0 = "0.05:6:120"
+#: The default map of `twolink map`: the paper's Fig. 4 ranges, but α0 up to 2π - 1e-3 (the
+#: model's edge, where the links fold onto each other), since E and ŝ still rise there.
+DEFAULT_ALPHA0 = "0.05:6.28219:120"
 DEFAULT_GAMMA = "0.1:10:120:log"
 
 
@@ -126,7 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Compute the efficiency map over (α0, γ) in parallel, write the figure "
                        "and the data, and print a summary.")
     m.add_argument("--alpha0", type=_alpha_grid, default=DEFAULT_ALPHA0, metavar="START:STOP:N",
-                   help=f"stroke amplitudes α0 in (0, 2π) (default {DEFAULT_ALPHA0})")
+                   help=f"stroke amplitudes α0 in [1e-4, 2π) (default {DEFAULT_ALPHA0}, up to 2π - 1e-3)")
     m.add_argument("--gamma", type=_gamma_grid, default=DEFAULT_GAMMA, metavar="START:STOP:N[:log]",
                    help=f"buoyancy ratios γ > 0 (default {DEFAULT_GAMMA})")
     _common_tolerances(m)
@@ -277,8 +279,11 @@ def cmd_map(args) -> int:
     e, ea, eg = m.best("efficiency")
     s, sa, sg = m.best("mean_speed")
     bad = int((~m.converged).sum())
-    print(f"best efficiency E = {100 * e:.4g} % at α0 = {ea:.4g}, γ = {eg:.4g}")
-    print(f"best mean speed ŝ = {s:.4g} L σ at α0 = {sa:.4g}, γ = {sg:.4g}")
+    if math.isfinite(e):  # over the converged points only; NaN when there are none
+        print(f"best efficiency E = {100 * e:.4g} % at α0 = {ea:.4g}, γ = {eg:.4g}")
+        print(f"best mean speed ŝ = {s:.4g} L σ at α0 = {sa:.4g}, γ = {sg:.4g}")
+    else:
+        print("best efficiency and mean speed: none, no point converged")
     print(f"points not converged: {bad} of {m.converged.size}")
     return 0
 

@@ -156,6 +156,17 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _D["paper_drag_ratio"], rt
     A cycle that is not found comes back with ``converged == False``, a ``status``, a
     ``message`` and NaN figures (``last_iterate`` keeps where the solver stopped, for
     diagnosis only); bad input raises ValueError or TypeError naming the argument.
+
+        >>> c = limit_cycle(2.0, 0.3)
+        >>> c.converged, round(c.dx, 4), round(c.dy, 4), round(100 * c.efficiency, 3)
+        (True, 0.0856, 0.0462, 0.314)
+        >>> c = limit_cycle(2.0, 1e-5, integrator="dopri5", max_periods=2)   # too few periods
+        >>> c.converged, c.efficiency, sorted(c.last_iterate)
+        (False, nan, ['dx', 'dy', 'efficiency', 'theta0'])
+        >>> limit_cycle(7.0, 0.3)
+        Traceback (most recent call last):
+        ...
+        ValueError: alpha0 must be ...
     """
     stroke = as_stroke(alpha0)
     g = _check_gamma(gamma)

@@ -86,7 +86,11 @@ def alpha(t, alpha0):
 
 def area(alpha0, gamma):
     """Area enclosed by the linearised cycle in (α, θ): π α0² k / (8 (1 + k²)), k = 6γ, rad²;
-    largest at γ = 1/6. Broadcasts over α0 and γ."""
+    largest at γ = 1/6. Broadcasts over α0 and γ.
+
+        >>> round(area(2.0, 1 / 6), 6) == round(math.pi / 4, 6)   # α0 = 2, k = 1
+        True
+    """
     shape, scalar, (a0, g) = broadcast(alpha0=_alpha0(alpha0), gamma=_gamma(gamma))
     return shaped(shape, scalar, _area(a0, _rate(g)))
 

@@ -187,9 +187,9 @@ class EfficiencyMap:
 
     def __repr__(self) -> str:
         e, a, g = self.best()
+        best = f"best efficiency {e:.4g} at (alpha0={a:.4g}, gamma={g:.4g})" if math.isfinite(e) else "no point converged"
         return (f"EfficiencyMap({self.shape[0]}×{self.shape[1]}, alpha0 {self.alpha0[0]:g}..{self.alpha0[-1]:g}, "
-                f"gamma {self.gamma[0]:g}..{self.gamma[-1]:g}, best efficiency {e:.4g} at "
-                f"(alpha0={a:.4g}, gamma={g:.4g}), not converged {int((~self.converged).sum())})")
+                f"gamma {self.gamma[0]:g}..{self.gamma[-1]:g}, {best}, not converged {int((~self.converged).sum())})")
 
 
 def _column(m: EfficiencyMap, name: str) -> np.ndarray:

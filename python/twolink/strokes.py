@@ -55,7 +55,12 @@ class Sinusoid(Stroke):
 
 @dataclass(frozen=True)
 class Fourier(Stroke):
-    """α(t) = c0 + Σ_k (a_k cos kt + b_k sin kt), k = 1..K. α must stay within [0, 2π)."""
+    """α(t) = c0 + Σ_k (a_k cos kt + b_k sin kt), k = 1..K. α must stay within [0, 2π).
+
+        >>> s = Fourier(1.5, [0.2, 0.0], [1.2, 0.1])
+        >>> s.harmonics, [round(x, 4) for x in s.range()]
+        (2, [0.3, 2.762])
+    """
 
     c0: float
     a: tuple = ()

@@ -1,0 +1,104 @@
+"""The README's examples and the docstrings' examples run, so an example that stops working
+fails CI (issue 17).
+
+Every fenced ```python block of README.md is executed, in order, in one namespace (as a reader
+would paste them one after another), in a temporary working directory with matplotlib's
+non-interactive Agg backend. A block fenced as ```python no-run is skipped: only commands that
+need a cluster (a Dask scheduler on other hosts) may be marked so, and at most `MAX_NO_RUN` of
+them. The `>>>` examples of the public modules run under doctest.
+"""
+
+from __future__ import annotations
+
+import doctest
+import importlib
+import re
+from pathlib import Path
+
+import pytest
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+MAX_NO_RUN = 2
+#: A fence opening at the start of a line: ```python, optionally followed by words (no-run).
+_FENCE = re.compile(r"^```python(?P<info>[^\n`]*)\n(?P<code>.*?)^```[ \t]*$", re.MULTILINE | re.DOTALL)
+
+
+def readme_blocks(text: str) -> list[tuple[int, str, bool]]:
+    """(line, code, run) for every fenced python block of ``text``; run is False for no-run."""
+    out = []
+    for m in _FENCE.finditer(text):
+        words = m.group("info").split()
+        unknown = set(words) - {"no-run"}
+        if unknown:
+            raise ValueError(f"README.md line {text.count(chr(10), 0, m.start()) + 1}: unknown fence "
+                             f"words {sorted(unknown)} (only 'no-run')")
+        out.append((text.count("\n", 0, m.start()) + 1, m.group("code"), "no-run" not in words))
+    return out
+
+
+def test_block_extraction():
+    text = ("intro\n```python\nx = 1\n```\ntext ```python inline``` here\n"
+            "```python no-run\nClient('host:8786')\n```\n    indented\n```\nnot python\n```\n")
+    blocks = readme_blocks(text)
+    assert [(line, run) for line, _, run in blocks] == [(2, True), (6, False)]
+    assert blocks[0][1] == "x = 1\n"
+    with pytest.raises(ValueError, match="unknown fence words"):
+        readme_blocks("```python norun\nx\n```\n")
+
+
+def test_readme_blocks_run(tmp_path, monkeypatch):
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    blocks = readme_blocks(README.read_text(encoding="utf-8"))
+    assert blocks, "README.md has no python blocks"
+    skipped = [line for line, _, run in blocks if not run]
+    assert len(skipped) <= MAX_NO_RUN, f"too many no-run blocks, at lines {skipped}: only cluster commands may be"
+    monkeypatch.chdir(tmp_path)  # blocks that write files (checkpoints, saved maps) write here
+    namespace: dict = {"__name__": "__readme__"}
+    try:
+        for line, code, run in blocks:
+            if not run:
+                continue
+            try:
+                exec(compile(code, f"README.md:{line}", "exec"), namespace)
+            except Exception as e:
+                raise AssertionError(f"the README block at line {line} fails: {type(e).__name__}: {e}") from e
+    finally:
+        plt.close("all")
+
+
+#: The public modules whose docstrings' examples run.
+MODULES = ("twolink", "twolink.cycle", "twolink.strokes", "twolink.maps", "twolink.fields", "twolink.geometry",
+           "twolink.linearized", "twolink.units", "twolink.optimize", "twolink.plot", "twolink.plot.fig4",
+           "twolink.plot.geometry", "twolink.plot.drawing", "twolink.plot.gaits", "twolink.cli")
+
+
+def test_docstring_examples_exist():
+    """At least the core's entry points carry examples."""
+    finder = doctest.DocTestFinder()
+    found = sum(len(t.examples) for name in MODULES for t in finder.find(importlib.import_module(name)))
+    assert found >= 10, found
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_docstring_examples(name, tmp_path, monkeypatch):
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    monkeypatch.chdir(tmp_path)
+    module = importlib.import_module(name)
+    flags = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
+    runner = doctest.DocTestRunner(optionflags=flags)
+    try:
+        for test in doctest.DocTestFinder().find(module, name):
+            if test.examples:
+                runner.run(test)
+    finally:
+        plt.close("all")
+    result = runner.summarize(verbose=False)
+    assert result.failed == 0, f"{result.failed} of {result.attempted} docstring examples of {name} fail (see above)"
