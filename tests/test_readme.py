@@ -102,3 +102,40 @@ def test_docstring_examples(name, tmp_path, monkeypatch):
         plt.close("all")
     result = runner.summarize(verbose=False)
     assert result.failed == 0, f"{result.failed} of {result.attempted} docstring examples of {name} fail (see above)"
+
+
+# --------------------------------------------------------------------------------------------
+# The README's numbers are those benches/readme_figures.py computes now
+
+
+def _figures_script():
+    import importlib.util
+
+    path = README.parent / "benches" / "readme_figures.py"
+    spec = importlib.util.spec_from_file_location("readme_figures", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("section", ["fig4", "collocation", "physical", "accuracy"])
+def test_readme_quotes_the_figures_script(section):
+    """Every phrase in which the README quotes a figure of ``section`` is what the script
+    computes today: after a change that moves a figure, rerun `python benches/readme_figures.py
+    --out docs/readme-figures.md` and update the README."""
+    script = _figures_script()
+    compute = {"fig4": script.fig4, "collocation": script.collocation, "physical": script.physical,
+               "accuracy": script.accuracy}[section]
+    text = " ".join(README.read_text(encoding="utf-8").split())
+    missing = [p for p in script.PHRASES[section](compute()) if " ".join(p.split()) not in text]
+    assert not missing, f"README.md does not say (rerun benches/readme_figures.py): {missing}"
+
+
+def test_scan_summary_reads_the_accuracy_scan():
+    script = _figures_script()
+    s = script.scan_summary(script.SCAN.read_text(encoding="utf-8"))
+    assert s["K"] == 10 and s["wrong"] == 0 and s["nan_ok"] is True
+    assert set(s["counts"]) == {"auto→collocation", "auto→dopri5", "collocation", "dopri5"}
+    assert s["worst"][0] >= s["worst_scalar"][0] > 0
+    with pytest.raises(ValueError, match="not the output"):
+        script.scan_summary("nothing here")
