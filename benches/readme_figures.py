@@ -51,7 +51,9 @@ GLYCEROL_ALPHA0 = 2.5
 EDGE_ROWS = (6.0, 6.28, 2 * math.pi - 1e-3, 2 * math.pi - 1e-4)
 #: Cycles whose collocation counts the README quotes (the issue's example).
 QUOTED_CYCLES = ((5.5423, 0.11253),)
-EVALUATIONS_QUOTED = 600  # the old README's "100-600 evaluations": how many cycles exceed it
+EVALUATIONS_QUOTED = 600
+#: Where the README quotes what a whole cycle costs by Dormand-Prince (α0, γ pairs).
+DOPRI5_CYCLES = ((2.0, 0.3), (2.0, 10.0))  # the old README's "100-600 evaluations": how many cycles exceed it
 
 
 def default_grid() -> tuple[np.ndarray, np.ndarray]:
@@ -100,6 +102,10 @@ def collocation() -> dict:
     for alpha0, gamma in QUOTED_CYCLES:
         c = twolink.limit_cycle(alpha0, gamma)
         out["quoted"].append(dict(alpha0=alpha0, gamma=gamma, integrator=c.integrator, points=c.points, nfev=c.nfev))
+    out["dopri5_cycles"] = []
+    for alpha0, gamma in DOPRI5_CYCLES:
+        c = twolink.limit_cycle(alpha0, gamma, integrator="dopri5")
+        out["dopri5_cycles"].append(dict(alpha0=alpha0, gamma=gamma, nfev=c.nfev, periods=c.periods))
     return out
 
 
@@ -209,7 +215,10 @@ def phrases_fig4(f: dict) -> list[str]:
 def phrases_collocation(c: dict) -> list[str]:
     co, dp = c["collocation"], c["dopri5"]
     q = c["quoted"][0]
-    return [f"default map's {thousands(c['cycles'])} points",
+    lo, hi = c["dopri5_cycles"]
+    return [f"a whole cycle at α0 = {lo['alpha0']:g} takes {thousands(hi['nfev'])} evaluations at γ = {hi['gamma']:g} "
+            f"against {thousands(lo['nfev'])} at γ = {lo['gamma']:g}",
+            f"default map's {thousands(c['cycles'])} points",
             f"{co['points'][0]} to {co['points'][1]} points and {co['nfev'][0]} to {thousands(co['nfev'][2])} "
             f"right-hand-side evaluations per cycle (median {co['nfev'][1]})",
             f"{thousands(co['above'])} of its {thousands(co['count'])} cycles need more than {EVALUATIONS_QUOTED}",
@@ -303,6 +312,9 @@ def report_collocation(c: dict) -> list[str]:
     for q in c["quoted"]:
         out.append(f"`limit_cycle({q['alpha0']}, {q['gamma']})`: {q['integrator']}, {q['points']} points, "
                    f"{q['nfev']} evaluations")
+    for q in c["dopri5_cycles"]:
+        out.append(f"`limit_cycle({q['alpha0']}, {q['gamma']}, integrator=\"dopri5\")`: {q['nfev']} evaluations "
+                   f"over {q['periods']} periods")
     return out
 
 
