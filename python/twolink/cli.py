@@ -346,7 +346,7 @@ def cmd_animate(args) -> int:
 
 
 #: The small default grid of `twolink figures` for Fig. 4 (24 × 24 points at rtol 1e-6).
-FIGURES_ALPHA0 = "0.05:6:24"
+FIGURES_ALPHA0 = "0.05:6.28219:24"  # as DEFAULT_ALPHA0, to the model's edge
 FIGURES_GAMMA = "0.1:10:24:log"
 #: The swimmer of `twolink figures`, and its GIF's periods and frames per second.
 FIGURES_SWIMMER = {"alpha0": 3.0, "gamma": 0.3}
