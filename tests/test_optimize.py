@@ -30,7 +30,7 @@ BOUNDS = dict(alpha_range=(0.2, 3.0), max_rate=1.2)
 
 
 def directed_efficiency(cycle, d, ratio=0.5):
-    """2 η∥ ŝ_d |ŝ_d| / ⟨P⟩ from the cycle's displacement and mean power (MODEL.md), written out
+    """2 η∥ ŝ_d |ŝ_d| / ⟨P⟩ from the cycle's displacement and mean power (docs/model.md), written out
     here rather than taken from the cycle's own efficiency."""
     s_d = (cycle.dx * d[0] + cycle.dy * d[1]) / TWO_PI
     return 2 * ratio * s_d * abs(s_d) / cycle.mean_power
@@ -104,7 +104,7 @@ def test_direction_scoring_sign():
 
 def test_mirror_stroke_swims_the_mirror_way():
     # Reflecting x → -x swaps the arms' sides: the stroke 2π - α(t) is the mirror image of α(t)
-    # (MODEL.md's arms along e(θ ∓ α/2)), so "left" of one scores as "right" of the other.
+    # (docs/model.md's arms along e(θ ∓ α/2)), so "left" of one scores as "right" of the other.
     f = twolink.Fourier(2.0, [0.0, 0.1], [1.0, 0.2])
     g = twolink.Fourier(TWO_PI - 2.0, [0.0, -0.1], [-1.0, -0.2])
     cf, cg = twolink.limit_cycle(f, GAMMA), twolink.limit_cycle(g, GAMMA)

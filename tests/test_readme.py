@@ -139,3 +139,38 @@ def test_scan_summary_reads_the_accuracy_scan():
     assert s["worst"][0] >= s["worst_scalar"][0] > 0
     with pytest.raises(ValueError, match="not the output"):
         script.scan_summary("nothing here")
+
+
+# --------------------------------------------------------------------------------------------
+# What the README points to exists
+
+
+_PATH = re.compile(r"\]\((?!https?:)([^)#\s]+)\)|`((?:\.ci|benches|docs|examples|python|rust|scripts|tests)/[^`\s]*)`")
+
+
+def test_readme_paths_exist():
+    root = README.parent
+    paths = {a or b for a, b in _PATH.findall(README.read_text(encoding="utf-8"))}
+    assert paths, "no paths found"
+    missing = sorted(p for p in paths if not ((root / p).exists() or ("*" in p and any(root.glob(p)))))
+    assert not missing, f"README.md cites files that are not in the repository: {missing}"
+
+
+def test_nothing_cites_a_model_file_outside_the_repository():
+    """The model is docs/model.md; the old citations of an upper-case model file, which the
+    repository does not contain, are gone."""
+    import subprocess
+
+    root = README.parent
+    old = "MODEL" + ".md"
+    try:
+        files = subprocess.run(["git", "-C", str(root), "ls-files"], capture_output=True, text=True,
+                               check=True, timeout=30).stdout.split()
+    except (OSError, subprocess.SubprocessError):
+        pytest.skip("not a git checkout")
+    hits = []
+    for name in files:
+        if name.endswith((".py", ".pyi", ".rs", ".md", ".toml", ".sh")) and (root / name).is_file():
+            if old in (root / name).read_text(encoding="utf-8", errors="replace"):
+                hits.append(name)
+    assert not hits, f"{old} cited in {hits}: cite docs/model.md"
