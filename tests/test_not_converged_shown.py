@@ -42,6 +42,10 @@ def test_a_failed_cycle_shows_nan_and_its_status():
         assert f"{name}=nan" in text, text
     assert "status='not converged'" in text and "message=" in text
     assert math.isfinite(c.last_iterate["efficiency"])  # kept for diagnosis, under another name
+    # what needs the cycle says that it was not found (not that some argument is NaN)
+    for use in (lambda: c.trajectory([0.0, 1.0]), lambda: c.enclosed_area, c.stokes_displacement):
+        with pytest.raises(ValueError, match="did not converge"):
+            use()
 
 
 def test_the_map_figures_of_failed_points_are_nan(mixed):

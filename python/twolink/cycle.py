@@ -90,6 +90,8 @@ class LimitCycle:
     def trajectory(self, t) -> dict[str, np.ndarray]:
         """The state over one period at the times t (sorted, in [0, 2π]) from dense output:
         theta, x, y (x', y'), hinge_x, hinge_y, work, hinge_work."""
+        if not self.converged:  # θ0 is NaN: there is no cycle to integrate along
+            raise ValueError(f"the limit cycle did not converge ({self.message}); it has no trajectory")
         t = np.ascontiguousarray(reals("t", t, lo=0.0, hi=TWO_PI, lo_open=False, hi_open=False).ravel())
         return _core.trajectory(self.stroke.kind, self.stroke.coefficients(), self.gamma, self.theta0, t,
                                 drag_ratio=self.drag_ratio, kinematics_name=self.kinematics,
