@@ -174,3 +174,18 @@ def test_nothing_cites_a_model_file_outside_the_repository():
             if old in (root / name).read_text(encoding="utf-8", errors="replace"):
                 hits.append(name)
     assert not hits, f"{old} cited in {hits}: cite docs/model.md"
+
+
+def test_readme_figures_script_writes_its_report(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "figures.md"
+    r = subprocess.run([sys.executable, str(README.parent / "benches" / "readme_figures.py"), "--only", "physical",
+                        "accuracy", "--out", str(out)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    text = out.read_text(encoding="utf-8")
+    assert text == r.stdout
+    assert text.startswith("# The README's figures") and " UTC, commit " in text and "logical cores" in text
+    assert "## Physical units" in text and "at the fastest shape change" in text
+    assert "## Accuracy" in text and "converged but wrong: 0" in text
