@@ -189,3 +189,20 @@ def test_readme_figures_script_writes_its_report(tmp_path):
     assert text.startswith("# The README's figures") and " UTC, commit " in text and "logical cores" in text
     assert "## Physical units" in text and "at the fastest shape change" in text
     assert "## Accuracy" in text and "converged but wrong: 0" in text
+
+
+def test_the_documented_physical_signature_is_the_real_one():
+    import inspect
+
+    import twolink
+
+    text = " ".join(README.read_text(encoding="utf-8").split())
+    m = re.search(r"`twolink\.physical\(([^`]*)\)`", text)
+    assert m, "README.md no longer documents twolink.physical(...)"
+    documented = [p.strip() for p in m.group(1).split(",")]
+    real = []
+    for name, p in inspect.signature(twolink.physical).parameters.items():
+        if p.kind is inspect.Parameter.KEYWORD_ONLY and "*" not in real:
+            real.append("*")
+        real.append(name if p.default is inspect.Parameter.empty else f"{name}={p.default!r}")
+    assert documented == real, f"README.md documents physical({', '.join(documented)}), the code has ({', '.join(real)})"
