@@ -2,7 +2,7 @@
 and "Gaits that go where you ask" (benches/gaits.py makes those), with the date and the machine.
 
 `PYTHONPATH=python python benches/readme_figures.py [--out docs/readme-figures.md]
-[--only SECTION ...] [--accuracy-quick] [--performance]` prints a Markdown report, one section
+[--only SECTION ...] [--accuracy-quick] [--performance [--performance-args ARGS]]` prints a Markdown report, one section
 per place in the README:
 
 - fig4: the caption of Fig. 4: the peaks of the default `twolink map` (python/twolink/cli.py's
@@ -166,14 +166,14 @@ def accuracy(quick: bool = False) -> dict:
     return out
 
 
-def performance() -> str:
+def performance(args: tuple[str, ...] = ()) -> str:
     """The output of the performance bench, as it prints it (benches/vs_peers.py, else vs_scipy.py)."""
     script = ROOT / "benches" / "vs_peers.py"
     if not script.exists():
         script = ROOT / "benches" / "vs_scipy.py"
-    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=_env())
-    return f"`python benches/{script.name}` (exit status {r.returncode}):\n\n" + "\n".join(
-        "    " + ln for ln in r.stdout.splitlines())
+    r = subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True, env=_env())
+    command = " ".join(["python", f"benches/{script.name}", *args])
+    return f"`{command}` (exit status {r.returncode}):\n\n" + "\n".join("    " + ln for ln in r.stdout.splitlines())
 
 
 def _env() -> dict:
@@ -358,6 +358,8 @@ def main(argv=None) -> int:
     ap.add_argument("--accuracy-quick", action="store_true", help="also run benches/accuracy.py --quick")
     ap.add_argument("--performance", action="store_true",
                     help="also run the performance bench (benches/vs_peers.py, else vs_scipy.py; minutes)")
+    ap.add_argument("--performance-args", default="", metavar="ARGS",
+                    help="arguments for the performance bench, e.g. '--quick'")
     args = ap.parse_args(argv)
     sections = args.only or SECTIONS
     began = time.perf_counter()
@@ -378,7 +380,7 @@ def main(argv=None) -> int:
             lines.append("")
         if args.performance:
             print("... performance", file=sys.stderr, flush=True)
-            lines += ["## Performance (\"## Performance\")", "", performance(), ""]
+            lines += ["## Performance (\"## Performance\")", "", performance(tuple(args.performance_args.split())), ""]
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
