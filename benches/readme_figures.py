@@ -2,8 +2,8 @@
 and "Gaits that go where you ask" (benches/gaits.py makes those), with the date and the machine.
 
 `PYTHONPATH=python python benches/readme_figures.py [--out docs/readme-figures.md]
-[--only SECTION ...] [--accuracy-quick] [--performance [--performance-args ARGS]]` prints a Markdown report, one section
-per place in the README:
+[--only SECTION ...] [--accuracy-quick] [--performance [--performance-args ARGS]]` prints a
+Markdown report, one section per place in the README:
 
 - fig4: the caption of Fig. 4: the peaks of the default `twolink map` (python/twolink/cli.py's
   DEFAULT_ALPHA0 × DEFAULT_GAMMA at the default tolerances), the fastest point, and the best E
