@@ -40,7 +40,9 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
     side = fig.add_subplot(gs[1, 1], sharey=ax)
     cax = fig.add_subplot(gs[1, 2])
 
-    mesh = ax.pcolormesh(_edges(g, log=True), _edges(a, log=False), s, cmap=cmap, shading="flat")
+    # α0 lives in [0, 2π): the cells end there, so a grid that reaches the edge shows it as the axis's end.
+    a_edges = np.clip(_edges(a, log=False), 0.0, 2 * np.pi)
+    mesh = ax.pcolormesh(_edges(g, log=True), a_edges, s, cmap=cmap, shading="flat")
     ax.set_xscale("log")
     if a.size >= 2 and g.size >= 2 and e.count() >= 4 and np.ptp(e.compressed()) > 0:
         cs = ax.contour(g, a, e, levels=levels if levels is not None else MaxNLocator(8).tick_values(0, e.max()),
