@@ -48,7 +48,7 @@ SECTIONS = ("fig4", "collocation", "physical", "accuracy")
 GLYCEROL = dict(mu=1.0, length=0.01, radius=1e-4, mass=1e-5, g=9.81, offset=1e-3, frequency=0.1, density=1260.0)
 GLYCEROL_ALPHA0 = 2.5
 #: Rows of α0 along which the best E over γ is quoted, towards the model's edge 2π.
-EDGE_ROWS = (6.0, 6.28, 2 * math.pi - 1e-3, 2 * math.pi - 1e-4)
+EDGE_ROWS = (6.0, 6.28, 2 * math.pi - 1e-3, 2 * math.pi - 1e-4, 2 * math.pi - 1e-8)
 #: Cycles whose collocation counts the README quotes (the issue's example).
 QUOTED_CYCLES = ((5.5423, 0.11253),)
 EVALUATIONS_QUOTED = 600
@@ -208,6 +208,7 @@ def phrases_fig4(f: dict) -> list[str]:
             f"E = {100 * r60['efficiency']:.3g} % at α0 = 6.0, {100 * r628['efficiency']:.4g} % at 6.28, "
             f"{100 * r_edge['efficiency']:.4g} % at 2π − 1e-3",
             f"{100 * r_edge4['efficiency']:.4g} % at 2π − 1e-4, all at γ ≈ {r_edge['gamma']:.2g}",
+            f"{100 * rows[round(2 * math.pi - 1e-8, 6)]['efficiency']:.4g} % at 2π − 1e-8",
             f"ŝ = {s:.3g} L σ at γ ≈ {sg:.2g}",
             f"{f['not_converged']} of {thousands(f['points'])} points not converged"]
 

@@ -16,8 +16,10 @@ from pathlib import Path
 
 from . import _validate as check
 
-#: The default map of `twolink map`: the paper's Fig. 4 ranges, but α0 up to 2π - 1e-3 (the
-#: model's edge, where the links fold onto each other), since E and ŝ still rise there.
+#: The default map of `twolink map`: the paper's Fig. 4 ranges, but α0 up to 2π - 1e-3, since E
+#: and ŝ rise all the way to the model's edge α0 = 2π (where the links fold onto each other);
+#: cycles converge closer still, but E changes there only in the fourth digit (0.3142 % against
+#: 0.3143 % at 2π - 1e-8; benches/readme_figures.py), and 1e-3 is the gait optimiser's margin.
 DEFAULT_ALPHA0 = "0.05:6.28219:120"
 DEFAULT_GAMMA = "0.1:10:120:log"
 
