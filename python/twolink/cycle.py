@@ -94,6 +94,8 @@ class LimitCycle:
     def trajectory(self, t) -> dict[str, np.ndarray]:
         """The state over one period at the times t (sorted, in [0, 2π]) from dense output:
         theta, x, y (x', y'), hinge_x, hinge_y, work, hinge_work."""
+        if not self.converged:  # θ0 is NaN: there is no cycle to integrate along
+            raise ValueError(f"the limit cycle did not converge ({self.message}); it has no trajectory")
         t = np.ascontiguousarray(reals("t", t, lo=0.0, hi=TWO_PI, lo_open=False, hi_open=False).ravel())
         return _core.trajectory(self.stroke.kind, self.stroke.coefficients(), self.gamma, self.theta0, t,
                                 drag_ratio=self.drag_ratio, kinematics_name=self.kinematics,
@@ -165,6 +167,17 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _D["paper_drag_ratio"], rt
     A cycle that is not found comes back with ``converged == False``, a ``status``, a
     ``message`` and NaN figures (``last_iterate`` keeps where the solver stopped, for
     diagnosis only); bad input raises ValueError or TypeError naming the argument.
+
+        >>> c = limit_cycle(2.0, 0.3)
+        >>> c.converged, round(c.dx, 4), round(c.dy, 4), round(100 * c.efficiency, 3)
+        (True, 0.0856, 0.0462, 0.314)
+        >>> c = limit_cycle(2.0, 1e-5, integrator="dopri5", max_periods=2)   # too few periods
+        >>> c.converged, c.efficiency, sorted(c.last_iterate)
+        (False, nan, ['dx', 'dy', 'efficiency', 'theta0'])
+        >>> limit_cycle(7.0, 0.3)
+        Traceback (most recent call last):
+        ...
+        ValueError: alpha0 must be ...
     """
     stroke = as_stroke(alpha0)
     g = _check_gamma(gamma)
