@@ -53,20 +53,28 @@ fn guarded<R>(name: &str, f: impl FnOnce() -> PyResult<R>) -> PyResult<R> {
 /// converted once (unaligned buffers from out-of-band pickling, non-contiguous views,
 /// other dtypes, lists).
 fn float_vec(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
-    if let Ok(a) = obj.extract::<PyReadonlyArray1<'_, f64>>() {
-        if let Ok(s) = a.as_slice() {
-            return Ok(s.to_vec());
+    let v = match obj.extract::<PyReadonlyArray1<'_, f64>>().ok().and_then(|a| a.as_slice().ok().map(|s| s.to_vec())) {
+        Some(v) => v,
+        None => {
+            let np = obj.py().import("numpy")?;
+            let array = np.getattr("asarray")?.call1((obj,)).map_err(|e| PyTypeError::new_err(format!("{name} must be a 1-D array of real numbers ({e})")))?;
+            // Real numbers only: numpy would drop an imaginary part, read True as 1.
+            let kind: String = array.getattr("dtype")?.getattr("kind")?.extract()?;
+            if !matches!(kind.as_str(), "f" | "i" | "u") {
+                return Err(PyTypeError::new_err(format!("{name} must be a 1-D array of real numbers, got dtype kind {kind:?}")));
+            }
+            let converted = np.getattr("require")?.call1((array, np.getattr("float64")?, "CA"))?;
+            let a: PyReadonlyArray1<'_, f64> = converted.extract().map_err(|_| {
+                let ndim = converted.getattr("ndim").map(|d| d.to_string()).unwrap_or_default();
+                PyValueError::new_err(format!("{name} must be a 1-D array of real numbers, got {ndim}-D"))
+            })?;
+            a.as_slice().map_err(|_| PyValueError::new_err(format!("{name} could not be read as a contiguous float64 array")))?.to_vec()
         }
+    };
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(Error::invalid("array", format!("{name} of finite numbers"), format!("{} at index {i}", v[i])).into());
     }
-    let np = obj.py().import("numpy")?;
-    let converted = np
-        .getattr("require")?
-        .call1((obj, np.getattr("float64")?, "CA"))
-        .map_err(|e| PyValueError::new_err(format!("{name} must be a 1-D array of real numbers ({e})")))?;
-    let a: PyReadonlyArray1<'_, f64> = converted
-        .extract()
-        .map_err(|_| PyValueError::new_err(format!("{name} must be a 1-D array of real numbers, got {}-D", converted.getattr("ndim").map(|d| d.to_string()).unwrap_or_default())))?;
-    Ok(a.as_slice().map_err(|_| PyValueError::new_err(format!("{name} could not be read as a contiguous float64 array")))?.to_vec())
+    Ok(v)
 }
 
 /// A float argument, named in its error: pyo3's own f64 conversion takes `True` as 1.0 and

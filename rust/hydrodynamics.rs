@@ -1,9 +1,9 @@
 //! Hydrodynamic interactions between the links: the generalised resistance matrix ℛ(α) of the
 //! two-link body from slender-body theory, its reduction to the coefficient functions of the
-//! reconstruction equation (MODEL.md: a, r, r', k and the dissipation D), and tables of those
+//! reconstruction equation (docs/model.md: a, r, r', k and the dissipation D), and tables of those
 //! functions so that a limit cycle with interactions costs what one with RFT costs.
 //!
-//! Convention (MODEL.md): q = (ẋ, ẏ, θ̇, α̇), Q = -ℛ q; buoyant arm along e(θ - α/2), drag arm
+//! Convention (docs/model.md): q = (ẋ, ẏ, θ̇, α̇), Q = -ℛ q; buoyant arm along e(θ - α/2), drag arm
 //! along e(θ + α/2) from the hinge; links of length L = 1 and radius R; viscosity μ = 1.
 //!
 //! Slender-body model: each link is a tube of radius R carrying a force density f(s) spread

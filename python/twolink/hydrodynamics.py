@@ -1,5 +1,5 @@
 """Hydrodynamic interactions between the links: slender-body theory (SBT) beside resistive-force
-theory (RFT), reduced to the same reconstruction equation (MODEL.md), so that limit cycles and
+theory (RFT), reduced to the same reconstruction equation (docs/model.md), so that limit cycles and
 maps run with either at the same cost.
 
 Models (``model=``):
