@@ -220,7 +220,7 @@ fn stroke(kind: &str, coeffs: &[f64]) -> PyResult<Stroke> {
 
 fn family(kind: &str, coeffs: &[f64]) -> PyResult<StrokeFamily> {
     match kind {
-        "sinusoid" => Ok(StrokeFamily::Sinusoid),
+        "sinusoid" if coeffs.is_empty() => Ok(StrokeFamily::Sinusoid),
         "fourier" if coeffs.len() % 2 == 1 => {
             let k = coeffs.len() / 2;
             Ok(StrokeFamily::FourierShape { c0: coeffs[0], a: coeffs[1..1 + k].to_vec(), b: coeffs[1 + k..].to_vec() })
