@@ -16,7 +16,11 @@ from pathlib import Path
 
 from . import _validate as check
 
-DEFAULT_ALPHA0 = "0.05:6:120"
+#: The default map of `twolink map`: the paper's Fig. 4 ranges, but α0 up to 2π - 1e-3, since E
+#: and ŝ rise all the way to the model's edge α0 = 2π (where the links fold onto each other);
+#: cycles converge closer still, but E changes there only in the fourth digit (0.3142 % against
+#: 0.3143 % at 2π - 1e-8; benches/readme_figures.py), and 1e-3 is the gait optimiser's margin.
+DEFAULT_ALPHA0 = "0.05:6.28219:120"
 DEFAULT_GAMMA = "0.1:10:120:log"
 
 
@@ -150,7 +154,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Compute the efficiency map over (α0, γ) in parallel, write the figure "
                        "and the data, and print a summary.")
     m.add_argument("--alpha0", type=_alpha_grid, default=DEFAULT_ALPHA0, metavar="START:STOP:N",
-                   help=f"stroke amplitudes α0 in (0, 2π) (default {DEFAULT_ALPHA0})")
+                   help=f"stroke amplitudes α0 in [1e-4, 2π) (default {DEFAULT_ALPHA0}, up to 2π - 1e-3)")
     m.add_argument("--gamma", type=_gamma_grid, default=DEFAULT_GAMMA, metavar="START:STOP:N[:log]",
                    help=f"buoyancy ratios γ > 0 (default {DEFAULT_GAMMA})")
     _common_tolerances(m)
@@ -307,8 +311,11 @@ def cmd_map(args) -> int:
     e, ea, eg = m.best("efficiency")
     s, sa, sg = m.best("mean_speed")
     bad = int((~m.converged).sum())
-    print(f"best efficiency E = {100 * e:.4g} % at α0 = {ea:.4g}, γ = {eg:.4g}")
-    print(f"best mean speed ŝ = {s:.4g} L σ at α0 = {sa:.4g}, γ = {sg:.4g}")
+    if math.isfinite(e):  # over the converged points only; NaN when there are none
+        print(f"best efficiency E = {100 * e:.4g} % at α0 = {ea:.4g}, γ = {eg:.4g}")
+        print(f"best mean speed ŝ = {s:.4g} L σ at α0 = {sa:.4g}, γ = {sg:.4g}")
+    else:
+        print("best efficiency and mean speed: none, no point converged")
     print(f"points not converged: {bad} of {m.converged.size}")
     if hyd is not None:
         outside = int((~m.hydrodynamics_valid).sum())
@@ -375,7 +382,7 @@ def cmd_animate(args) -> int:
 
 
 #: The small default grid of `twolink figures` for Fig. 4 (24 × 24 points at rtol 1e-6).
-FIGURES_ALPHA0 = "0.05:6:24"
+FIGURES_ALPHA0 = "0.05:6.28219:24"  # as DEFAULT_ALPHA0, to the model's edge
 FIGURES_GAMMA = "0.1:10:24:log"
 #: The swimmer of `twolink figures`, and its GIF's periods and frames per second.
 FIGURES_SWIMMER = {"alpha0": 3.0, "gamma": 0.3}
