@@ -263,16 +263,88 @@ def test_bad_arguments(kw, err, match):
         optimize_stroke(-1.0)
 
 
-def test_hydrodynamics_is_passed_on_or_refused_by_name():
-    import inspect
+@pytest.fixture(scope="module")
+def sbt():
+    return twolink.Hydrodynamics(100, "sbt", progress=False)
 
-    h = object()
-    assert opt._cycle_options(None) == {}
-    if "hydrodynamics" in inspect.signature(twolink.limit_cycle).parameters:
-        assert opt._cycle_options(h) == {"hydrodynamics": h}
-    else:
-        with pytest.raises(NotImplementedError, match="hydrodynamics"):
-            optimize_stroke(GAMMA, harmonics=1, hydrodynamics=h)
+
+@pytest.fixture(scope="module")
+def up_sbt(sbt):
+    """The best upward two-harmonic gait under slender-body theory at L/R = 100."""
+    return optimize_stroke(GAMMA, harmonics=2, direction="up", starts=2, hydrodynamics=sbt, **BOUNDS, **FAST)
+
+
+def test_upward_gait_under_slender_body_theory_beats_its_sinusoid(up_sbt, sbt):
+    r = up_sbt
+    assert r.hydrodynamics is sbt and r.drag_ratio == sbt.drag_ratio and r.success, r.message
+    assert r.cycle.kinematics == sbt.kinematics and r.sinusoid_cycle.kinematics == sbt.kinematics
+    assert r.cycle.hydrodynamics_valid and r.sinusoid_cycle.hydrodynamics_valid
+    # An independent scan of the sinusoids c + A sin t inside the bounds, under the same model.
+    best = -math.inf
+    for amp in np.linspace(0.1, 1.19, 6):
+        for c in np.linspace(0.2 + amp, 3.0 - amp, 5):
+            cyc = twolink.limit_cycle(twolink.Fourier(c, [0.0], [amp]), GAMMA, rtol=1e-6, atol=1e-8, hydrodynamics=sbt)
+            best = max(best, score(cyc, "efficiency", (0.0, 1.0)))
+    assert r.sinusoid_value >= best * (1 - 1e-6)
+    assert r.value > 1.1 * r.sinusoid_value  # 18 % at these bounds (a regression guard)
+    # The figure is the model's, not the search's evaluation: Dormand-Prince at a tight
+    # tolerance under the same table, and the area integral of the table's curls (Stokes).
+    tight = twolink.limit_cycle(r.stroke, GAMMA, integrator="dopri5", rtol=1e-10, atol=1e-12, hydrodynamics=sbt)
+    assert score(tight, "efficiency", (0.0, 1.0)) == pytest.approx(r.value, rel=1e-4)
+    assert r.cycle.stokes_displacement() == pytest.approx((r.cycle.dx, r.cycle.dy), abs=1e-6)
+    # Interactions change the answer: RFT's value of the same stroke differs by far more.
+    rft = twolink.limit_cycle(r.stroke, GAMMA, rtol=1e-6, atol=1e-8)
+    assert abs(score(rft, "efficiency", (0.0, 1.0)) / r.value - 1) > 0.05
+
+
+def test_hydrodynamics_keeps_strokes_in_its_valid_range(sbt):
+    lo, hi = sbt.valid_alpha
+    assert opt._cycle_options(None, 0.5) == ({"drag_ratio": 0.5}, 0.5, None)
+    assert opt._cycle_options(sbt, 0.5) == ({"hydrodynamics": sbt}, sbt.drag_ratio, sbt)
+    with pytest.raises(TypeError, match="drag_ratio"):
+        optimize_stroke(GAMMA, harmonics=1, hydrodynamics=sbt, drag_ratio=0.4)
+    with pytest.raises(ValueError, match="alpha_range.*valid"):
+        optimize_stroke(GAMMA, harmonics=1, hydrodynamics=sbt, alpha_range=(0.05, 3.0))
+    with pytest.raises(TypeError, match="hydrodynamics"):
+        optimize_stroke(GAMMA, harmonics=1, hydrodynamics=object())
+    p = opt._setup(GAMMA, "efficiency", None, 2, None, None, 0.5, 1e-6, 1e-8, sbt, 1, None)
+    try:
+        assert (p.lo, p.hi) == (lo + 1e-3, hi - 1e-3) and p.domain == (lo, hi)
+        # A step out of the valid range is scored at the nearest stroke inside it, never evaluated there.
+        x = np.array([0.5, 0.49, 0.0, 0.0])
+        v = p.value(x)
+        assert math.isfinite(v) and p.best is None
+    finally:
+        p.close()
+
+
+def test_save_load_round_trip_under_hydrodynamics(up_sbt, tmp_path):
+    path = up_sbt.save(tmp_path / "gait.json")
+    stored = json.loads(path.read_text())["result"]["hydrodynamics"]
+    assert stored == {"model": "sbt", "aspect_ratio": 100.0}
+    back = OptimizeResult.load(path)
+    assert back.hydrodynamics == up_sbt.hydrodynamics and back.drag_ratio == up_sbt.drag_ratio
+    assert back.value == up_sbt.value and back.cycle.dy == up_sbt.cycle.dy
+    assert back.cycle.kinematics == up_sbt.hydrodynamics.kinematics
+    # The model is part of what is checked: the same stroke under another model does not load.
+    body = json.loads(path.read_text())
+    body["result"]["hydrodynamics"]["aspect_ratio"] = 20.0
+    body["sha256"] = opt._digest(body["result"])
+    (tmp_path / "other.json").write_text(json.dumps(body))
+    with pytest.raises(ValueError, match="other.json"):
+        OptimizeResult.load(tmp_path / "other.json")
+    body["result"]["hydrodynamics"] = {"model": "nonsense", "aspect_ratio": 100.0}
+    body["sha256"] = opt._digest(body["result"])
+    (tmp_path / "bad.json").write_text(json.dumps(body))
+    with pytest.raises(ValueError, match="bad.json"):
+        OptimizeResult.load(tmp_path / "bad.json")
+
+
+def test_design_under_hydrodynamics_saves_and_loads(sbt, tmp_path):
+    d = optimize_design([0.2, 0.4], harmonics=1, starts=1, maxiter=10, polish=False, hydrodynamics=sbt, **FAST)
+    assert all(r.hydrodynamics is sbt for r in d.results) and d.best.cycle.hydrodynamics_valid
+    back = DesignResult.load(d.save(tmp_path / "design.json"))
+    assert back.best.hydrodynamics == sbt and list(back.values) == list(d.values)
 
 
 def test_without_scipy_the_error_says_what_to_install(monkeypatch):

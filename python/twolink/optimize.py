@@ -18,7 +18,6 @@ several starts. SciPy is an optional extra (``pip install twolink[optimize]``).
 from __future__ import annotations
 
 import hashlib
-import inspect
 import json
 import math
 import numbers
@@ -166,20 +165,26 @@ def unit_direction(direction) -> tuple[float, float] | None:
     return (v[0] / norm, v[1] / norm)
 
 
-def _check_range(alpha_range) -> tuple[float, float]:
-    """The hinge range imposed: ``alpha_range`` within [0, 2π), kept `_EDGE` from its ends."""
+def _check_range(alpha_range, valid=(0.0, TWO_PI)) -> tuple[float, float]:
+    """The hinge range imposed: ``alpha_range`` within [0, 2π), kept `_EDGE` from its ends and
+    from the ends of ``valid``, the resistance model's valid α range (`Hydrodynamics.valid_alpha`)."""
+    inner = (valid[0] + _EDGE, valid[1] - _EDGE)
     if alpha_range is None:
-        return _EDGE, TWO_PI - _EDGE
+        return inner
     try:
         lo, hi = alpha_range
     except (TypeError, ValueError):
         raise TypeError("alpha_range must be None or a pair (lo, hi) of hinge angles") from None
     lo = real("alpha_range", lo, lo=0.0, hi=TWO_PI, lo_open=False)
     hi = real("alpha_range", hi, lo=0.0, hi=TWO_PI)
-    lo, hi = max(lo, _EDGE), min(hi, TWO_PI - _EDGE)
+    if valid != (0.0, TWO_PI) and not (lo >= valid[0] and hi <= valid[1]):
+        # A stroke there is outside the model (the arms within a few radii): no optimum to find.
+        raise ValueError(f"alpha_range must lie within the resistance model's valid α range "
+                         f"[{valid[0]:.6g}, {valid[1]:.6g}] (Hydrodynamics.valid_alpha), got {tuple(alpha_range)}")
+    lo, hi = max(lo, inner[0]), min(hi, inner[1])
     if not hi - lo >= 1e-6:
         raise ValueError(f"alpha_range must be (lo, hi) with 0 <= lo < hi < 2π and at least 1e-6 of it "
-                         f"within [{_EDGE:g}, 2π - {_EDGE:g}], got {tuple(alpha_range)}")
+                         f"within [{inner[0]:.6g}, {inner[1]:.6g}], got {tuple(alpha_range)}")
     return lo, hi
 
 
@@ -191,14 +196,17 @@ def _check_ratio_swims(value) -> float:
     return ratio
 
 
-def _cycle_options(hydrodynamics) -> dict:
-    """The keyword that passes ``hydrodynamics`` on to `limit_cycle`, checked once, here."""
+def _cycle_options(hydrodynamics, drag_ratio: float) -> tuple[dict, float, object]:
+    """(the keywords of every `limit_cycle` call, the drag ratio η∥/η⊥ in force, the
+    `Hydrodynamics` or None): the resistance model is chosen once, here."""
     if hydrodynamics is None:
-        return {}
-    if "hydrodynamics" not in inspect.signature(limit_cycle).parameters:
-        raise NotImplementedError("hydrodynamics: this twolink.limit_cycle does not accept hydrodynamics= yet "
-                                  "(issue 13); pass hydrodynamics=None")
-    return {"hydrodynamics": hydrodynamics}
+        return {"drag_ratio": drag_ratio}, drag_ratio, None
+    from .hydrodynamics import as_hydrodynamics
+
+    hyd = as_hydrodynamics(hydrodynamics)
+    if drag_ratio != 0.5:
+        raise TypeError("drag_ratio is set by hydrodynamics, not a keyword (leave it at 0.5)")
+    return {"hydrodynamics": hyd}, hyd.drag_ratio, hyd
 
 
 def _scipy(name: str):
@@ -281,8 +289,11 @@ class _Problem:
     """One optimisation: the settings, the evaluation of a stroke (cached, in parallel), the
     constraints, and the best feasible stroke seen so far."""
 
-    def __init__(self, gamma, objective, direction, k, lo, hi, max_rate, ratio, rtol, atol, options, workers, fd_step):
+    def __init__(self, gamma, objective, direction, k, lo, hi, max_rate, ratio, rtol, atol, options, workers, fd_step,
+                 domain=(0.0, _TOP)):
         self.gamma, self.objective, self.direction, self.k = gamma, objective, direction, k
+        # Where strokes are evaluated: the core's [0, 2π), or the resistance model's valid range.
+        self.domain = domain
         self.lo, self.hi, self.max_rate = lo, hi, max_rate
         self.ratio, self.rtol, self.atol, self.options = ratio, rtol, atol, options
         self.workers = workers
@@ -304,7 +315,7 @@ class _Problem:
     def cycle(self, stroke: Stroke, gamma: float) -> LimitCycle:
         """The limit cycle of ``stroke``: the one call of `limit_cycle` (hydrodynamics goes in
         ``options``)."""
-        return limit_cycle(stroke, gamma, drag_ratio=self.ratio, rtol=self.rtol, atol=self.atol, **self.options)
+        return limit_cycle(stroke, gamma, rtol=self.rtol, atol=self.atol, **self.options)
 
     def limits(self, x) -> tuple:
         """(min α, t, max α, t, min α̇, t, max α̇, t) of x, exactly (cached)."""
@@ -360,8 +371,9 @@ class _Problem:
         return bool(l >= lo + _SLACK and h <= hi - _SLACK and (rate is None or max(-rlo, rhi) <= rate - _SLACK))
 
     def value(self, x, gamma=None) -> float:
-        """The figure of merit of x (cached); strokes outside the core's domain [0, 2π) are
-        scored at the nearest stroke inside, less a penalty; -inf where no cycle converges."""
+        """The figure of merit of x (cached); strokes outside the domain (the core's [0, 2π), or
+        the resistance model's valid α range) are scored at the nearest stroke inside, less a
+        penalty; -inf where no cycle converges."""
         g = self.gamma if gamma is None else gamma
         x = np.asarray(x, dtype=float)
         key = (x.tobytes(), g)
@@ -369,8 +381,8 @@ class _Problem:
         if hit is not None:
             return hit
         lo, _, hi, _, _, _, _, _ = self.limits(x)
-        if lo < 0.0 or hi >= _TOP:
-            y = self.repair(x, 0.0, _TOP, None)
+        if lo < self.domain[0] or hi >= self.domain[1]:
+            y = self.repair(x, self.domain[0], self.domain[1], None)
             v = self.value(y, g) - _PENALTY * abs(self.scale) * float(np.linalg.norm(x - y))
         else:
             c0, a, b = _unpack(x, self.k)
@@ -577,9 +589,6 @@ def _save(path, kind: str, payload: dict) -> Path:
 
 
 def _payload(r: OptimizeResult) -> dict:
-    if r.hydrodynamics is not None:
-        raise ValueError("save: a result computed with hydrodynamics= cannot be saved yet")
-
     def stroke(s: Fourier):
         return {"c0": s.c0, "a": list(s.a), "b": list(s.b)}
 
@@ -589,7 +598,10 @@ def _payload(r: OptimizeResult) -> dict:
             "stroke": stroke(r.stroke), "value": r.value, "sinusoid": stroke(r.sinusoid),
             "sinusoid_value": r.sinusoid_value, "status": r.status, "message": r.message,
             "success": r.success, "nit": r.nit, "nfev": r.nfev,
-            "starts": [[lab, v, s] for lab, v, s in r.starts]}
+            "starts": [[lab, v, s] for lab, v, s in r.starts],
+            # The resistance model: the cycles are recomputed under it on load.
+            "hydrodynamics": None if r.hydrodynamics is None else {
+                "model": r.hydrodynamics.model, "aspect_ratio": r.hydrodynamics.aspect_ratio}}
 
 
 def _digest(payload: dict) -> str:
@@ -651,6 +663,16 @@ def _from_payload(p: dict, path: Path) -> OptimizeResult:
         starts = tuple((str(lab), float(v), int(s)) for lab, v, s in p["starts"])
         status, message, success = int(p["status"]), str(p["message"]), bool(p["success"])
         nit, nfev = int(p["nit"]), int(p["nfev"])
+        h = p.get("hydrodynamics")  # absent in files written before issue 13
+        if h is not None:
+            from .hydrodynamics import Hydrodynamics
+
+            h = Hydrodynamics(h["aspect_ratio"], h["model"])
+        options, model_ratio, _ = _cycle_options(h, 0.5)
+        if h is None:
+            options = {"drag_ratio": ratio}
+        elif ratio != model_ratio:
+            raise ValueError(f"drag_ratio {ratio!r} is not the model's {model_ratio!r}")
     except (KeyError, TypeError, ValueError) as e:
         raise ValueError(f"{where} is not a valid twolink gait file ({e})") from None
     if objective not in OBJECTIVES or stroke.harmonics != k or sine.harmonics != 1:
@@ -661,7 +683,7 @@ def _from_payload(p: dict, path: Path) -> OptimizeResult:
             raise ValueError(f"{where}: the stored {name} leaves the stored bounds")
     cycles = []
     for s, v in ((stroke, value), (sine, sine_value)):
-        c = limit_cycle(s, g, drag_ratio=ratio, rtol=r, atol=a)
+        c = limit_cycle(s, g, rtol=r, atol=a, **options)
         got = score(c, objective, direction) if c.converged else math.nan
         if not abs(got - v) <= 1e-9 * abs(v) + 1e-15:
             raise ValueError(f"{where}: the stored value {v!r} is not reproduced by its stroke (got {got!r})")
@@ -670,7 +692,7 @@ def _from_payload(p: dict, path: Path) -> OptimizeResult:
                           gamma=g, drag_ratio=ratio, harmonics=k, alpha_range=(lo, hi), max_rate=max_rate,
                           rtol=r, atol=a, sinusoid=sine, sinusoid_cycle=cycles[1], sinusoid_value=sine_value,
                           improvement=_improvement(value, sine_value), status=status, message=message,
-                          success=success, nit=nit, nfev=nfev, starts=starts)
+                          success=success, nit=nit, nfev=nfev, starts=starts, hydrodynamics=h)
 
 
 def _improvement(value: float, reference: float) -> float:
@@ -687,16 +709,17 @@ def _setup(gamma, objective, direction, harmonics, alpha_range, max_rate, drag_r
     g = _check_gamma(gamma)
     d = unit_direction(direction)
     k = integer("harmonics", harmonics, lo=1, hi=16)
-    lo, hi = _check_range(alpha_range)
+    options, ratio, hyd = _cycle_options(hydrodynamics, _check_ratio_swims(drag_ratio))
+    valid = (0.0, TWO_PI) if hyd is None else hyd.valid_alpha
+    lo, hi = _check_range(alpha_range, valid)
+    domain = (0.0, _TOP) if hyd is None else (valid[0], min(valid[1], _TOP))
     rate = None if max_rate is None else positive("max_rate", max_rate)
-    ratio = _check_ratio_swims(drag_ratio)
     r, a = tolerances(rtol, atol)
-    options = _cycle_options(hydrodynamics)
     w = _default_workers() if workers is None else integer("workers", workers, lo=1, hi=256)
     h = min(0.1 * r ** (1 / 3), _EDGE / 2) if fd_step is None else real("fd_step", fd_step, lo=0.0, hi=_EDGE / 2,
                                                                        hi_open=False)
     _scipy("minimize")
-    return _Problem(g, objective, d, k, lo, hi, rate, ratio, r, a, options, w, h)
+    return _Problem(g, objective, d, k, lo, hi, rate, ratio, r, a, options, w, h, domain)
 
 
 def _default_workers() -> int:
@@ -777,8 +800,11 @@ def optimize_stroke(gamma, *, objective: str = "efficiency", direction=None, har
         range imposed (the result's ``alpha_range``) keeps 1e-3 rad from 0 and 2π, where the
         links overlap, so that finite differences of a stroke on its bounds stay in the model.
     max_rate: the largest |α̇| allowed (in units of σ: a sinusoid of amplitude A has A), or None.
-    hydrodynamics: a `twolink.Hydrodynamics` passed on to `limit_cycle` (NotImplementedError
-        until `limit_cycle` accepts it), or None.
+    hydrodynamics: None (RFT at ``drag_ratio``) or a `twolink.Hydrodynamics` (e.g. slender-body
+        theory with the links' interactions), passed on to every `limit_cycle`; it sets the drag
+        ratio (leave drag_ratio at 0.5). Strokes are then kept inside its valid α range
+        (`Hydrodynamics.valid_alpha`, by 1e-3 rad): the default ``alpha_range`` is that range,
+        and one reaching outside it is refused. The best sinusoid is the best under the same model.
     drag_ratio: η∥/η⊥ in (0, 1). At 1 (isotropic drag) nothing swims: b(α) = a(α) + r'(α) ≡ 0
         (the drag of every element is then -η v, zero net force fixes the links' centroid),
         so Δx' = Δy' = 0 for every stroke, and 1 is refused.
@@ -830,7 +856,7 @@ def _optimize(p: _Problem, hydrodynamics, starts, restarts, maxiter, ftol, start
 
     # The best sinusoid under the same bounds, scored the same way: K = 1 of the same problem.
     p1 = _Problem(p.gamma, p.objective, p.direction, 1, p.lo, p.hi, p.max_rate, p.ratio, p.rtol, p.atol,
-                  p.options, p.workers, p.fd_step)
+                  p.options, p.workers, p.fd_step, p.domain)
     try:
         xs, vs, nit1 = _best_sinusoid(p1, maxiter, ftol)
         sine_cycle, nfev1 = p1.best[3], p1.nfev
@@ -903,7 +929,7 @@ def _optimize(p: _Problem, hydrodynamics, starts, restarts, maxiter, ftol, start
         atol=p.atol, sinusoid=sine, sinusoid_cycle=sine_cycle, sinusoid_value=sine_value,
         improvement=_improvement(value, sine_value), status=int(res.status), message=str(res.message),
         success=bool(res.success) and cycle.converged and kept, nit=nit, nfev=p.nfev + nfev1,
-        starts=tuple((lab, v, s) for lab, v, s, _, _ in runs), hydrodynamics=hydrodynamics)
+        starts=tuple((lab, v, s) for lab, v, s, _, _ in runs), hydrodynamics=p.options.get("hydrodynamics"))
 
 
 def best_sinusoid(gamma, *, objective: str = "efficiency", direction=None, alpha_range=None, max_rate=None,
