@@ -246,3 +246,92 @@ def test_cli_map_with_hydrodynamics(tmp_path, capsys):
 
 def test_top_level_names():
     assert twolink.Hydrodynamics is Hydrodynamics and twolink.hydrodynamics is hd
+
+
+# --- Fig. 2 fields, Fig. 2/3 plots and their CLI under a resistance model ---------------------
+
+def test_fields_use_the_tables_coefficients():
+    from twolink import fields
+    h = Hydrodynamics(100.0)
+    al = np.linspace(0.3, 6.0, 7)[:, None]
+    th = np.linspace(-2.0, 2.0, 5)[None, :]
+    c = hd.coefficients(al, 100.0)
+    # Eq. 5 rows with b (centre of rotation) and a (hinge); the curls cos θ b, sin θ b; C_θ with k.
+    ax_, ay_ = fields.connection(al, th, hydrodynamics=h)
+    np.testing.assert_allclose(ax_, -np.sin(th) * c["b"], rtol=1e-14, atol=1e-16)
+    np.testing.assert_allclose(ay_, np.cos(th) * c["b"], rtol=1e-14, atol=1e-16)
+    hx, hy = fields.connection(al, th, "hinge", hydrodynamics=h)
+    np.testing.assert_allclose(hy, np.cos(th) * c["a"], rtol=1e-14, atol=1e-16)
+    np.testing.assert_allclose(hx, -np.sin(th) * c["a"], rtol=1e-14, atol=1e-16)
+    cx, cy = fields.curl(al, th, hydrodynamics=h)
+    np.testing.assert_allclose(cx, np.cos(th) * c["b"], rtol=1e-14, atol=1e-16)
+    np.testing.assert_allclose(cy, np.sin(th) * c["b"], rtol=1e-14, atol=1e-16)
+    np.testing.assert_allclose(fields.buoyant_rotation(al, th, 0.7, hydrodynamics=h),
+                               0.7 * c["c"] * np.sin(al / 2 - th), rtol=1e-14, atol=1e-16)
+    # The curls are -∂A/∂θ of the connection (central differences).
+    e = 1e-6
+    up, down = fields.connection(al, th + e, hydrodynamics=h), fields.connection(al, th - e, hydrodynamics=h)
+    np.testing.assert_allclose(-(up[0] - down[0]) / (2 * e), cx, atol=1e-8)
+    np.testing.assert_allclose(-(up[1] - down[1]) / (2 * e), cy, atol=1e-8)
+    # Scalars give floats; RFT with slender-body coefficients is the drag-ratio path.
+    r = Hydrodynamics(100.0, "rft")
+    got = fields.curl(1.3, 0.2, hydrodynamics=r)
+    assert isinstance(got[0], float)
+    assert got == pytest.approx(fields.curl(1.3, 0.2, drag_ratio=r.drag_ratio), rel=1e-12)
+    assert fields.buoyant_rotation(1.3, 0.2, 2.0, hydrodynamics=r) == pytest.approx(
+        fields.buoyant_rotation(1.3, 0.2, 2.0, drag_ratio=r.drag_ratio), rel=1e-12)
+    with pytest.raises(TypeError, match="drag_ratio"):
+        fields.curl(1.0, 0.0, drag_ratio=0.6, hydrodynamics=h)
+    with pytest.raises(ValueError, match="alpha"):
+        fields.curl(7.0, 0.0, hydrodynamics=h)
+    with pytest.raises(TypeError, match="hydrodynamics"):
+        fields.curl(1.0, 0.0, hydrodynamics=3)
+
+
+def test_fig2_and_fig3_under_slender_body_theory():
+    import matplotlib
+    matplotlib.use("Agg")
+    from twolink.plot.geometry import connection, limit_cycles
+    h = Hydrodynamics(100.0)
+    fig = connection(hydrodynamics=h, resolution=24, arrows=4)
+    axes = {ax.get_label(): ax for ax in fig.axes}
+    assert {"x'", "y'", "C_theta"} <= set(axes) and "SBT at L/R = 100" in fig._suptitle.get_text()
+    assert all(len(axes[k].patches) >= 2 for k in ("x'", "y'", "C_theta"))  # the invalid α shaded
+    # The colour map holds the table's curl cos θ b(α).
+    mesh = axes["x'"].collections[0]
+    al, th = np.meshgrid(np.linspace(0, 2 * math.pi, 24), np.linspace(-math.pi, math.pi, 24))
+    want = np.cos(th) * hd.coefficients(al, 100.0)["b"]
+    np.testing.assert_allclose(np.asarray(mesh.get_array()).reshape(want.shape), want, rtol=1e-12, atol=1e-15)
+    with pytest.warns(HydrodynamicsWarning):  # the paper's sinusoids start at α = 0
+        fig3 = limit_cycles(alpha0=[1.5, 2.5], hydrodynamics=h, samples=64)
+    ax = fig3.axes[0]
+    with pytest.warns(HydrodynamicsWarning):
+        c = twolink.limit_cycle(1.5, 1 / 6, hydrodynamics=h, samples=64)
+    lines = [l for l in ax.lines if l.get_linestyle() == "-"]
+    assert len(lines) == 2 and not [l for l in ax.lines if l.get_linestyle() == "--"]  # no Eq. 7 under SBT
+    np.testing.assert_array_equal(lines[0].get_ydata(), c.theta)
+    with pytest.raises(TypeError, match="drag_ratio"):
+        connection(hydrodynamics=h, drag_ratio=0.3)
+
+
+def test_cli_fig2_fig3_optimize_with_hydrodynamics(tmp_path, capsys):
+    from twolink.cli import main
+    f2, f3 = tmp_path / "f2.png", tmp_path / "f3.png"
+    assert main(["fig2", "--resolution", "12", "--hydrodynamics", "sbt", "--aspect-ratio", "100",
+                 "--out", str(f2)]) == 0 and f2.stat().st_size > 0
+    with pytest.warns(HydrodynamicsWarning):
+        assert main(["fig3", "--alpha0", "1.5", "--hydrodynamics", "sbt", "--aspect-ratio", "100",
+                     "--out", str(f3)]) == 0
+    assert f3.stat().st_size > 0
+    pytest.importorskip("scipy")
+    save = tmp_path / "gait.json"
+    assert main(["optimize", "--harmonics", "1", "--starts", "1", "--maxiter", "5", "--rtol", "1e-6",
+                 "--hydrodynamics", "rft", "--aspect-ratio", "50", "--no-progress", "--save", str(save)]) == 0
+    out = capsys.readouterr().out
+    assert "rft at L/R = 50" in out
+    r = twolink.optimize.OptimizeResult.load(save)
+    assert r.hydrodynamics == Hydrodynamics(50.0, "rft") and r.cycle.kinematics == "hydro:rft:50.0"
+    for argv in (["fig2", "--hydrodynamics", "sbt"], ["fig3", "--aspect-ratio", "20"],
+                 ["optimize", "--hydrodynamics", "rft", "--aspect-ratio", "20", "--drag-ratio", "0.3"]):
+        assert main(argv + ["--out", str(tmp_path / "x.png")]) == 2
+        assert "--" in capsys.readouterr().err

@@ -265,7 +265,7 @@ def test_bad_arguments(kw, err, match):
 
 @pytest.fixture(scope="module")
 def sbt():
-    return twolink.Hydrodynamics(100, "sbt", progress=False)
+    return twolink.Hydrodynamics(100, "sbt", cache=False, progress=False)
 
 
 @pytest.fixture(scope="module")
@@ -328,7 +328,7 @@ def test_save_load_round_trip_under_hydrodynamics(up_sbt, tmp_path):
     assert back.cycle.kinematics == up_sbt.hydrodynamics.kinematics
     # The model is part of what is checked: the same stroke under another model does not load.
     body = json.loads(path.read_text())
-    body["result"]["hydrodynamics"]["aspect_ratio"] = 20.0
+    body["result"]["hydrodynamics"]["model"] = "rft"
     body["sha256"] = opt._digest(body["result"])
     (tmp_path / "other.json").write_text(json.dumps(body))
     with pytest.raises(ValueError, match="other.json"):

@@ -131,7 +131,7 @@ def _hydrodynamics(args):
         return None
     if args.aspect_ratio is None:
         raise ValueError("--hydrodynamics needs --aspect-ratio")
-    if args.drag_ratio != 0.5:
+    if getattr(args, "drag_ratio", 0.5) != 0.5:
         raise ValueError("--drag-ratio is set by --hydrodynamics; give one of them")
     from .hydrodynamics import Hydrodynamics
 
@@ -170,6 +170,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "contours of C_θ with the equilibrium line.")
     f2.add_argument("--gamma", type=_gamma, default=1.0, help="γ (default 1)")
     f2.add_argument("--out", type=Path, default=Path("fig2.png"), metavar="FIG", help="figure file (default fig2.png)")
+    f2.add_argument("--resolution", type=_integer("resolution", 10, 4000), default=181,
+                    help="grid points per axis of the colour maps (default 181)")
+    _hydrodynamics_options(f2)
     f2.set_defaults(func=cmd_fig2)
 
     f3 = sub.add_parser("fig3", help="the paper's Fig. 3: exact limit cycles against linearised ellipses",
@@ -178,6 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
     f3.add_argument("--alpha0", type=_alpha_list, default=None, metavar="A,B,...",
                     help="stroke amplitudes (default 1.2 to 3.1)")
     f3.add_argument("--out", type=Path, default=Path("fig3.png"), metavar="FIG", help="figure file (default fig3.png)")
+    _hydrodynamics_options(f3)
     f3.set_defaults(func=cmd_fig3)
 
     for name, helptext in (("swimmer", "the swimmer drawn at n instants along its path"),
@@ -223,6 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--out", type=Path, default=None, metavar="FIG", help="also draw the gait here (.png, .pdf, .svg)")
     op.add_argument("--save", type=Path, default=None, metavar="FILE", help="also save the result here (.json)")
     op.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _hydrodynamics_options(op)
     op.set_defaults(func=cmd_optimize)
     return p
 
@@ -316,19 +321,21 @@ def cmd_map(args) -> int:
 def cmd_fig2(args) -> int:
     """`twolink fig2`: the connection fields over their curls, and C_θ (the paper's Fig. 2)."""
     writable(args.out, "--out", _FIGURE_SUFFIXES)
+    hyd = _hydrodynamics(args)
     from .plot.geometry import connection
 
-    _save(connection(gamma=args.gamma), args.out)
+    _save(connection(gamma=args.gamma, hydrodynamics=hyd, resolution=args.resolution), args.out)
     return 0
 
 
 def cmd_fig3(args) -> int:
     """`twolink fig3`: exact limit cycles against the linearised ellipses (the paper's Fig. 3)."""
     writable(args.out, "--out", _FIGURE_SUFFIXES)
+    hyd = _hydrodynamics(args)
     from .plot.geometry import FIG3_ALPHA0, limit_cycles
 
     alpha0 = FIG3_ALPHA0 if args.alpha0 is None else args.alpha0
-    _save(limit_cycles(gamma=args.gamma, alpha0=alpha0), args.out)
+    _save(limit_cycles(gamma=args.gamma, alpha0=alpha0, hydrodynamics=hyd), args.out)
     return 0
 
 
@@ -452,13 +459,14 @@ def cmd_optimize(args) -> int:
         writable(args.out, "--out", _FIGURE_SUFFIXES)
     if args.save is not None:
         writable(args.save, "--save", (".json",))
+    hyd = _hydrodynamics(args)
     from .optimize import optimize_stroke, stroke_limits
 
     began = time.perf_counter()
     r = optimize_stroke(args.gamma, objective=args.objective, direction=args.direction, harmonics=args.harmonics,
                         alpha_range=args.alpha_range, max_rate=args.max_rate, drag_ratio=args.drag_ratio,
                         rtol=args.rtol, atol=args.atol, starts=args.starts, maxiter=args.maxiter,
-                        workers=args.threads, progress=not args.no_progress)
+                        workers=args.threads, progress=not args.no_progress, hydrodynamics=hyd)
     elapsed = time.perf_counter() - began
 
     def coefficients(s) -> str:
@@ -472,7 +480,9 @@ def cmd_optimize(args) -> int:
     along = "(of |Δ|)" if r.direction is None else f"along ({r.direction[0]:.4g}, {r.direction[1]:.4g})"
     bounds = f"α in [{r.alpha_range[0]:.4g}, {r.alpha_range[1]:.4g}]" + (
         "" if r.max_rate is None else f", |dα/dt| <= {r.max_rate:.4g}")
-    print(f"γ = {r.gamma:g}, drag ratio {r.drag_ratio:g}, {r.objective} {along}, K = {r.harmonics}; {bounds}")
+    model = (f"drag ratio {r.drag_ratio:g}" if hyd is None else
+             f"{hyd.model} at L/R = {hyd.aspect_ratio:g} (drag ratio {r.drag_ratio:.4g})")
+    print(f"γ = {r.gamma:g}, {model}, {r.objective} {along}, K = {r.harmonics}; {bounds}")
     s = r.sinusoid
     print(f"best sinusoid c + A sin t, c = {s.c0:.6g}, A = {s.b[0]:.6g}: {r.objective} {along} "
           f"{scale * r.sinusoid_value:.4g}{unit}; {merit(r.sinusoid_cycle)}")
