@@ -96,16 +96,23 @@ def _trapezoid(y, x):
     return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(x)))
 
 
-def scales(ref, drag_ratio: float) -> dict:
-    """The contract's scale of each figure, from the reference's samples."""
+def scales(ref, drag_ratio: float, kinematics: str = "closed_form") -> dict:
+    """The contract's scale of each figure, from the reference's samples, under the
+    reference's kinematics: the closed forms at the drag ratio, or a resistance model's table
+    "hydro:<model>:<L/R>" (`twolink.Hydrodynamics.kinematics`), whose a(α), b(α) come from
+    `_core.hydro_coefficients`."""
     t, al, th = ref.t, ref.alpha, ref.theta
     _, ad = ref.stroke(t)
-    co = _core.coefficients(al, drag_ratio, "closed_form")
+    if kinematics.startswith("hydro:"):
+        _, model, aspect = kinematics.split(":")
+        co = _core.hydro_coefficients(np.ascontiguousarray(al), float(aspect), model)
+    else:
+        co = _core.coefficients(al, drag_ratio, kinematics)
     e = np.stack([-np.sin(th), np.cos(th)])
     e0 = np.array([-math.sin(ref.theta0), math.cos(ref.theta0)])[:, None]
     swing = np.hypot(*(e - e0))
     d_centre = _trapezoid(swing * np.abs(co["b"] * ad), t)
-    v = _core.velocities(al, th, ad, ref.gamma, drag_ratio, "closed_form")
+    v = _core.velocities(al, th, ad, ref.gamma, drag_ratio, kinematics)
     hinge_net = np.stack([v["x_dot"], v["y_dot"]]) - e0 * (co["a"] * ad)
     d_hinge = _trapezoid(np.hypot(*hinge_net), t)
     return dict(theta0=max(1.0, abs(ref.theta0)), dx=d_centre, dy=d_centre, hinge_dx=d_hinge, hinge_dy=d_hinge,
@@ -113,9 +120,10 @@ def scales(ref, drag_ratio: float) -> dict:
 
 
 def ratios(c, ref, p: dict) -> dict:
-    """Error/tolerance of each figure of the converged result c against the reference."""
+    """Error/tolerance of each figure of the converged result c against the reference
+    (``p["kinematics"]``, if given, names the kinematics both were computed with)."""
     rtol, atol = p["rtol"], p["atol"]
-    s = scales(ref, p["drag_ratio"])
+    s = scales(ref, p["drag_ratio"], p.get("kinematics", "closed_form"))
     out = {}
     for name, scale in s.items():
         out[name] = abs(getattr(c, name) - getattr(ref, name)) / (rtol * scale + atol)

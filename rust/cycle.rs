@@ -155,13 +155,16 @@ impl CycleOptions {
     pub fn method(&self, swimmer: &Swimmer, stroke: &Stroke) -> Integrator {
         match self.integrator {
             Integrator::Auto => {
-                // Dopri5 for the RFT solve, and for slender-body tables, whose functions vary on
-                // the scale of α itself near contact (collocation then needs many modes).
-                let slender = matches!(swimmer.kinematics, Kinematics::Table(t) if t.model == crate::hydrodynamics::Model::Sbt);
-                if swimmer.kinematics == Kinematics::RftSolve || slender {
+                let (lo, hi) = stroke.range();
+                // Dopri5 for the RFT solve, and for strokes that leave a slender-body table's
+                // series for its continuation (joined to the third derivative only, so
+                // collocation needs 150-470 points there and often does not vouch for its
+                // result; inside, 32-64 points as for RFT: benches/hydro_speed.py).
+                let continued = matches!(swimmer.kinematics, Kinematics::Table(t)
+                    if t.model == crate::hydrodynamics::Model::Sbt && (lo < t.lo || hi > TAU - t.lo));
+                if swimmer.kinematics == Kinematics::RftSolve || continued {
                     return Integrator::Dopri5;
                 }
-                let (lo, hi) = stroke.range();
                 let lambda = swimmer.gamma * swimmer.coefficients(lo).k.max(swimmer.coefficients(hi).k);
                 if hi - lo <= MID_STROKE || lambda <= MILD || lambda > STIFF {
                     Integrator::Collocation

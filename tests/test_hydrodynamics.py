@@ -4,7 +4,9 @@ closed forms by an independent path, and the tables inside limit cycles and maps
 
 import json
 import math
+import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +15,8 @@ import twolink
 from twolink import _core
 from twolink import hydrodynamics as hd
 from twolink.hydrodynamics import Hydrodynamics, HydrodynamicsWarning
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benches"))
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -335,3 +339,57 @@ def test_cli_fig2_fig3_optimize_with_hydrodynamics(tmp_path, capsys):
                  ["optimize", "--hydrodynamics", "rft", "--aspect-ratio", "20", "--drag-ratio", "0.3"]):
         assert main(argv + ["--out", str(tmp_path / "x.png")]) == 2
         assert "--" in capsys.readouterr().err
+
+
+# --- the accuracy contract under a resistance model's table -----------------------------------
+
+def _contract_cases():
+    cases = []
+    for model, aspect in (("sbt", 20.0), ("sbt", 100.0), ("rft", 100.0)):
+        for stroke in ("inside", "inside-wide", 2.0, 4.5):
+            for gamma, rtol in ((0.05, 1e-6), (0.7, 1e-8), (6.0, 1e-10)):
+                cases.append((model, aspect, stroke, gamma, rtol))
+    return cases
+
+
+def _stroke(kind, h):
+    lo, hi = h.valid_alpha
+    if kind == "inside":  # within the valid range, below π
+        return twolink.Fourier(lo + 0.8, [0.1, 0.0], [0.7, 0.05])
+    if kind == "inside-wide":  # across π, up to the valid range's edges
+        return twolink.Fourier(math.pi, [0.0], [0.98 * (math.pi - lo)])
+    return kind  # the paper's sinusoid: it starts at α = 0, outside the valid range
+
+
+@pytest.mark.parametrize("model,aspect,kind,gamma,rtol", _contract_cases())
+def test_accuracy_contract_holds_under_the_tables(model, aspect, kind, gamma, rtol):
+    """limit_cycle(..., hydrodynamics=H) by the auto path against Dormand-Prince and against
+    collocation at rtol 1e-12 (where it converges), within K·(rtol·s + atol) with the scales of
+    benches/accuracy.py computed from the table's a(α), b(α)."""
+    import accuracy
+
+    h = Hydrodynamics(aspect, model)
+    stroke = _stroke(kind, h)
+    p = dict(stroke=stroke, gamma=gamma, drag_ratio=h.drag_ratio, rtol=rtol, atol=rtol * 1e-2,
+             kinematics=h.kinematics)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HydrodynamicsWarning)
+        c = twolink.limit_cycle(stroke, gamma, hydrodynamics=h, rtol=rtol, atol=rtol * 1e-2, samples=accuracy.SAMPLES)
+        refs = {integ: twolink.limit_cycle(stroke, gamma, hydrodynamics=h, integrator=integ, rtol=1e-12, atol=1e-14,
+                                           samples=accuracy.REF_SAMPLES, max_periods=400)
+                for integ in ("dopri5", "collocation")}
+    assert c.converged, c.message
+    if kind == "inside":
+        assert c.integrator == "collocation"  # inside the series' range: as for RFT (rust/cycle.rs)
+    elif model == "sbt" and not isinstance(stroke, twolink.Fourier):
+        assert c.integrator == "dopri5"  # the stroke reaches the table's continuation
+    assert refs["dopri5"].converged, refs["dopri5"].message
+    judged = 0
+    for integ, ref in refs.items():
+        if not ref.converged:
+            continue
+        judged += 1
+        r = accuracy.ratios(c, ref, p)
+        bad = {f: v for f, v in r.items() if not v <= accuracy.K}
+        assert not bad, f"{c.integrator} against {integ} at rtol 1e-12: {bad}"
+    assert judged >= 1
