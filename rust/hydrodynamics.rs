@@ -604,6 +604,29 @@ fn clenshaw(c: &[f64], x: f64) -> (f64, f64) {
     (x * b1 - b2 + c[0], x * d1 - d2 + b1)
 }
 
+/// `clenshaw` of four series at once (rows of `packed`: the k-th coefficients), with d/dx of
+/// the second only (r'): the four recurrences interleaved run side by side in the pipeline
+/// instead of one after another. A padding zero leaves a recurrence at zero, so each value is
+/// the same to the bit as `clenshaw` of its own series.
+#[inline]
+fn clenshaw4(packed: &[[f64; 4]], x: f64) -> ([f64; 4], f64) {
+    let (mut b1, mut b2) = ([0.0f64; 4], [0.0f64; 4]);
+    let (mut d1, mut d2) = (0.0, 0.0);
+    for c in packed.iter().skip(1).rev() {
+        let d0 = 2.0 * x * d1 - d2 + 2.0 * b1[1];
+        d2 = d1;
+        d1 = d0;
+        for i in 0..4 {
+            let b0 = 2.0 * x * b1[i] - b2[i] + c[i];
+            b2[i] = b1[i];
+            b1[i] = b0;
+        }
+    }
+    let c0 = packed.first().copied().unwrap_or([0.0; 4]);
+    let v = [0, 1, 2, 3].map(|i| x * b1[i] - b2[i] + c0[i]);
+    (v, x * d1 - d2 + b1[1])
+}
+
 /// Number of Chebyshev nodes of a slender-body table (in ln α) and of an RFT table (in α) to
 /// start with, and the most a table doubles to.
 pub const SBT_NODES: usize = 41;
@@ -644,6 +667,8 @@ pub struct CoefficientTable {
     /// b = a + r' is C² and the integrators' error control is not fooled where a stroke
     /// crosses `lo`).
     join: [[f64; 4]; 4],
+    /// The four series side by side, zero-padded to one length (`clenshaw4`).
+    packed: Vec<[f64; 4]>,
 }
 
 impl PartialEq for CoefficientTable {
@@ -710,7 +735,7 @@ impl CoefficientTable {
             Model::Paper => (1.0, 0.5),
             _ => slender_coefficients(aspect_ratio),
         };
-        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min, join: [[0.0; 4]; 4] }.joined())
+        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min, join: [[0.0; 4]; 4], packed: Vec::new() }.joined())
     }
 
     /// A table from stored series (a disk cache), checked for shape and finiteness.
@@ -728,7 +753,7 @@ impl CoefficientTable {
             Model::Paper => (1.0, 0.5),
             _ => slender_coefficients(aspect_ratio),
         };
-        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min, join: [[0.0; 4]; 4] }.joined())
+        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min, join: [[0.0; 4]; 4], packed: Vec::new() }.joined())
     }
 
     /// The RFT functions a, r, k, D at drag ratio `rft_ratio`.
@@ -739,6 +764,8 @@ impl CoefficientTable {
 
     /// Sets `join` from the series at `lo` (no continuation needed when lo = 0).
     fn joined(mut self) -> Self {
+        let n = self.series.iter().map(|c| c.len()).max().unwrap_or(0);
+        self.packed = (0..n).map(|k| self.series.each_ref().map(|c| c.get(k).copied().unwrap_or(0.0))).collect();
         if self.lo <= 0.0 {
             return self;
         }
@@ -798,10 +825,7 @@ impl CoefficientTable {
     /// (a, r, r', k, D) on [lo, π].
     fn series_at(&self, alpha: f64) -> [f64; 5] {
         let (x, dx) = self.to_unit(alpha);
-        let a = clenshaw(&self.series[0], x).0;
-        let (r, drx) = clenshaw(&self.series[1], x);
-        let k = clenshaw(&self.series[2], x).0;
-        let d = clenshaw(&self.series[3], x).0;
+        let ([a, r, k, d], drx) = clenshaw4(&self.packed, x);
         [a, r, drx * dx, k, d]
     }
 
@@ -1059,6 +1083,15 @@ mod tests {
     fn table_interpolates_the_solves() {
       for aspect in [20.0, 100.0] {
         let t = table(Model::Sbt, aspect).unwrap();
+        // The fused evaluation is the four single ones, to the bit.
+        for j in 0..=200 {
+            let x = -1.0 + 0.01 * j as f64;
+            let (v, dr) = clenshaw4(&t.packed, x);
+            for i in 0..4 {
+                assert_eq!(v[i].to_bits(), clenshaw(&t.series[i], x).0.to_bits());
+            }
+            assert_eq!(dr.to_bits(), clenshaw(&t.series[1], x).1.to_bits());
+        }
         let unit = unit_drag(Model::Sbt, aspect);
         let mut worst: f64 = 0.0;
         for al in [t.lo * 1.01, 0.77, 1.9, 2.8, PI - 0.01, 2.0 * PI - 1.3] {
