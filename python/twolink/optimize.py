@@ -529,6 +529,8 @@ class OptimizeResult:
     nit: SLSQP iterations (all searches); nfev: limit cycles computed (all, with the scans
         and the finite differences).
     starts: (label, value reached, SLSQP status) of each local search.
+    hydrodynamics: the `twolink.Hydrodynamics` every cycle was computed under, or None (RFT at
+        ``drag_ratio``); then ``drag_ratio`` is the model's.
     """
 
     stroke: Fourier
@@ -668,11 +670,9 @@ def _from_payload(p: dict, path: Path) -> OptimizeResult:
             from .hydrodynamics import Hydrodynamics
 
             h = Hydrodynamics(h["aspect_ratio"], h["model"])
-        options, model_ratio, _ = _cycle_options(h, 0.5)
-        if h is None:
-            options = {"drag_ratio": ratio}
-        elif ratio != model_ratio:
-            raise ValueError(f"drag_ratio {ratio!r} is not the model's {model_ratio!r}")
+        options, in_force, _ = _cycle_options(h, ratio if h is None else 0.5)
+        if in_force != ratio:
+            raise ValueError(f"drag_ratio {ratio!r} is not the model's {in_force!r}")
     except (KeyError, TypeError, ValueError) as e:
         raise ValueError(f"{where} is not a valid twolink gait file ({e})") from None
     if objective not in OBJECTIVES or stroke.harmonics != k or sine.harmonics != 1:
