@@ -340,6 +340,18 @@ def test_save_load_round_trip_under_hydrodynamics(up_sbt, tmp_path):
         OptimizeResult.load(tmp_path / "bad.json")
 
 
+def test_gait_plot_under_hydrodynamics_shows_the_tables_curls(up_sbt, sbt):
+    fig = gait(up_sbt, resolution=20)
+    ax = next(a for a in fig.axes if a.get_label() == "x'")
+    cx = np.asarray(ax.collections[0].get_array()).reshape(20, 20)
+    a = np.linspace(*ax.get_xlim(), 20)
+    t = np.linspace(*ax.get_ylim(), 20)
+    A, T = np.meshgrid(a, t)
+    want = np.cos(T) * twolink.hydrodynamics.coefficients(A, 100.0)["b"]
+    np.testing.assert_allclose(cx, want, rtol=1e-12, atol=1e-15)
+    assert "SBT at L/R = 100" in fig._suptitle.get_text()
+
+
 def test_design_under_hydrodynamics_saves_and_loads(sbt, tmp_path):
     d = optimize_design([0.2, 0.4], harmonics=1, starts=1, maxiter=10, polish=False, hydrodynamics=sbt, **FAST)
     assert all(r.hydrodynamics is sbt for r in d.results) and d.best.cycle.hydrodynamics_valid

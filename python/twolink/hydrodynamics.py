@@ -225,6 +225,15 @@ class Hydrodynamics:
         return out == 0.0, out
 
 
+def of_kinematics(kinematics: str) -> Hydrodynamics | None:
+    """The `Hydrodynamics` whose table a cycle's ``kinematics`` names ("hydro:<model>:<L/R>",
+    `Hydrodynamics.kinematics`), or None for RFT ("closed_form", "rft")."""
+    if not kinematics.startswith("hydro:"):
+        return None
+    _, model, aspect = kinematics.split(":")
+    return Hydrodynamics(float(aspect), model)
+
+
 def as_hydrodynamics(value, aspect_ratio=None) -> Hydrodynamics | None:
     """None, a `Hydrodynamics`, or a model name (with ``aspect_ratio``)."""
     if value is None or isinstance(value, Hydrodynamics):

@@ -22,7 +22,8 @@ _THETA = "orientation θ (rad)"
 def gait(cycle, ax=None, *, samples: int = 400, resolution: int = 200, margin: float = 0.35,
          arrows: int = 2, periods: int = 3, figsize=None) -> Figure:
     """The loop (α(t), θ(t)) of ``cycle`` over one period, on colour maps of the curls of the
-    x' and y' connection rows, cos θ·b(α) and sin θ·b(α), at the cycle's drag ratio.
+    x' and y' connection rows, cos θ·b(α) and sin θ·b(α), under the cycle's model (RFT at its
+    drag ratio, or the table of its `twolink.Hydrodynamics`).
 
     By Stokes's theorem Δx' (Δy') is the integral of the left (right) panel's colour over the
     region the loop encloses, counted positive where the loop runs counter-clockwise: red
@@ -81,7 +82,10 @@ def gait(cycle, ax=None, *, samples: int = 400, resolution: int = 200, margin: f
     a_lo, a_hi = max(0.0, all_a.min() - pad), min(2.0 * math.pi, all_a.max() + pad)
     t_lo, t_hi = all_t.min() - pad, all_t.max() + pad
     al, th = np.meshgrid(np.linspace(a_lo, a_hi, res), np.linspace(t_lo, t_hi, res))
-    cx, cy = _curl(al, th, cycle.drag_ratio)
+    from ..hydrodynamics import of_kinematics
+
+    hyd = of_kinematics(cycle.kinematics)  # the curls of the cycle's own resistance model
+    cx, cy = _curl(al, th, cycle.drag_ratio) if hyd is None else _curl(al, th, hydrodynamics=hyd)
     top = max(float(np.max(np.abs(cx))), float(np.max(np.abs(cy))), 1e-300)
     norm = TwoSlopeNorm(0.0, -top, top)
 
@@ -107,7 +111,9 @@ def gait(cycle, ax=None, *, samples: int = 400, resolution: int = 200, margin: f
         a.set_ylabel(_THETA)
         a.set_title(f"Δ{name} = {d:.4g} L per period")
         a.set_label(name)
-    title = (f"Gait at γ = {cycle.gamma:.3g}, drag ratio {cycle.drag_ratio:.3g}: "
+    model = (f"drag ratio {cycle.drag_ratio:.3g}" if hyd is None
+             else f"{hyd.model.upper()} at L/R = {hyd.aspect_ratio:g}")
+    title = (f"Gait at γ = {cycle.gamma:.3g}, {model}: "
              f"E = {100 * cycle.efficiency:.3g} %, ŝ = {cycle.mean_speed:.3g} L σ")
     if result is not None:
         _path(axes[2], result, npd, n)
