@@ -9,6 +9,11 @@
 //!   matrix D_ij = ½ (-1)^(i-j) cot((t_i - t_j)/2) (L. N. Trefethen, Spectral Methods in
 //!   MATLAB, SIAM 2000, ch. 3), applied to θ - θ̄ so that round-off scales with θ's swing,
 //!   not with θ. Newton's matrix is D - diag(∂C_θ/∂θ).
+//! - Cost: D is circulant, diagonal in Fourier space, so D θ, the spectra and the refinement
+//!   of a grid are real FFTs (`realfft`), O(N log N); Newton's steps are solved by GMRES
+//!   preconditioned with the circulant D - c̄ I (a few FFTs per iteration), the dense
+//!   O(N³) LU kept only for where GMRES does not converge. What depends on the stroke alone
+//!   (α, α̇, γ k(α) at the nodes) is computed once per grid.
 //! - Resolution: N grows, to where the geometric decay of the spectra predicts, until the top
 //!   eighth of the spectrum of θ and of every integrand summed (the net rates of Eq. 3 and 5,
 //!   the powers, ∂C_θ/∂θ, and the plain rates when samples are asked for) falls below that
@@ -16,9 +21,13 @@
 //! - Quadratures (Δx', Δy', hinge displacement, work, ln μ = ∫ ∂C_θ/∂θ dt) by the
 //!   trapezoidal rule, spectrally accurate for periodic integrands.
 
+use std::cell::RefCell;
 use std::f64::consts::TAU;
+use std::sync::Arc;
 
 use nalgebra::{DMatrix, DVector};
+use realfft::num_complex::Complex;
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 
 use crate::cycle::{normalise_theta, sample_times, CycleOptions, Integrator, LastIterate, LimitCycle, Samples, Status, Totals, Work};
 use crate::linearised;
@@ -47,31 +56,103 @@ pub fn differentiation_matrix(n: usize) -> DMatrix<f64> {
     d
 }
 
-/// Real DFT coefficients |c_k|, k = 0..=N/2, of samples at t_j = 2π j/N (c_k = Σ y_j e^{-ikt_j}/N).
-fn spectrum(y: &[f64]) -> Vec<(f64, f64)> {
-    let n = y.len();
-    let (cos, sin): (Vec<f64>, Vec<f64>) = (0..n).map(|m| (TAU * m as f64 / n as f64).sin_cos()).map(|(s, c)| (c, s)).unzip();
-    (0..=n / 2)
-        .map(|k| {
-            let (mut re, mut im) = (0.0, 0.0);
-            // m = j k mod N, stepped rather than divided.
-            let mut m = 0;
-            for v in y {
-                re += v * cos[m];
-                im -= v * sin[m];
-                m += k;
-                if m >= n {
-                    m -= n;
-                }
-            }
-            (re / n as f64, im / n as f64)
-        })
-        .collect()
+thread_local! {
+    /// FFT plans by size, one planner per thread: a plan depends on the size alone, so the
+    /// results do not depend on which thread (or how many) computes a point.
+    static PLANNER: RefCell<RealFftPlanner<f64>> = RefCell::new(RealFftPlanner::new());
 }
 
-/// Amplitudes 2|c_k|, k = 0..=N/2, of the samples' spectrum.
-fn amplitudes(y: &[f64]) -> Vec<f64> {
-    spectrum(y).iter().map(|(re, im)| 2.0 * (re * re + im * im).sqrt()).collect()
+/// Real FFTs of one grid size N (even) with their buffers: spectra, the spectral derivative
+/// (the action of D), the circulant solve with D - c I, and interpolation to a finer grid, each
+/// O(N log N) instead of the O(N²) of a dense D or a direct DFT.
+pub struct Spectral {
+    n: usize,
+    fwd: Arc<dyn RealToComplex<f64>>,
+    inv: Arc<dyn ComplexToReal<f64>>,
+    real: Vec<f64>,
+    spec: Vec<Complex<f64>>,
+    scratch: Vec<Complex<f64>>,
+}
+
+impl Spectral {
+    pub fn new(n: usize) -> Self {
+        let (fwd, inv) = PLANNER.with(|p| {
+            let mut p = p.borrow_mut();
+            (p.plan_fft_forward(n), p.plan_fft_inverse(n))
+        });
+        let scratch = vec![Complex::default(); fwd.get_scratch_len().max(inv.get_scratch_len())];
+        Spectral { n, fwd, inv, real: vec![0.0; n], spec: vec![Complex::default(); n / 2 + 1], scratch }
+    }
+
+    /// X_k = Σ y_j e^{-ik t_j}, k = 0..=N/2, into `self.spec`.
+    fn forward(&mut self, y: &[f64]) {
+        self.real.copy_from_slice(y);
+        // Sizes are right by construction: the Result carries nothing.
+        let _ = self.fwd.process_with_scratch(&mut self.real, &mut self.spec, &mut self.scratch);
+    }
+
+    /// out_j = (1/N) Σ_k X_k e^{ik t_j} from `self.spec` (its k = 0 and Nyquist terms real).
+    fn inverse(&mut self, out: &mut [f64]) {
+        let last = self.n / 2;
+        self.spec[0].im = 0.0;
+        self.spec[last].im = 0.0;
+        let _ = self.inv.process_with_scratch(&mut self.spec, out, &mut self.scratch);
+        let scale = 1.0 / self.n as f64;
+        out.iter_mut().for_each(|v| *v *= scale);
+    }
+
+    /// The spectrum c_k = X_k / N, k = 0..=N/2.
+    pub fn spectrum(&mut self, y: &[f64]) -> Vec<Complex<f64>> {
+        self.forward(y);
+        let scale = 1.0 / self.n as f64;
+        self.spec.iter().map(|c| c * scale).collect()
+    }
+
+    /// Amplitudes 2|c_k|, k = 0..=N/2.
+    pub fn amplitudes(&mut self, y: &[f64]) -> Vec<f64> {
+        self.forward(y);
+        let scale = 2.0 / self.n as f64;
+        self.spec.iter().map(|c| scale * c.norm()).collect()
+    }
+
+    /// D y: the derivative of the trigonometric interpolant at the nodes (the Nyquist mode,
+    /// cos(N t/2), has zero derivative there), as the dense D_ij of Trefethen's ch. 3 gives.
+    pub fn derivative(&mut self, y: &[f64], out: &mut [f64]) {
+        self.forward(y);
+        let last = self.n / 2;
+        for (k, c) in self.spec.iter_mut().enumerate() {
+            *c = if k == last { Complex::default() } else { Complex::new(-c.im, c.re) * k as f64 };
+        }
+        self.inverse(out);
+    }
+
+    /// x = (D - c I)^{-1} r, c < 0: D is diagonal in Fourier space (eigenvalues ik, and 0 at
+    /// the Nyquist mode).
+    fn circulant_solve(&mut self, c: f64, r: &[f64], out: &mut [f64]) {
+        self.forward(r);
+        let last = self.n / 2;
+        for (k, z) in self.spec.iter_mut().enumerate() {
+            let kf = if k == last { 0.0 } else { k as f64 };
+            *z /= Complex::new(-c, kf);
+        }
+        self.inverse(out);
+    }
+
+    /// The trigonometric interpolant of y at the nodes of a grid of m ≥ N points (zero
+    /// padding; the Nyquist mode splits evenly between ±N/2).
+    pub fn refine(&mut self, y: &[f64], m: usize) -> Vec<f64> {
+        self.forward(y);
+        let mut fine = Spectral::new(m);
+        let scale = m as f64 / self.n as f64;
+        fine.spec.iter_mut().for_each(|z| *z = Complex::default());
+        let last = self.n / 2;
+        for k in 0..=last {
+            fine.spec[k] = self.spec[k] * if k == last && m > self.n { 0.5 * scale } else { scale };
+        }
+        let mut out = vec![0.0; m];
+        fine.inverse(&mut out);
+        out
+    }
 }
 
 /// The largest amplitude in the top eighth of the resolved spectrum, max_{k > 7N/16} 2|c_k|:
@@ -98,27 +179,30 @@ fn points_needed(amp: &[f64], n: usize, tol: f64) -> usize {
 /// Trigonometric interpolant of the samples y (at t_j = 2π j/N) and of their running
 /// integral ∫0^t, evaluated at t.
 struct Interpolant {
-    coeffs: Vec<(f64, f64)>,
+    coeffs: Vec<Complex<f64>>,
     n: usize,
 }
 
 impl Interpolant {
-    fn new(y: &[f64]) -> Self {
-        Interpolant { coeffs: spectrum(y), n: y.len() }
+    fn new(fft: &mut Spectral, y: &[f64]) -> Self {
+        Interpolant { coeffs: fft.spectrum(y), n: y.len() }
     }
 
     /// (y(t), ∫0^t y ds).
     fn eval(&self, t: f64) -> (f64, f64) {
         let half = self.n / 2;
-        let mut v = self.coeffs[0].0;
-        let mut integral = self.coeffs[0].0 * t;
-        for (k, &(re, im)) in self.coeffs.iter().enumerate().skip(1) {
+        let mut v = self.coeffs[0].re;
+        let mut integral = self.coeffs[0].re * t;
+        // sin kt, cos kt by angle addition from sin t, cos t (one sin_cos per time).
+        let (s1, c1) = t.sin_cos();
+        let (mut s, mut c) = (s1, c1);
+        for (k, z) in self.coeffs.iter().enumerate().skip(1) {
             // The Nyquist mode counts once; the others stand for ±k.
             let w = if k == half { 1.0 } else { 2.0 };
             let kf = k as f64;
-            let (s, c) = (kf * t).sin_cos();
-            v += w * (re * c - im * s);
-            integral += w * (re * s + im * (c - 1.0)) / kf;
+            v += w * (z.re * c - z.im * s);
+            integral += w * (z.re * s + z.im * (c - 1.0)) / kf;
+            (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
         }
         (v, integral)
     }
@@ -151,43 +235,43 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     };
     loop {
         work.points = n;
-        let times: Vec<f64> = (0..n).map(|j| TAU * j as f64 / n as f64).collect();
-        let strokes: Vec<(f64, f64)> = times.iter().map(|&t| stroke.eval(t)).collect();
-        let d = differentiation_matrix(n);
-        // Newton with the matrix factored once per grid (a chord iteration: the contraction
-        // is fast because θ hardly moves after the first step), refactored only if it stalls.
-        // The step's mean (a shift of the whole cycle) must meet θ0's tolerance, the rest
-        // (the cycle's shape, of which the net displacement is a remainder) the swing's.
+        let mut fft = Spectral::new(n);
+        // What depends on the stroke alone, once per grid: α, α̇ and γ k(α) at the nodes.
+        let nodes = Nodes::new(swimmer, stroke, n);
+        // Newton's method, each step solved by GMRES preconditioned with the circulant
+        // D - c̄ I (dense LU where that does not converge). Newton's residual is exact, so the
+        // inexact solves only slow the convergence, never move its limit. The step's mean (a
+        // shift of the whole cycle) must meet θ0's tolerance, the rest (the cycle's shape, of
+        // which the net displacement is a remainder) the swing's.
         let mut converged = false;
-        let mut lu = None;
-        let mut last = f64::INFINITY;
         let mut newton_error = f64::INFINITY;
+        let mut residual = vec![0.0; n];
+        let mut diag = vec![0.0; n];
+        let mut centred = vec![0.0; n];
+        let mut step = vec![0.0; n];
+        let mut krylov = Gmres::new(n);
         for _ in 0..MAX_NEWTON {
             if cancel() {
                 return fail(work, Status::NotConverged, "interrupted".into(), &theta);
             }
             work.iterations += 1;
             let mean = theta.iter().sum::<f64>() / n as f64;
-            let th = DVector::from_iterator(n, theta.iter().map(|v| v - mean));
-            let mut residual = &d * &th;
-            let mut diag = vec![0.0; n];
+            centred.iter_mut().zip(&theta).for_each(|(c, v)| *c = v - mean);
+            fft.derivative(&centred, &mut residual);
             for j in 0..n {
-                let (c, dc) = swimmer.rotation(strokes[j].0, theta[j]);
-                residual[j] -= c;
+                let (c, dc) = nodes.rotation(j, theta[j]);
+                residual[j] = c - residual[j];
                 diag[j] = dc;
             }
             work.stats.nfev += n;
-            if lu.is_none() {
-                let mut jac = d.clone();
-                for j in 0..n {
-                    jac[(j, j)] -= diag[j];
-                }
-                lu = Some(jac.lu());
+            // The step solves (D - diag(∂C_θ/∂θ)) s = -(D θ - C_θ).
+            if !krylov.solve(&mut fft, &diag, &residual, &mut step) {
+                let Some(s) = dense_step(n, &diag, &residual) else {
+                    return fail(work, Status::NotConverged, format!("the collocation matrix is singular with {n} points"), &theta);
+                };
+                step = s;
             }
-            let Some(step) = lu.as_ref().unwrap().solve(&(-residual)) else {
-                return fail(work, Status::NotConverged, format!("the collocation matrix is singular with {n} points"), &theta);
-            };
-            let big = step.amax();
+            let big = step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             if !big.is_finite() {
                 return fail(work, Status::NotConverged, "Newton's method gave non-finite values".into(), &theta);
             }
@@ -196,7 +280,7 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             for j in 0..n {
                 theta[j] += damp * step[j];
             }
-            let step_mean = step.mean();
+            let step_mean = step.iter().sum::<f64>() / n as f64;
             let shape = step.iter().fold(0.0f64, |m, v| m.max((v - step_mean).abs()));
             let swing = spread(&theta);
             let (tol_mean, tol_shape) = (opts.theta_tolerance(theta[0]), rtol * swing + atol * swing.min(1.0));
@@ -205,14 +289,11 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
                 converged = true;
                 break;
             }
-            if big > 0.25 * last {
-                lu = None;
-            }
-            last = big;
         }
         if !converged {
             return fail(work, Status::NotConverged, format!("Newton's method did not converge with {n} points"), &theta);
         }
+        let strokes = &nodes.strokes;
         let theta0 = theta[0];
         let rates: Vec<Rates> = (0..n).map(|j| swimmer.rates_about(strokes[j].0, strokes[j].1, theta0, theta[j] - theta0)).collect();
         work.stats.nfev += n;
@@ -238,10 +319,11 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         let swing = spread(&theta);
         let d_centre = l1(&|r| r.centre_net.norm());
         let d_hinge = l1(&|r| r.hinge_net.norm());
-        let col = |f: &dyn Fn(&Rates) -> f64| amplitudes(&rates.iter().map(f).collect::<Vec<_>>());
+        let theta_amp = fft.amplitudes(&theta.iter().map(|v| v - theta0).collect::<Vec<_>>());
+        let mut col = |f: &dyn Fn(&Rates) -> f64| fft.amplitudes(&rates.iter().map(f).collect::<Vec<_>>());
         let quad = |scale: f64| (rtol * scale + atol) / TAU;
         let mut checks = vec![
-            Check { name: "θ", amp: amplitudes(&theta.iter().map(|v| v - theta0).collect::<Vec<_>>()), tol: (rtol * swing + atol * swing.min(1.0)).min(opts.theta_tolerance(theta0)) },
+            Check { name: "θ", amp: theta_amp, tol: (rtol * swing + atol * swing.min(1.0)).min(opts.theta_tolerance(theta0)) },
             Check { name: "ẋ'", amp: col(&|r| r.centre_net[0]), tol: quad(d_centre) },
             Check { name: "ẏ'", amp: col(&|r| r.centre_net[1]), tol: quad(d_centre) },
             Check { name: "ẋ (hinge)", amp: col(&|r| r.hinge_net[0]), tol: quad(d_hinge) },
@@ -273,9 +355,8 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
                 return fail(work, Status::NotConverged, m, &theta);
             }
             // Refine: the current solution, interpolated, starts Newton on the finer grid.
-            let interp = Interpolant::new(&theta);
+            theta = fft.refine(&theta, finer);
             n = finer;
-            theta = (0..n).map(|j| interp.eval(TAU * j as f64 / n as f64).0).collect();
             continue;
         }
 
@@ -296,6 +377,172 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     }
 }
 
+/// α, α̇ and the gain γ k(α) of C_θ = γ k(α) sin(α/2 - θ) at the nodes t_j = 2π j/N: all
+/// of C_θ that does not depend on θ, shared by every Newton iteration on the grid.
+struct Nodes {
+    strokes: Vec<(f64, f64)>,
+    half_alpha: Vec<f64>,
+    gain: Vec<f64>,
+}
+
+impl Nodes {
+    fn new(swimmer: &Swimmer, stroke: &Stroke, n: usize) -> Self {
+        let strokes: Vec<(f64, f64)> = (0..n).map(|j| stroke.eval(TAU * j as f64 / n as f64)).collect();
+        let half_alpha = strokes.iter().map(|s| 0.5 * s.0).collect();
+        let gain = strokes.iter().map(|s| swimmer.gamma * swimmer.coefficients(s.0).k).collect();
+        Nodes { strokes, half_alpha, gain }
+    }
+
+    /// C_θ and ∂C_θ/∂θ at node j, as `Swimmer::rotation` gives them.
+    #[inline]
+    fn rotation(&self, j: usize, theta: f64) -> (f64, f64) {
+        let (s, c) = (self.half_alpha[j] - theta).sin_cos();
+        (self.gain[j] * s, -self.gain[j] * c)
+    }
+}
+
+/// The relative residual GMRES reaches is GMRES_ACCURACY / κ, κ ≈ (N/2 + max|∂C_θ/∂θ|)/|c̄|
+/// the condition of Newton's matrix (within [GMRES_TOL_MIN, GMRES_TOL_MAX]): the step is then
+/// right to a relative GMRES_ACCURACY, enough for Newton's stopping test on it; its restart
+/// length and its most iterations per solve.
+const GMRES_ACCURACY: f64 = 1e-3;
+const GMRES_TOL_MIN: f64 = 1e-13;
+const GMRES_TOL_MAX: f64 = 1e-4;
+const GMRES_RESTART: usize = 40;
+const GMRES_MAX: usize = 160;
+
+/// Restarted GMRES (Saad & Schultz 1986) for Newton's matrix J = D - diag(∂C_θ/∂θ), right-
+/// preconditioned by the circulant M = D - c̄ I, c̄ the mean of ∂C_θ/∂θ (ln μ / 2π: negative
+/// near a stable cycle). J M^{-1} = I + diag(c̄ - ∂C_θ/∂θ) M^{-1}: the identity plus a
+/// perturbation damped as 1/|k| in mode k, so few iterations resolve it; each costs two FFTs.
+struct Gmres {
+    v: Vec<Vec<f64>>,
+    h: Vec<Vec<f64>>,
+    rot: Vec<(f64, f64)>,
+    g: Vec<f64>,
+    z: Vec<f64>,
+    r: Vec<f64>,
+}
+
+impl Gmres {
+    fn new(n: usize) -> Self {
+        let m = GMRES_RESTART.min(n);
+        Gmres { v: vec![vec![0.0; n]; m + 1], h: vec![vec![0.0; m + 1]; m], rot: vec![(1.0, 0.0); m], g: vec![0.0; m + 1], z: vec![0.0; n], r: vec![0.0; n] }
+    }
+
+    /// x with |J x - b| ≤ tol |b| (see GMRES_ACCURACY); false where it is not reached (or c̄ ≥ 0).
+    fn solve(&mut self, fft: &mut Spectral, d: &[f64], b: &[f64], x: &mut [f64]) -> bool {
+        let n = b.len();
+        let m = self.h.len();
+        let c = d.iter().sum::<f64>() / n as f64;
+        x.iter_mut().for_each(|v| *v = 0.0);
+        let bnorm = norm(b);
+        if !(c < 0.0) || !bnorm.is_finite() {
+            return false;
+        }
+        if bnorm == 0.0 {
+            return true;
+        }
+        let big = d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let goal = (GMRES_ACCURACY * c.abs() / (0.5 * n as f64 + big)).clamp(GMRES_TOL_MIN, GMRES_TOL_MAX) * bnorm;
+        self.r.copy_from_slice(b);
+        let mut beta = bnorm;
+        let mut total = 0;
+        loop {
+            self.v[0].iter_mut().zip(&self.r).for_each(|(v, r)| *v = r / beta);
+            self.g.iter_mut().for_each(|g| *g = 0.0);
+            self.g[0] = beta;
+            let mut k = 0;
+            for j in 0..m {
+                // w = J M^{-1} v_j = v_j + (c̄ - d) ∘ M^{-1} v_j.
+                fft.circulant_solve(c, &self.v[j], &mut self.z);
+                let (head, tail) = self.v.split_at_mut(j + 1);
+                let w = &mut tail[0];
+                for i in 0..n {
+                    w[i] = head[j][i] + (c - d[i]) * self.z[i];
+                }
+                let col = &mut self.h[j];
+                for (i, vi) in head.iter().enumerate() {
+                    let hij = dot(w, vi);
+                    col[i] = hij;
+                    w.iter_mut().zip(vi).for_each(|(w, v)| *w -= hij * v);
+                }
+                let hn = norm(w);
+                col[j + 1] = hn;
+                if hn > 0.0 {
+                    w.iter_mut().for_each(|w| *w /= hn);
+                }
+                for i in 0..j {
+                    let (cs, sn) = self.rot[i];
+                    let (a, b) = (col[i], col[i + 1]);
+                    col[i] = cs * a + sn * b;
+                    col[i + 1] = cs * b - sn * a;
+                }
+                let r = (col[j] * col[j] + col[j + 1] * col[j + 1]).sqrt();
+                let (cs, sn) = if r == 0.0 { (1.0, 0.0) } else { (col[j] / r, col[j + 1] / r) };
+                self.rot[j] = (cs, sn);
+                col[j] = r;
+                col[j + 1] = 0.0;
+                self.g[j + 1] = -sn * self.g[j];
+                self.g[j] *= cs;
+                total += 1;
+                k = j + 1;
+                if self.g[j + 1].abs() <= goal || hn == 0.0 || total >= GMRES_MAX {
+                    break;
+                }
+            }
+            // y from the triangular system, u = V y, x += M^{-1} u.
+            let mut y = vec![0.0; k];
+            for i in (0..k).rev() {
+                let s: f64 = (i + 1..k).map(|l| self.h[l][i] * y[l]).sum();
+                if self.h[i][i] == 0.0 {
+                    return false;
+                }
+                y[i] = (self.g[i] - s) / self.h[i][i];
+            }
+            self.r.iter_mut().for_each(|r| *r = 0.0);
+            for (yi, vi) in y.iter().zip(&self.v) {
+                self.r.iter_mut().zip(vi).for_each(|(r, v)| *r += yi * v);
+            }
+            fft.circulant_solve(c, &self.r, &mut self.z);
+            x.iter_mut().zip(&self.z).for_each(|(x, z)| *x += z);
+            // The true residual b - J x, which the estimate |g_k| tracks in exact arithmetic.
+            fft.derivative(x, &mut self.r);
+            for i in 0..n {
+                self.r[i] = b[i] - (self.r[i] - d[i] * x[i]);
+            }
+            beta = norm(&self.r);
+            if !beta.is_finite() {
+                return false;
+            }
+            if beta <= goal {
+                return true;
+            }
+            if total >= GMRES_MAX {
+                return false;
+            }
+        }
+    }
+}
+
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(a, b)| a * b).sum()
+}
+
+fn norm(a: &[f64]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// The Newton step by dense LU of D - diag(d) (O(N³)): where GMRES does not converge.
+fn dense_step(n: usize, d: &[f64], b: &[f64]) -> Option<Vec<f64>> {
+    let mut jac = differentiation_matrix(n);
+    for j in 0..n {
+        jac[(j, j)] -= d[j];
+    }
+    jac.lu().solve(&DVector::from_column_slice(b)).map(|s| s.iter().copied().collect())
+}
+
 /// max - min of the values (θ's swing over the period), at least the smallest normal float.
 fn spread(v: &[f64]) -> f64 {
     let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
@@ -310,8 +557,9 @@ fn sample(swimmer: &Swimmer, stroke: &Stroke, theta: &[f64], rates: &[Rates], to
         return s;
     }
     let theta0 = theta[0];
-    let th = Interpolant::new(&theta.iter().map(|v| v - theta0).collect::<Vec<_>>());
-    let col = |f: fn(&Rates) -> f64| Interpolant::new(&rates.iter().map(f).collect::<Vec<_>>());
+    let mut fft = Spectral::new(theta.len());
+    let th = Interpolant::new(&mut fft, &theta.iter().map(|v| v - theta0).collect::<Vec<_>>());
+    let mut col = |f: fn(&Rates) -> f64| Interpolant::new(&mut fft, &rates.iter().map(f).collect::<Vec<_>>());
     let (xc, yc, xh, yh) = (col(|r| r.centre[0]), col(|r| r.centre[1]), col(|r| r.hinge[0]), col(|r| r.hinge[1]));
     let ends = [totals.dx, totals.dy, totals.hinge_dx, totals.hinge_dy];
     for t in sample_times(m) {
@@ -356,13 +604,64 @@ mod tests {
     fn interpolant_and_running_integral() {
         let n = 16;
         let y: Vec<f64> = (0..n).map(|j| 1.0 + (TAU * j as f64 / n as f64).cos() * 0.5 + (3.0 * TAU * j as f64 / n as f64).sin()).collect();
-        let p = Interpolant::new(&y);
+        let mut fft = Spectral::new(n);
+        let p = Interpolant::new(&mut fft, &y);
         for t in [0.0, 0.3, 1.7, 4.0, TAU] {
             let (v, i) = p.eval(t);
             assert!((v - (1.0 + 0.5 * t.cos() + (3.0 * t).sin())).abs() < 1e-13);
             let exact = t + 0.5 * t.sin() + (1.0 - (3.0 * t).cos()) / 3.0;
             assert!((i - exact).abs() < 1e-13, "{t}: {i} vs {exact}");
         }
-        assert!(tail(&amplitudes(&y), n) < 1e-14);
+        assert!(tail(&fft.amplitudes(&y), n) < 1e-14);
+    }
+
+    /// A smooth periodic test function with every mode (including Nyquist) present.
+    fn wavy(n: usize) -> Vec<f64> {
+        (0..n).map(|j| (TAU * j as f64 / n as f64).sin().exp() + 0.3 * if j % 2 == 0 { 1.0 } else { -1.0 }).collect()
+    }
+
+    #[test]
+    fn fft_derivative_is_the_dense_matrix() {
+        for n in [16, 40, 64, 120] {
+            let y = wavy(n);
+            let dense = differentiation_matrix(n) * DVector::from_column_slice(&y);
+            let mut out = vec![0.0; n];
+            Spectral::new(n).derivative(&y, &mut out);
+            for j in 0..n {
+                assert!((out[j] - dense[j]).abs() < 1e-12 * n as f64, "{n} {j}: {} vs {}", out[j], dense[j]);
+            }
+        }
+    }
+
+    #[test]
+    fn refinement_is_the_trigonometric_interpolant() {
+        // The Nyquist mode splits evenly: the interpolant of (-1)^j on N points is cos(N t/2).
+        let (n, m) = (24, 40);
+        let y = wavy(n);
+        let mut fft = Spectral::new(n);
+        let p = Interpolant::new(&mut fft, &y);
+        let fine = fft.refine(&y, m);
+        for (j, v) in fine.iter().enumerate() {
+            assert!((v - p.eval(TAU * j as f64 / m as f64).0).abs() < 1e-13, "{j}");
+        }
+    }
+
+    #[test]
+    fn gmres_step_is_the_dense_solve() {
+        // Newton's matrix of a stiff and of a mild problem, against dense LU.
+        for (n, gain) in [(32, 0.05), (64, 3.0), (128, 60.0)] {
+            let d: Vec<f64> = (0..n).map(|j| -gain * (1.5 + (TAU * j as f64 / n as f64).sin())).collect();
+            let b = wavy(n);
+            let mut x = vec![0.0; n];
+            let mut fft = Spectral::new(n);
+            assert!(Gmres::new(n).solve(&mut fft, &d, &b, &mut x), "{n} {gain}");
+            let exact = dense_step(n, &d, &b).unwrap();
+            let scale = exact.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for j in 0..n {
+                assert!((x[j] - exact[j]).abs() < 1e-8 * scale, "{n} {gain} {j}: {} vs {}", x[j], exact[j]);
+            }
+        }
+        // Where c̄ ≥ 0 (no stable cycle near) it gives way to the dense solve.
+        assert!(!Gmres::new(8).solve(&mut Spectral::new(8), &[1.0; 8], &[1.0; 8], &mut [0.0; 8]));
     }
 }
