@@ -1,6 +1,6 @@
 //! Where collocation overtakes Dormand-Prince: the cost of one limit cycle by each over γ
 //! and α0 (`cargo run --release --example crossover`). `CycleOptions::method`'s choice
-//! (`limit_cycle::{MID_STROKE, MILD, STIFF}`) is set from this table; the criterion benches
+//! (collocation for every closed-form problem) is set from this table; the criterion benches
 //! measure the chosen paths.
 
 use std::time::Instant;

@@ -112,7 +112,7 @@ impl Spectral {
     pub fn amplitudes(&mut self, y: &[f64]) -> Vec<f64> {
         self.forward(y);
         let scale = 2.0 / self.n as f64;
-        self.spec.iter().map(|c| scale * c.norm()).collect()
+        self.spec.iter().map(|c| scale * modulus(c)).collect()
     }
 
     /// D y: the derivative of the trigonometric interpolant at the nodes (the Nyquist mode,
@@ -153,6 +153,18 @@ impl Spectral {
         fine.inverse(&mut out);
         out
     }
+}
+
+/// |z| without over- or underflow, cheaper than libm's hypot (which rounds correctly).
+#[inline]
+fn modulus(z: &Complex<f64>) -> f64 {
+    let (a, b) = (z.re.abs(), z.im.abs());
+    let (hi, lo) = if a > b { (a, b) } else { (b, a) };
+    if hi == 0.0 {
+        return 0.0;
+    }
+    let q = lo / hi;
+    hi * (1.0 + q * q).sqrt()
 }
 
 /// The largest amplitude in the top eighth of the resolved spectrum, max_{k > 7N/16} 2|c_k|:
@@ -658,7 +670,7 @@ mod tests {
             let exact = dense_step(n, &d, &b).unwrap();
             let scale = exact.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             for j in 0..n {
-                assert!((x[j] - exact[j]).abs() < 1e-8 * scale, "{n} {gain} {j}: {} vs {}", x[j], exact[j]);
+                assert!((x[j] - exact[j]).abs() < GMRES_ACCURACY * scale, "{n} {gain} {j}: {} vs {}", x[j], exact[j]);
             }
         }
         // Where c̄ ≥ 0 (no stable cycle near) it gives way to the dense solve.

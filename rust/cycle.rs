@@ -45,9 +45,9 @@ pub const THETA_GUESS_MAX: f64 = 1e4;
 /// Which solver finds the cycle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Integrator {
-    /// Collocation where it is measured cheaper (most strokes, and stiff equations), else
-    /// Dormand-Prince; Dormand-Prince also where collocation does not resolve the cycle (the
-    /// message says why).
+    /// Collocation (measured cheaper everywhere) for the closed-form kinematics, Dormand-Prince
+    /// for the RFT solve; Dormand-Prince also where collocation does not resolve the cycle
+    /// (the message says why).
     Auto,
     /// Newton on the period map with the explicit Dormand-Prince 5(4) (`shooting`).
     Dopri5,
@@ -73,16 +73,6 @@ impl Integrator {
         }
     }
 }
-
-/// Where collocation beats Dormand-Prince (measured with `examples/crossover.rs` at rtol
-/// 1e-6..1e-10): with λ = γ · max k(α) over the stroke (the largest |∂C_θ/∂θ|, the
-/// stiffness) and A the stroke's range of α, collocation wins at any γ for strokes up to
-/// A = MID_STROKE, and for larger ones except where the equation is moderately stiff
-/// (MILD < λ ≤ STIFF): there large strokes need the most collocation points, whose dense
-/// Newton solve costs O(N³), while Dormand-Prince is still cheap.
-pub const MID_STROKE: f64 = 5.0;
-pub const MILD: f64 = 2.0;
-pub const STIFF: f64 = 9.0;
 
 /// Settings of a limit-cycle computation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -152,18 +142,17 @@ impl CycleOptions {
     }
 
     /// The solver used for this swimmer and stroke (resolving `Auto`).
-    pub fn method(&self, swimmer: &Swimmer, stroke: &Stroke) -> Integrator {
+    pub fn method(&self, swimmer: &Swimmer, _stroke: &Stroke) -> Integrator {
         match self.integrator {
+            // Collocation is measured cheaper than Dormand-Prince over the whole range of
+            // strokes and γ (`examples/crossover.rs`, rtol 1e-6..1e-10, since its Newton steps
+            // are FFT-preconditioned GMRES solves); the RFT kinematics have no closed-form
+            // k(α) for its nodes to reuse, and shooting carries them.
             Integrator::Auto => {
                 if swimmer.kinematics != Kinematics::ClosedForm {
-                    return Integrator::Dopri5;
-                }
-                let (lo, hi) = stroke.range();
-                let lambda = swimmer.gamma * swimmer.coefficients(lo).k.max(swimmer.coefficients(hi).k);
-                if hi - lo <= MID_STROKE || lambda <= MILD || lambda > STIFF {
-                    Integrator::Collocation
-                } else {
                     Integrator::Dopri5
+                } else {
+                    Integrator::Collocation
                 }
             }
             m => m,

@@ -32,6 +32,33 @@ pub fn swing_since_start(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> f64 {
     d
 }
 
+/// The stroke (α, α̇) and the linearised cycle's Θ(t) = θ(t) - θ(0) and Θ'(t) at t, in one
+/// pass: one sin_cos of mt/2 per harmonic m (sin mt = 2 sin(mt/2) cos(mt/2), cos mt - 1 =
+/// -2 sin²(mt/2)), which for the paper's sinusoid also gives its α(t). Θ' is the derivative
+/// of the series itself, equal to κ (α/2 - θ) without that difference's cancellation.
+#[inline]
+pub fn stroke_and_swing(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> (f64, f64, f64, f64) {
+    if let Stroke::Sinusoid { alpha0 } = stroke {
+        let kappa = KAPPA_PER_GAMMA * swimmer.gamma;
+        let half = 0.5 * alpha0;
+        let g = kappa / (2.0 * (kappa * kappa + 1.0));
+        // As `harmonics` with a = [0], b = [α0/2], m = 1.
+        let (re, im) = (-g * half, -g * half * kappa);
+        let (s, c) = (0.5 * t).sin_cos();
+        let (sin, cos) = (2.0 * s * c, (c - s) * (c + s));
+        return (half * (1.0 + sin), half * cos, -2.0 * s * (re * s + im * c), -(re * sin + im * cos));
+    }
+    let (alpha, alpha_dot) = stroke.eval(t);
+    let (mut big, mut rate) = (0.0, 0.0);
+    harmonics(swimmer, stroke, |re, im, m| {
+        let (s, c) = (0.5 * m * t).sin_cos();
+        let (sin, cos) = (2.0 * s * c, (c - s) * (c + s));
+        big -= 2.0 * s * (re * s + im * c);
+        rate -= m * (re * sin + im * cos);
+    });
+    (alpha, alpha_dot, big, rate)
+}
+
 /// Calls `f(re, im, m)` with the response θ_m = re + i im to each harmonic m of the stroke.
 #[inline]
 fn harmonics(swimmer: &Swimmer, stroke: &Stroke, mut f: impl FnMut(f64, f64, f64)) {
@@ -78,6 +105,14 @@ mod tests {
             let eq7 = a0 / 4.0 + a0 * k / (4.0 * (1.0 + k * k)) * (k * t.sin() - t.cos());
             assert!((theta(&sw, &sin, t) - eq7).abs() < 1e-14);
             assert!((theta(&sw, &four, t) - eq7).abs() < 1e-14);
+            // One pass gives the stroke, Θ and Θ' = κ (α/2 - θ) for either form of the stroke.
+            for st in [&sin, &four] {
+                let (al, ad, big, rate) = stroke_and_swing(&sw, st, t);
+                let (al_e, ad_e) = st.eval(t);
+                assert!((al - al_e).abs() < 1e-14 && (ad - ad_e).abs() < 1e-14);
+                assert!((big - swing_since_start(&sw, st, t)).abs() < 1e-14);
+                assert!((rate - k * (0.5 * al_e - theta(&sw, st, t))).abs() < 1e-13);
+            }
         }
     }
 }

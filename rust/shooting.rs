@@ -34,23 +34,22 @@ pub struct Frame<'a> {
 }
 
 impl Frame<'_> {
-    /// θ - θ0 at t given w, and Θ'(t) (what w's equation subtracts).
+    /// α, α̇, θ - θ0 at t given w, and Θ'(t) (what w's equation subtracts).
     #[inline]
-    fn swing(&self, t: f64, w: f64) -> (f64, f64) {
+    fn at(&self, t: f64, w: f64) -> (f64, f64, f64, f64) {
         if !self.linear {
-            return (self.sigma * w, 0.0);
+            let (alpha, alpha_dot) = self.stroke.eval(t);
+            return (alpha, alpha_dot, self.sigma * w, 0.0);
         }
-        let (big, dbig) = linear_swing(self.swimmer, self.stroke, t);
-        (big + self.sigma * w, dbig)
+        let (alpha, alpha_dot, big, dbig) = linearised::stroke_and_swing(self.swimmer, self.stroke, t);
+        (alpha, alpha_dot, big + self.sigma * w, dbig)
     }
-}
 
-/// Θ(t) = θ_lin(t) - θ_lin(0) and Θ'(t), from the linearised equation Θ' = κ (α/2 - θ_lin).
-#[inline]
-fn linear_swing(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> (f64, f64) {
-    let big = linearised::swing_since_start(swimmer, stroke, t);
-    let kappa = linearised::KAPPA_PER_GAMMA * swimmer.gamma;
-    (big, kappa * (0.5 * stroke.eval(t).0 - linearised::theta(swimmer, stroke, t)))
+    /// θ - θ0 at t given w.
+    #[inline]
+    fn swing(&self, t: f64, w: f64) -> f64 {
+        self.at(t, w).2
+    }
 }
 
 /// One period of w with ln μ: what Newton's iterations carry (state (w, ln μ)).
@@ -60,8 +59,7 @@ impl System<2> for PeriodMap<'_> {
     #[inline]
     fn rhs(&self, t: f64, y: &SVector<f64, 2>) -> SVector<f64, 2> {
         let f = &self.0;
-        let (alpha, _) = f.stroke.eval(t);
-        let (u, du) = f.swing(t, y[0]);
+        let (alpha, _, u, du) = f.at(t, y[0]);
         let (c, dc) = f.swimmer.rotation(alpha, f.theta0 + u);
         SVector::<f64, 2>::new((c - du) / f.sigma, dc)
     }
@@ -92,14 +90,13 @@ pub mod ix {
 impl FullPeriod<'_> {
     /// θ - θ0 at t, for the samples.
     pub fn swing(&self, t: f64, w: f64) -> f64 {
-        self.0.swing(t, w).0
+        self.0.swing(t, w)
     }
 
     #[inline]
     fn head(&self, t: f64, w: f64) -> ([f64; 8], Rates) {
         let f = &self.0;
-        let (alpha, alpha_dot) = f.stroke.eval(t);
-        let (u, du) = f.swing(t, w);
+        let (alpha, alpha_dot, u, du) = f.at(t, w);
         let r = f.swimmer.rates_about(alpha, alpha_dot, f.theta0, u);
         ([(r.theta_dot - du) / f.sigma, r.theta_dot_theta, r.centre_net[0], r.centre_net[1], r.hinge_net[0], r.hinge_net[1], r.power, r.hinge_power], r)
     }

@@ -136,10 +136,10 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _D["paper_drag_ratio"], rt
         linearised cycle, Eq. 7).
     kinematics: "closed_form" (fast) or "rft" (the general 3×3 RFT solve at every step).
     integrator: "dopri5" (Newton on the period map, Dormand-Prince 5(4) time integration),
-        "collocation" (Fourier collocation of the periodic problem), or "auto" (collocation
-        where it is measured faster: strokes spanning at most 5 rad, and larger ones unless
-        2 < γ·max k(α) ≤ 9; Dormand-Prince there and wherever collocation does not vouch for
-        its result, which ``message`` then says). A solver named explicitly never gives way.
+        "collocation" (Fourier collocation of the periodic problem), or "auto" (collocation,
+        measured faster for every stroke and γ, with the closed-form kinematics; Dormand-Prince
+        with "rft" and wherever collocation does not vouch for its result, which ``message``
+        then says). A solver named explicitly never gives way.
 
     **The accuracy contract.** When ``converged`` is True, every figure lies within
     K·(rtol·s + atol) of the exact limit cycle of the model, K = 10 (``_core.DEFAULTS
