@@ -245,6 +245,7 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         c.last_iterate = Some(LastIterate { theta0: theta[0], dx: f64::NAN, dy: f64::NAN, efficiency: f64::NAN });
         c
     };
+    let mut first_grid = true;
     loop {
         work.points = n;
         let mut fft = Spectral::new(n);
@@ -262,6 +263,10 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         let mut centred = vec![0.0; n];
         let mut step = vec![0.0; n];
         let mut krylov = Gmres::new(n);
+        // Only the first grid starts far from its solution (later ones from the last, refined):
+        // its first step is solved loosely.
+        let mut far = first_grid;
+        first_grid = false;
         for _ in 0..MAX_NEWTON {
             if cancel() {
                 return fail(work, Status::NotConverged, "interrupted".into(), &theta);
@@ -277,7 +282,8 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             }
             work.stats.nfev += n;
             // The step solves (D - diag(∂C_θ/∂θ)) s = -(D θ - C_θ).
-            if !krylov.solve(&mut fft, &diag, &residual, &mut step) {
+            let loose = far;
+            if !krylov.solve(&mut fft, &diag, &residual, &mut step, loose) {
                 let Some(s) = dense_step(n, &diag, &residual) else {
                     return fail(work, Status::NotConverged, format!("the collocation matrix is singular with {n} points"), &theta);
                 };
@@ -297,10 +303,12 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             let swing = spread(&theta);
             let (tol_mean, tol_shape) = (opts.theta_tolerance(theta[0]), rtol * swing + atol * swing.min(1.0));
             newton_error = step_mean.abs().max(shape);
-            if damp == 1.0 && step_mean.abs() <= 0.1 * tol_mean && shape <= 0.1 * tol_shape {
+            // A loosely solved step is no error estimate: it never ends the iteration.
+            if damp == 1.0 && !loose && step_mean.abs() <= 0.1 * tol_mean && shape <= 0.1 * tol_shape {
                 converged = true;
                 break;
             }
+            far = false;
         }
         if !converged {
             return fail(work, Status::NotConverged, format!("Newton's method did not converge with {n} points"), &theta);
@@ -420,6 +428,9 @@ impl Nodes {
 const GMRES_ACCURACY: f64 = 1e-3;
 const GMRES_TOL_MIN: f64 = 1e-13;
 const GMRES_TOL_MAX: f64 = 1e-4;
+/// The first step from the linearised cycle needs no accurate solve (Eisenstat & Walker 1996):
+/// the relative residual there.
+const GMRES_TOL_LOOSE: f64 = 1e-2;
 const GMRES_RESTART: usize = 40;
 const GMRES_MAX: usize = 160;
 
@@ -430,6 +441,7 @@ const GMRES_MAX: usize = 160;
 struct Gmres {
     v: Vec<Vec<f64>>,
     h: Vec<Vec<f64>>,
+    restart: usize,
     rot: Vec<(f64, f64)>,
     g: Vec<f64>,
     z: Vec<f64>,
@@ -439,13 +451,14 @@ struct Gmres {
 impl Gmres {
     fn new(n: usize) -> Self {
         let m = GMRES_RESTART.min(n);
-        Gmres { v: vec![vec![0.0; n]; m + 1], h: vec![vec![0.0; m + 1]; m], rot: vec![(1.0, 0.0); m], g: vec![0.0; m + 1], z: vec![0.0; n], r: vec![0.0; n] }
+        // The Krylov basis grows as needed (most solves take a few vectors).
+        Gmres { v: vec![vec![0.0; n]; 2], h: Vec::with_capacity(m), restart: m, rot: vec![(1.0, 0.0); m], g: vec![0.0; m + 1], z: vec![0.0; n], r: vec![0.0; n] }
     }
 
-    /// x with |J x - b| ≤ tol |b| (see GMRES_ACCURACY); false where it is not reached (or c̄ ≥ 0).
-    fn solve(&mut self, fft: &mut Spectral, d: &[f64], b: &[f64], x: &mut [f64]) -> bool {
+    /// x with |J x - b| ≤ tol |b| (see GMRES_ACCURACY; GMRES_TOL_LOOSE if `loose`); false where it is not reached (or c̄ ≥ 0).
+    fn solve(&mut self, fft: &mut Spectral, d: &[f64], b: &[f64], x: &mut [f64], loose: bool) -> bool {
         let n = b.len();
-        let m = self.h.len();
+        let m = self.restart;
         let c = d.iter().sum::<f64>() / n as f64;
         x.iter_mut().for_each(|v| *v = 0.0);
         let bnorm = norm(b);
@@ -456,7 +469,8 @@ impl Gmres {
             return true;
         }
         let big = d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let goal = (GMRES_ACCURACY * c.abs() / (0.5 * n as f64 + big)).clamp(GMRES_TOL_MIN, GMRES_TOL_MAX) * bnorm;
+        let tight = (GMRES_ACCURACY * c.abs() / (0.5 * n as f64 + big)).clamp(GMRES_TOL_MIN, GMRES_TOL_MAX);
+        let goal = if loose { tight.max(GMRES_TOL_LOOSE) } else { tight } * bnorm;
         self.r.copy_from_slice(b);
         let mut beta = bnorm;
         let mut total = 0;
@@ -468,6 +482,12 @@ impl Gmres {
             for j in 0..m {
                 // w = J M^{-1} v_j = v_j + (c̄ - d) ∘ M^{-1} v_j.
                 fft.circulant_solve(c, &self.v[j], &mut self.z);
+                if self.v.len() < j + 2 {
+                    self.v.push(vec![0.0; n]);
+                }
+                if self.h.len() < j + 1 {
+                    self.h.push(vec![0.0; m + 1]);
+                }
                 let (head, tail) = self.v.split_at_mut(j + 1);
                 let w = &mut tail[0];
                 for i in 0..n {
@@ -666,7 +686,7 @@ mod tests {
             let b = wavy(n);
             let mut x = vec![0.0; n];
             let mut fft = Spectral::new(n);
-            assert!(Gmres::new(n).solve(&mut fft, &d, &b, &mut x), "{n} {gain}");
+            assert!(Gmres::new(n).solve(&mut fft, &d, &b, &mut x, false), "{n} {gain}");
             let exact = dense_step(n, &d, &b).unwrap();
             let scale = exact.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             for j in 0..n {
@@ -674,6 +694,6 @@ mod tests {
             }
         }
         // Where c̄ ≥ 0 (no stable cycle near) it gives way to the dense solve.
-        assert!(!Gmres::new(8).solve(&mut Spectral::new(8), &[1.0; 8], &[1.0; 8], &mut [0.0; 8]));
+        assert!(!Gmres::new(8).solve(&mut Spectral::new(8), &[1.0; 8], &[1.0; 8], &mut [0.0; 8], false));
     }
 }
