@@ -6,6 +6,9 @@
 //! integrator does (right-hand-side evaluations) is printed once, outside the timed loops, so
 //! the cost per evaluation can be read off.
 //!
+//! The collocation kernels (FFT derivative, GMRES step against dense LU) and collocation cycles
+//! are the `collocation` group.
+//!
 //! Run with `cargo bench` (a few minutes on two cores); `cargo bench -- cycle` runs one group.
 
 use std::f64::consts::TAU;
@@ -16,6 +19,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Samplin
 use nalgebra::SVector;
 use ode_solvers::{Dopri5, OutputType};
 
+use twolink::collocation::{dense_step, Gmres, Spectral};
 use twolink::cycle::Integrator;
 use twolink::shooting::{self, ix, Frame, FullPeriod, PeriodIntegrator, PeriodMap};
 use twolink::stepper::{integrate, Failure, Options, Solution, Stats, System};
@@ -363,5 +367,38 @@ fn map(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, rhs, period, cycle, map);
+/// The collocation kernels (issue 12): D θ by real FFT, Newton's step by circulant-
+/// preconditioned GMRES against the dense LU it replaced, at the grid sizes cycles use; and
+/// whole collocation cycles, small to large strokes.
+fn collocation_kernels(c: &mut Criterion) {
+    let mut g = c.benchmark_group("collocation");
+    g.sample_size(20).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(2));
+    for n in [32usize, 64, 128, 256] {
+        let t: Vec<f64> = (0..n).map(|j| TAU * j as f64 / n as f64).collect();
+        let y: Vec<f64> = t.iter().map(|t| t.sin().exp()).collect();
+        let mut fft = Spectral::new(n);
+        let mut out = vec![0.0; n];
+        g.bench_with_input(BenchmarkId::new("fft_derivative", n), &n, |b, _| b.iter(|| fft.derivative(black_box(&y), &mut out)));
+        // ∂C_θ/∂θ = -γ k(α) cos(α/2 - θ) along a large stroke at γ = 1 and γ = 10.
+        for gamma in [1.0, 10.0] {
+            let d: Vec<f64> = t.iter().map(|t| -gamma * (3.75 + 2.25 * (3.0 * (1.0 + t.sin())).cos())).collect();
+            let mut krylov = Gmres::new(n);
+            let mut x = vec![0.0; n];
+            g.bench_with_input(BenchmarkId::new(format!("gmres_step_gamma_{gamma}"), n), &n, |b, _| {
+                b.iter(|| krylov.solve(&mut fft, black_box(&d), black_box(&y), &mut x, false))
+            });
+            g.bench_with_input(BenchmarkId::new(format!("dense_lu_step_gamma_{gamma}"), n), &n, |b, &n| b.iter(|| dense_step(n, black_box(&d), black_box(&y))));
+        }
+    }
+    let mut o = cycle_options();
+    o.integrator = Integrator::Collocation;
+    for (alpha0, gamma) in [(0.5, 0.3), (3.0, 1.0), (6.0, 1.0), (6.0, 10.0)] {
+        let sw = Swimmer::new(gamma, 0.5).unwrap();
+        let st = Stroke::sinusoid(alpha0).unwrap();
+        g.bench_function(format!("cycle_alpha0_{alpha0}_gamma_{gamma}"), |b| b.iter(|| limit_cycle(&sw, black_box(&st), &o)));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, rhs, period, cycle, map, collocation_kernels);
 criterion_main!(benches);

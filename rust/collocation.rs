@@ -438,7 +438,7 @@ const GMRES_MAX: usize = 160;
 /// preconditioned by the circulant M = D - c̄ I, c̄ the mean of ∂C_θ/∂θ (ln μ / 2π: negative
 /// near a stable cycle). J M^{-1} = I + diag(c̄ - ∂C_θ/∂θ) M^{-1}: the identity plus a
 /// perturbation damped as 1/|k| in mode k, so few iterations resolve it; each costs two FFTs.
-struct Gmres {
+pub struct Gmres {
     v: Vec<Vec<f64>>,
     h: Vec<Vec<f64>>,
     restart: usize,
@@ -449,14 +449,14 @@ struct Gmres {
 }
 
 impl Gmres {
-    fn new(n: usize) -> Self {
+    pub fn new(n: usize) -> Self {
         let m = GMRES_RESTART.min(n);
         // The Krylov basis grows as needed (most solves take a few vectors).
         Gmres { v: vec![vec![0.0; n]; 2], h: Vec::with_capacity(m), restart: m, rot: vec![(1.0, 0.0); m], g: vec![0.0; m + 1], z: vec![0.0; n], r: vec![0.0; n] }
     }
 
     /// x with |J x - b| ≤ tol |b| (see GMRES_ACCURACY; GMRES_TOL_LOOSE if `loose`); false where it is not reached (or c̄ ≥ 0).
-    fn solve(&mut self, fft: &mut Spectral, d: &[f64], b: &[f64], x: &mut [f64], loose: bool) -> bool {
+    pub fn solve(&mut self, fft: &mut Spectral, d: &[f64], b: &[f64], x: &mut [f64], loose: bool) -> bool {
         let n = b.len();
         let m = self.restart;
         let c = d.iter().sum::<f64>() / n as f64;
@@ -567,7 +567,7 @@ fn norm(a: &[f64]) -> f64 {
 }
 
 /// The Newton step by dense LU of D - diag(d) (O(N³)): where GMRES does not converge.
-fn dense_step(n: usize, d: &[f64], b: &[f64]) -> Option<Vec<f64>> {
+pub fn dense_step(n: usize, d: &[f64], b: &[f64]) -> Option<Vec<f64>> {
     let mut jac = differentiation_matrix(n);
     for j in 0..n {
         jac[(j, j)] -= d[j];

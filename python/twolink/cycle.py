@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from functools import lru_cache
 
 import numpy as np
 
 from . import _core
 from ._validate import TWO_PI, drag_ratio as _check_ratio, gamma as _check_gamma, integer, integrator as _check_integrator
 from ._validate import kinematics as _check_kinematics, real, reals, tolerances
+from ._validate import ALPHA0_MIN, ATOL_MAX, ATOL_MIN, DRAG_RATIO_RANGE, GAMMA_RANGE, INTEGRATORS, KINEMATICS
+from ._validate import RTOL_MAX, RTOL_MIN
 from .strokes import Sinusoid, Stroke, as_stroke
 
 _EMPTY = np.empty(0)
@@ -20,7 +23,9 @@ _NO_SAMPLES = {k: _EMPTY for k in ("t", "alpha", "theta", "x", "y", "hinge_x", "
 STATUS = {0: "converged", 1: "not converged", 2: "integration failed", 3: "unstable"}
 
 
-@dataclass(frozen=True, eq=False, slots=True)
+# Not slots: `_from_core` fills the instance's __dict__ in one call (a frozen dataclass's
+# __init__ sets its 36 fields one by one, ~10 µs).
+@dataclass(frozen=True, eq=False)
 class LimitCycle:
     """The stable periodic solution of θ̇ = C_θ(α(t), θ) and one period on it.
 
@@ -157,18 +162,44 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _D["paper_drag_ratio"], rt
     ``message`` and NaN figures (``last_iterate`` keeps where the solver stopped, for
     diagnosis only); bad input raises ValueError or TypeError naming the argument.
     """
-    stroke = as_stroke(alpha0)
-    g = _check_gamma(gamma)
-    ratio = _check_ratio(drag_ratio)
-    r, a = tolerances(rtol, atol)
-    n = integer("samples", samples, lo=0, hi=_D["max_samples"])
-    mp = integer("max_periods", max_periods, lo=2, hi=100_000)
-    guess = None if theta_guess is None else real("theta_guess", theta_guess)
-    kin = _check_kinematics(kinematics)
-    integrator = _check_integrator(integrator)
-    d = _core.limit_cycle(stroke.kind, stroke.coefficients(), g, drag_ratio=ratio, kinematics_name=kin,
-                          rtol=r, atol=a, samples=n, theta_guess=guess, max_periods=mp,
-                          integrator_name=integrator)
-    if n == 0:  # the core sends sample arrays only when asked for
+    if not (type(gamma) is float and _G_LO <= gamma <= _G_HI and type(drag_ratio) is float
+            and _R_LO <= drag_ratio <= 1.0 and type(rtol) is float and RTOL_MIN <= rtol <= RTOL_MAX
+            and type(atol) is float and ATOL_MIN <= atol <= ATOL_MAX and type(samples) is int
+            and 0 <= samples <= _MAX_SAMPLES and type(max_periods) is int and 2 <= max_periods <= 100_000
+            and type(kinematics) is str and kinematics in KINEMATICS and type(integrator) is str
+            and integrator in INTEGRATORS and (theta_guess is None or type(theta_guess) is float)):
+        # Anything but plain values in range takes the full checks, which name the argument
+        # and its range (the fast test above only ever lets valid values through).
+        gamma = _check_gamma(gamma)
+        drag_ratio = _check_ratio(drag_ratio)
+        rtol, atol = tolerances(rtol, atol)
+        samples = integer("samples", samples, lo=0, hi=_MAX_SAMPLES)
+        max_periods = integer("max_periods", max_periods, lo=2, hi=100_000)
+        kinematics = _check_kinematics(kinematics)
+        integrator = _check_integrator(integrator)
+    if theta_guess is not None:
+        theta_guess = real("theta_guess", theta_guess)
+    stroke = _sinusoid(alpha0) if type(alpha0) is float and ALPHA0_MIN <= alpha0 < TWO_PI else as_stroke(alpha0)
+    d = _core.limit_cycle(stroke.kind, stroke.coefficients(), gamma, drag_ratio=drag_ratio,
+                          kinematics_name=kinematics, rtol=rtol, atol=atol, samples=samples,
+                          theta_guess=theta_guess, max_periods=max_periods, integrator_name=integrator)
+    if samples == 0:  # the core sends sample arrays only when asked for
         d.update(_NO_SAMPLES)
-    return LimitCycle(stroke=stroke, gamma=g, drag_ratio=ratio, rtol=r, atol=a, kinematics=kin, **d)
+    d.update(stroke=stroke, gamma=gamma, drag_ratio=drag_ratio, rtol=rtol, atol=atol, kinematics=kinematics)
+    return _from_core(d)
+
+
+_G_LO, _G_HI = GAMMA_RANGE["lo"], GAMMA_RANGE["hi"]
+_R_LO = DRAG_RATIO_RANGE["lo"]
+_MAX_SAMPLES = _D["max_samples"]
+_FIELDS = frozenset(f.name for f in fields(LimitCycle))
+
+# The paper's stroke by α0: a frozen value, so one instance serves every call with that α0.
+_sinusoid = lru_cache(maxsize=4096)(Sinusoid)
+
+
+def _from_core(d: dict) -> LimitCycle:
+    """A LimitCycle from the core's dict plus the inputs: every field, in one __dict__ update."""
+    c = object.__new__(LimitCycle)
+    c.__dict__.update(d)
+    return c
