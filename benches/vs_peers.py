@@ -1,6 +1,7 @@
 """twolink against the strongest peers, side by side on one pinned core (issue 12).
 
-`taskset -c 0 python benches/vs_peers.py [--reps R] [--scipy-map-every K]`
+`taskset -c 0 python benches/vs_peers.py [--reps R] [--scipy-map-every K]`; unpinned with
+`--threads-only` for the 2-thread map.
 
 The problem: the paper's swimmer (drag ratio 1/2), the limit cycle and its θ0, Δx', Δy', ⟨P⟩
 and efficiency, at rtol 1e-8, atol 1e-10, on the 25 points α0 ∈ linspace(0.5, 6, 5) ×
@@ -376,20 +377,29 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=5, help="runs of each timing; the best counts")
     ap.add_argument("--scipy-map-every", type=int, default=10, help="SciPy's map on every K-th point, scaled")
+    ap.add_argument("--threads-only", action="store_true", help="only the 1- and 2-thread map (run unpinned)")
     args = ap.parse_args(argv)
     cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
     print(f"# twolink {twolink.__version__} vs peers, rtol {RTOL:g}, atol {ATOL:g}; {platform.machine()}, "
           f"Python {platform.python_version()}, CPUs allowed {cpus}")
     p25, m30 = points25(), map30()
     reps = args.reps
+    if args.threads_only:
+        t1, _ = best_of(lambda: twolink_runner("auto", threads=1)(*m30), reps)
+        t2, _ = best_of(lambda: twolink_runner("auto", threads=2)(*m30), reps)
+        print(f"map 30×30, auto: 1 thread {t1 * 1e3:.1f} ms, 2 threads {t2 * 1e3:.1f} ms: {t1 / t2:.2f}×")
+        return 0
     ref = {}
     rows = []  # (name, per point s, map s, agreement, compile s, note)
 
-    def measure(name, run, compiled=True, map_every=1, note=""):
+    def measure(name, run, compiled=True, map_every=1, note="", replicate=1):
         t0 = time.perf_counter()
         run(p25[0][:1], p25[1][:1])
         first = time.perf_counter() - t0
         t_pt, out_p = best_of(lambda: run(*p25), reps)
+        if replicate > 1:  # per point from the 25 points repeated, in one call
+            t_rep, _ = best_of(lambda: run(np.tile(p25[0], replicate), np.tile(p25[1], replicate)), reps)
+            t_pt = t_rep / replicate
         sub = (m30[0][::map_every], m30[1][::map_every])
         t_map, out_m = best_of(lambda: run(*sub), max(1, reps // 2) if map_every == 1 else 1)
         t_map *= map_every
@@ -404,8 +414,10 @@ def main(argv=None) -> int:
         print(f"  {name}: {t_pt / 25 * 1e3:.4f} ms per point, map {t_map * 1e3:.1f} ms, agrees to {agree:.1e}",
               flush=True)
 
-    measure("twolink auto", twolink_runner("auto"), compiled=False)
-    measure("twolink dopri5", twolink_runner("dopri5"), compiled=False)
+    # twolink's per point: the 25 points ×20 in one map_points call, amortising the call's
+    # start (a thread pool, ~1 ms); 25 separate limit_cycle calls are timed below.
+    measure("twolink auto", twolink_runner("auto"), compiled=False, replicate=20)
+    measure("twolink dopri5", twolink_runner("dopri5"), compiled=False, replicate=20)
     try:
         run_dp, run_ls = numba_peers()
     except ImportError as e:
@@ -432,13 +444,19 @@ def main(argv=None) -> int:
         k = args.scipy_map_every
         measure("SciPy solve_ivp RK45", scipy_run, compiled=False, map_every=k,
                 note=f"map timed on every {k}th point, ×{k}" if k > 1 else "")
-    # The 2-thread map and the Python call.
-    t1 = min(r[2] for r in rows if r[0] == "twolink auto")
-    t2, _ = best_of(lambda: twolink_runner("auto", threads=2)(*m30), max(1, reps // 2))
+    # The Python call: 25 separate twolink.limit_cycle calls, and the overhead on one cheap
+    # point (α0 = 0.5, γ = 1): the call less the Rust work (map_points over 2000 copies).
     a, g = p25
-    t_call, _ = best_of(lambda: [twolink.limit_cycle(float(x), float(y), rtol=RTOL, atol=ATOL) for x, y in zip(a, g)],
-                        reps)
-    t_rust = rows[0][1]
+    t_calls, _ = best_of(lambda: [twolink.limit_cycle(float(x), float(y), rtol=RTOL, atol=ATOL) for x, y in zip(a, g)],
+                         reps)
+    one = np.full(2000, 0.5), np.full(2000, 1.0)
+    t_work, _ = best_of(lambda: twolink_runner("auto")(*one), reps)
+    t_one, _ = best_of(lambda: [twolink.limit_cycle(0.5, 1.0, rtol=RTOL, atol=ATOL) for _ in range(2000)], reps)
+    overhead = (t_one - t_work) / 2000
+    two = len(cpus) >= 2
+    if two:
+        t1, _ = best_of(lambda: twolink_runner("auto", threads=1)(*m30), reps)
+        t2, _ = best_of(lambda: twolink_runner("auto", threads=2)(*m30), reps)
     ours = rows[0]
     compiled = [r for r in rows[2:] if not r[0].startswith("SciPy") and r[3] <= 1e-6]
     print()
@@ -458,9 +476,13 @@ def main(argv=None) -> int:
     dp = [r for r in rows if r[0].startswith("numba @njit")]
     if dp:
         print(f"twolink dopri5 / numba Dormand-Prince: per point {rows[1][1] / dp[0][1]:.2f}, map {rows[1][2] / dp[0][2]:.2f}")
-    print(f"map with 2 threads: {t2 * 1e3:.1f} ms, {t1 / t2:.2f}× one thread")
-    print(f"twolink.limit_cycle per call: {t_call / 25 * 1e6:.1f} µs, of which Python and binding overhead "
-          f"{(t_call / 25 - t_rust) * 1e6:.1f} µs (the Rust work: map_points per point)")
+    print(f"twolink auto by 25 limit_cycle calls: {t_calls / 25 * 1e3:.4f} ms per point")
+    print(f"limit_cycle overhead (the call less the Rust work, α0 = 0.5, γ = 1): {overhead * 1e6:.2f} µs "
+          f"of {t_one / 2000 * 1e6:.2f} µs")
+    if two:
+        print(f"map with 2 threads: {t2 * 1e3:.1f} ms, {t1 / t2:.2f}× one thread ({t1 * 1e3:.1f} ms)")
+    else:
+        print("map with 2 threads: skipped (one CPU allowed; run without taskset for it)")
     return 0
 
 
