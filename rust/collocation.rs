@@ -246,6 +246,8 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         c
     };
     let mut first_grid = true;
+    // Newton's quadratic constant, |s_next| / |s|², carried from grid to grid.
+    let mut curvature = 10.0f64;
     loop {
         work.points = n;
         let mut fft = Spectral::new(n);
@@ -263,6 +265,8 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         let mut centred = vec![0.0; n];
         let mut step = vec![0.0; n];
         let mut krylov = Gmres::new(n);
+        // The last full step on this grid (steps on another grid are not comparable).
+        let mut last_step: Option<f64> = None;
         // Only the first grid starts far from its solution (later ones from the last, refined):
         // its first step is solved loosely.
         let mut far = first_grid;
@@ -305,6 +309,20 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             newton_error = step_mean.abs().max(shape);
             // A loosely solved step is no error estimate: it never ends the iteration.
             if damp == 1.0 && !loose && step_mean.abs() <= 0.1 * tol_mean && shape <= 0.1 * tol_shape {
+                converged = true;
+                break;
+            }
+            // Newton converges quadratically, |s_next| ≈ C |s|² (C learnt from the steps), plus
+            // what the inexact solve leaves, GMRES_ACCURACY |s|: where both are predicted far
+            // below the tolerance the step just taken ends the iteration, without the
+            // confirming one (its residual would cost as much as the step).
+            if let Some(prev) = last_step.filter(|p| *p > 0.0) {
+                curvature = (big / (prev * prev)).clamp(1e-3, 1e3);
+            }
+            last_step = if damp == 1.0 && !loose { Some(big) } else { None };
+            let next = (GMRES_ACCURACY * big).max(curvature * big * big);
+            if damp == 1.0 && !loose && next <= 0.01 * tol_mean.min(tol_shape) {
+                newton_error = next;
                 converged = true;
                 break;
             }
