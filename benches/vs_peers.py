@@ -229,15 +229,15 @@ def numba_peers():
 
     @njit
     def dp_points(a, g, rtol, atol):
-        out = np.empty((a.size, 4))
+        out = np.empty((a.size, 5))
         for i in range(a.size):
-            th, dx, dy, w, _ = newton(a[i], g[i], rtol, atol, dp_map, dp_full)
-            out[i, 0], out[i, 1], out[i, 2], out[i, 3] = th, dx, dy, w
+            th, dx, dy, w, nf = newton(a[i], g[i], rtol, atol, dp_map, dp_full)
+            out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4] = th, dx, dy, w, nf
         return out
 
     def run_dp(a, g):
         o = dp_points(np.ascontiguousarray(a), np.ascontiguousarray(g), RTOL, ATOL)
-        return figures(o[:, 0], o[:, 1], o[:, 2], o[:, 3])
+        return figures(o[:, 0], o[:, 1], o[:, 2], o[:, 3]) | {"nfev": o[:, 4]}
 
     try:
         from numbalsoda import dop853
@@ -453,6 +453,17 @@ def main(argv=None) -> int:
     t_work, _ = best_of(lambda: twolink_runner("auto")(*one), reps)
     t_one, _ = best_of(lambda: [twolink.limit_cycle(0.5, 1.0, rtol=RTOL, atol=ATOL) for _ in range(2000)], reps)
     overhead = (t_one - t_work) / 2000
+    # SciPy against twolink point by point: the geometric mean of the 25 ratios.
+    geo = None
+    if any(r[0].startswith("SciPy") for r in rows):
+        import scipy_peer
+        ratios = []
+        for x, y in zip(a, g):
+            x, y = float(x), float(y)
+            ours_t, _ = best_of(lambda: [twolink.limit_cycle(x, y, rtol=RTOL, atol=ATOL) for _ in range(20)], 3)
+            peer_t, _ = best_of(lambda: scipy_peer.limit_cycle(x, y, rtol=RTOL, atol=ATOL), 1)
+            ratios.append(peer_t / (ours_t / 20))
+        geo = (math.exp(np.mean(np.log(ratios))), min(ratios), max(ratios))
     two = len(cpus) >= 2
     if two:
         t1, _ = best_of(lambda: twolink_runner("auto", threads=1)(*m30), reps)
@@ -476,6 +487,9 @@ def main(argv=None) -> int:
     dp = [r for r in rows if r[0].startswith("numba @njit")]
     if dp:
         print(f"twolink dopri5 / numba Dormand-Prince: per point {rows[1][1] / dp[0][1]:.2f}, map {rows[1][2] / dp[0][2]:.2f}")
+    if geo:
+        print(f"SciPy RK45 / twolink.limit_cycle point by point: geometric mean {geo[0]:.0f}× "
+              f"(from {geo[1]:.0f}× to {geo[2]:.0f}×)")
     print(f"twolink auto by 25 limit_cycle calls: {t_calls / 25 * 1e3:.4f} ms per point")
     print(f"limit_cycle overhead (the call less the Rust work, α0 = 0.5, γ = 1): {overhead * 1e6:.2f} µs "
           f"of {t_one / 2000 * 1e6:.2f} µs")
