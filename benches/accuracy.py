@@ -187,11 +187,11 @@ def main(argv=None) -> int:
                 continue
             cnt[0] += 1
             ref, same = reference(p, path)
-            same_path[key] = same_path.get(key, 0) + same
             if not ref.converged:
                 cnt[0] -= 1
                 cnt[1] += 1  # nothing to judge it against: counted as not judged
                 continue
+            same_path[key] = same_path.get(key, 0) + same
             r = ratios(c, ref, p)
             w = worst.setdefault((key, region(p["gamma"])), {})
             for f, v in r.items():

@@ -214,9 +214,11 @@ def phrases_fig4(f: dict) -> list[str]:
 
 
 def phrases_collocation(c: dict) -> list[str]:
-    co, dp = c["collocation"], c["dopri5"]
+    co, dp = c["collocation"], c.get("dopri5")
     q = c["quoted"][0]
     lo, hi = c["dopri5_cycles"]
+    rest = (f"The {thousands(dp['count'])} points where `auto` uses Dormand-Prince take {thousands(dp['nfev'][0])} to "
+            f"{thousands(dp['nfev'][2])}" if dp else "`auto` uses it at every point")
     return [f"a whole cycle at α0 = {lo['alpha0']:g} takes {thousands(hi['nfev'])} evaluations at γ = {hi['gamma']:g} "
             f"against {thousands(lo['nfev'])} at γ = {lo['gamma']:g}",
             f"default map's {thousands(c['cycles'])} points",
@@ -224,8 +226,7 @@ def phrases_collocation(c: dict) -> list[str]:
             f"right-hand-side evaluations per cycle (median {co['nfev'][1]})",
             f"{thousands(co['above'])} of its {thousands(co['count'])} cycles need more than {EVALUATIONS_QUOTED}",
             f"`limit_cycle({q['alpha0']}, {q['gamma']})`: {q['points']} points, {thousands(q['nfev'])} evaluations",
-            f"The {thousands(dp['count'])} points where `auto` uses Dormand-Prince take {thousands(dp['nfev'][0])} to "
-            f"{thousands(dp['nfev'][2])}"]
+            rest]
 
 
 def phrases_physical(p: dict) -> list[str]:
