@@ -381,6 +381,7 @@ mod tests {
             assert!((c.a - a(al)).abs() < 1e-14);
             assert!((c.r - r(al)).abs() < 1e-14);
             assert!((c.dr - dr(al)).abs() < 1e-14);
+            assert!((c.b - b(al)).abs() < 1e-14);
             let th = lcg(&mut s) * 4.0 - 2.0;
             let g = 0.1 + 10.0 * lcg(&mut s);
             assert!((g * c.k * (al / 2.0 - th).sin() - c_theta(al, th, g)).abs() < 1e-12);
