@@ -228,7 +228,7 @@ def _stored_coordinate(name: str, x: np.ndarray) -> np.ndarray:
 # The sweep
 
 
-def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = 1e-8, atol: float = 1e-10,
+def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = _core.DEFAULTS["rtol"], atol: float = _core.DEFAULTS["atol"],
                    threads: int | None = None, progress: bool = True, executor: cf.Executor | None = None,
                    checkpoint=None, stroke=None, tile: int | None = None,
                    integrator: str = "auto", hydrodynamics=None) -> EfficiencyMap:
