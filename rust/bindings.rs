@@ -79,7 +79,7 @@ fn float_vec(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
 
 /// A float argument, named in its error: pyo3's own f64 conversion takes `True` as 1.0 and
 /// turns an int beyond the float range into an OverflowError.
-fn real(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+pub(crate) fn real(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
     if obj.is_instance_of::<PyBool>() {
         return Err(PyTypeError::new_err(format!("{name} must be a real number, got bool")));
     }

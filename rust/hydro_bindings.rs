@@ -9,6 +9,7 @@ use rayon::prelude::*;
 
 use crate::hydrodynamics::{self, CoefficientTable, Model, Resolution, TABLE_RESOLUTION, TABLE_VERSION};
 use crate::bindings::run_watched;
+use crate::bindings::real;
 use crate::model::Kinematics;
 use crate::sweep::Progress;
 use std::sync::atomic::Ordering;
@@ -33,15 +34,17 @@ fn values<'a>(name: &str, a: &'a PyReadonlyArray1<'_, f64>) -> PyResult<&'a [f64
 /// ℛ(α) (n × 4 × 4, flattened row-major) at θ for each α, solved in parallel (Ctrl-C stops
 /// it); `level` None is the tables' resolution, else refinement level ℓ (`Resolution::level`).
 #[pyfunction]
-#[pyo3(signature = (alpha, aspect_ratio, model_name, theta=0.0, level=None))]
+#[pyo3(signature = (alpha, aspect_ratio, model_name, theta=None, level=None))]
 fn hydro_resistance<'py>(
     py: Python<'py>,
     alpha: PyReadonlyArray1<'py, f64>,
-    aspect_ratio: f64,
+    aspect_ratio: &Bound<'py, PyAny>,
     model_name: &str,
-    theta: f64,
+    theta: Option<&Bound<'py, PyAny>>,
     level: Option<usize>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let aspect_ratio = real("aspect_ratio", aspect_ratio)?;
+    let theta = theta.map(|v| real("theta", v)).transpose()?.unwrap_or(0.0);
     let m = model(model_name)?;
     hydrodynamics::check_aspect_for(m, aspect_ratio)?;
     let al = values("alpha", &alpha)?.to_vec();
@@ -77,7 +80,8 @@ fn hydro_resistance<'py>(
 /// `on_progress(solves)` is called every poll while it builds; Ctrl-C stops it promptly.
 #[pyfunction]
 #[pyo3(signature = (aspect_ratio, model_name, on_progress=None))]
-fn hydro_table(py: Python<'_>, aspect_ratio: f64, model_name: &str, on_progress: Option<Bound<'_, PyAny>>) -> PyResult<bool> {
+fn hydro_table(py: Python<'_>, aspect_ratio: &Bound<'_, PyAny>, model_name: &str, on_progress: Option<Bound<'_, PyAny>>) -> PyResult<bool> {
+    let aspect_ratio = real("aspect_ratio", aspect_ratio)?;
     let m = model(model_name)?;
     hydrodynamics::check_aspect_for(m, aspect_ratio)?;
     let had = hydrodynamics::is_registered(m, aspect_ratio);
@@ -97,7 +101,8 @@ fn hydro_table(py: Python<'_>, aspect_ratio: f64, model_name: &str, on_progress:
 
 /// The registered table's stored form: (version, [4 series], tow).
 #[pyfunction]
-fn hydro_table_parts(py: Python<'_>, aspect_ratio: f64, model_name: &str) -> PyResult<(u32, Vec<Vec<f64>>, f64)> {
+fn hydro_table_parts(py: Python<'_>, aspect_ratio: &Bound<'_, PyAny>, model_name: &str) -> PyResult<(u32, Vec<Vec<f64>>, f64)> {
+    let aspect_ratio = real("aspect_ratio", aspect_ratio)?;
     let m = model(model_name)?;
     let t = py.detach(|| hydrodynamics::table(m, aspect_ratio))?;
     Ok((TABLE_VERSION, t.series.to_vec(), t.tow))
@@ -118,7 +123,8 @@ fn hydro_register(aspect_ratio: f64, model_name: &str, version: u32, series: Vec
 
 /// a, r, dr, b, k, d and `valid` at an array of α from the table of (model, L/R).
 #[pyfunction]
-fn hydro_coefficients<'py>(py: Python<'py>, alpha: PyReadonlyArray1<'py, f64>, aspect_ratio: f64, model_name: &str) -> PyResult<Bound<'py, PyDict>> {
+fn hydro_coefficients<'py>(py: Python<'py>, alpha: PyReadonlyArray1<'py, f64>, aspect_ratio: &Bound<'py, PyAny>, model_name: &str) -> PyResult<Bound<'py, PyDict>> {
+    let aspect_ratio = real("aspect_ratio", aspect_ratio)?;
     let m = model(model_name)?;
     let t = py.detach(|| hydrodynamics::table(m, aspect_ratio))?;
     let al = values("alpha", &alpha)?;
@@ -139,7 +145,8 @@ fn hydro_coefficients<'py>(py: Python<'py>, alpha: PyReadonlyArray1<'py, f64>, a
 
 /// (valid α_min, unit drag η⊥ in μ units, tow ℛ_xx(π)/η⊥, RFT drag ratio) of (model, L/R).
 #[pyfunction]
-fn hydro_info(py: Python<'_>, aspect_ratio: f64, model_name: &str) -> PyResult<(f64, f64, f64, f64)> {
+fn hydro_info(py: Python<'_>, aspect_ratio: &Bound<'_, PyAny>, model_name: &str) -> PyResult<(f64, f64, f64, f64)> {
+    let aspect_ratio = real("aspect_ratio", aspect_ratio)?;
     let m = model(model_name)?;
     let t = py.detach(|| hydrodynamics::table(m, aspect_ratio))?;
     Ok((t.valid_min, hydrodynamics::unit_drag(m, aspect_ratio), t.tow, t.rft_ratio))
@@ -153,7 +160,8 @@ fn hydro_table_version() -> u32 {
 
 /// Whether the table of (model, L/R) is built or loaded in this process.
 #[pyfunction]
-fn hydro_is_registered(aspect_ratio: f64, model_name: &str) -> PyResult<bool> {
+fn hydro_is_registered(aspect_ratio: &Bound<'_, PyAny>, model_name: &str) -> PyResult<bool> {
+    let aspect_ratio = real("aspect_ratio", aspect_ratio)?;
     Ok(hydrodynamics::is_registered(model(model_name)?, aspect_ratio))
 }
 

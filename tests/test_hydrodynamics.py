@@ -393,3 +393,21 @@ def test_accuracy_contract_holds_under_the_tables(model, aspect, kind, gamma, rt
         bad = {f: v for f, v in r.items() if not v <= accuracy.K}
         assert not bad, f"{c.integrator} against {integ} at rtol 1e-12: {bad}"
     assert judged >= 1
+
+
+@pytest.mark.parametrize("bad", [None, math.nan, math.inf, -1.0, 0.0, 10 ** 400, True, "x", 2j, [1.0]])
+def test_hydro_core_functions_refuse_bad_aspect_ratios_cleanly(bad):
+    """Issue 11's promise for the hydrodynamics bindings too: only ValueError or TypeError
+    (a huge int was an OverflowError), never a panic."""
+    from twolink import _core
+    calls = [lambda: _core.hydro_coefficients(np.array([1.0]), bad, "sbt"),
+             lambda: _core.hydro_info(bad, "sbt"), lambda: _core.hydro_is_registered(bad, "sbt"),
+             lambda: _core.hydro_resistance(np.array([1.0]), bad, "sbt"),
+             lambda: _core.hydro_table(bad, "sbt"), lambda: _core.hydro_table_parts(bad, "sbt")]
+    for call in calls:
+        try:
+            call()
+        except (ValueError, TypeError):
+            pass
+        except BaseException as e:  # noqa: BLE001 - a PanicException is a BaseException
+            pytest.fail(f"{type(e).__name__}: {e}")
