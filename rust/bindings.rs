@@ -19,7 +19,7 @@ use crate::fields::{self, Frame};
 use crate::limit_cycle::limit_cycle_cancellable;
 use crate::model::{rft_velocity as core_rft_velocity, Kinematics, Swimmer};
 use crate::shooting::{self, ix, FullPeriod};
-use crate::stepper::{integrate_through, Options};
+use crate::stepper::{integrate_through_cancellable, Options};
 use crate::stroke::Stroke;
 use crate::sweep::{sweep, with_threads, Progress, StrokeFamily, SweepSettings};
 
@@ -493,13 +493,10 @@ fn trajectory<'py>(
                     out.push(y0.into());
                     next += 1;
                 }
-                let stops: Vec<f64> = ts.iter().copied().filter(|&t| t > 0.0).chain([std::f64::consts::TAU]).collect();
-                let sol = integrate_through(&sys, 0.0, y0, &stops, &o, |step| {
+                let mut stops: Vec<f64> = ts.iter().copied().filter(|&t| t > 0.0).chain([std::f64::consts::TAU]).collect();
+                stops.dedup(); // a repeated time is one stop (a step of length 0 has no dense output)
+                let sol = integrate_through_cancellable(&sys, 0.0, y0, &stops, &o, shooting::SAMPLE_BATCH, &|| watch.cancelled(), |step| {
                     while next < ts.len() && ts[next] <= step.t {
-                        if next % 4096 == 0 && watch.cancelled() {
-                            next = ts.len();
-                            break;
-                        }
                         out.push(step.dense(ts[next]).into());
                         next += 1;
                     }

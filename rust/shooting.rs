@@ -19,7 +19,7 @@ use nalgebra::SVector;
 use crate::cycle::{normalise_theta, sample_times, CycleOptions, Integrator, LastIterate, LimitCycle, Samples, Status, Totals, Work};
 use crate::linearised;
 use crate::model::{Rates, Swimmer};
-use crate::stepper::{integrate, integrate_through, Failure, Options, Solution, Stats, System};
+use crate::stepper::{integrate, integrate_through_cancellable, Failure, Options, Solution, Stats, System};
 use crate::stroke::Stroke;
 
 /// θ = θ0 + Θ(t) + σ w over one period (see the module doc): the frame both systems share.
@@ -245,35 +245,21 @@ fn final_period<P: PeriodIntegrator>(
         next += 1;
     }
     let stops: Vec<f64> = times.iter().copied().filter(|&t| t > 0.0 && t < TAU).chain([TAU]).collect();
-    // In batches of stops, so that Ctrl-C (`cancel`) is asked between them and a long sampled
-    // period stops promptly; each batch starts with the step the last one began with.
-    let (mut t, mut y, mut stats, mut o) = (0.0, y0, Stats::default(), *o);
-    for batch in stops.chunks(SAMPLE_BATCH) {
-        let sol = integrate_through(&sys, t, y, batch, &o, |step| {
-            while next < n && times[next] <= step.t {
-                let y = if times[next] == step.t { *step.y } else { step.dense(times[next]) };
-                record(times[next], &y);
-                next += 1;
-            }
-        });
-        stats += sol.stats;
-        (t, y) = (sol.t, sol.y);
-        if sol.failure.is_some() || cancel() {
-            let mut head = [0.0; 8];
-            head.copy_from_slice(&y.as_slice()[..8]);
-            return (head, s, stats, sol.failure);
+    // In batches of stops, so that Ctrl-C (`cancel`) is asked between them.
+    let sol = integrate_through_cancellable(&sys, 0.0, y0, &stops, o, SAMPLE_BATCH, cancel, |step| {
+        while next < n && times[next] <= step.t {
+            let y = if times[next] == step.t { *step.y } else { step.dense(times[next]) };
+            record(times[next], &y);
+            next += 1;
         }
-        if sol.first_step.is_finite() {
-            o.first_step = Some(sol.first_step);
-        }
-    }
+    });
     let mut head = [0.0; 8];
-    head.copy_from_slice(&y.as_slice()[..8]);
-    (head, s, stats, None)
+    head.copy_from_slice(&sol.y.as_slice()[..8]);
+    (head, s, sol.stats, sol.failure)
 }
 
 /// Samples integrated between two looks at Ctrl-C.
-const SAMPLE_BATCH: usize = 4096;
+pub const SAMPLE_BATCH: usize = 4096;
 
 /// The limit cycle by shooting with Dormand-Prince. Not converged (with why) when the period
 /// map does not settle within `max_periods`, an integration fails or the cycle is unstable.

@@ -159,6 +159,39 @@ pub fn integrate<const N: usize, S: System<N>>(
     integrate_through(sys, t0, y0, &[t1], o, on_step)
 }
 
+/// `integrate_through` in batches of `batch` stops, asking `cancel` between them: a long run
+/// through many stops (millions of samples) stops promptly when told to. Each batch starts
+/// with the first step the previous one took. Returns the state reached (at the last stop,
+/// or where it stopped), the work done and any failure.
+pub fn integrate_through_cancellable<const N: usize, S: System<N>>(
+    sys: &S,
+    t0: f64,
+    y0: SVector<f64, N>,
+    stops: &[f64],
+    o: &Options,
+    batch: usize,
+    cancel: &dyn Fn() -> bool,
+    mut on_step: impl FnMut(&Step<'_, N>),
+) -> Solution<N> {
+    let (mut t, mut y, mut stats, mut o) = (t0, y0, Stats::default(), *o);
+    let mut first_step = f64::NAN;
+    for chunk in stops.chunks(batch.max(1)) {
+        let sol = integrate_through(sys, t, y, chunk, &o, &mut on_step);
+        stats += sol.stats;
+        (t, y) = (sol.t, sol.y);
+        if first_step.is_nan() {
+            first_step = sol.first_step;
+        }
+        if sol.failure.is_some() || cancel() {
+            return Solution { y, t, stats, first_step, failure: sol.failure };
+        }
+        if sol.first_step.is_finite() {
+            o.first_step = Some(sol.first_step);
+        }
+    }
+    Solution { y, t, stats, first_step, failure: None }
+}
+
 /// Integrates `sys` from (t0, y0) to the last of `stops` (increasing, after t0), landing a
 /// step exactly on each of them, so the state there is a step's error-controlled end value
 /// rather than dense output's (which is an order less accurate and not error-controlled).

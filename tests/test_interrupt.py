@@ -17,14 +17,18 @@ twolink.limit_cycle(2, 0.3)
 print("ready", flush=True)
 t = time.perf_counter()
 try:
-    twolink.limit_cycle(2, 0.3, samples=10_000_000, integrator=sys.argv[1])
+    if sys.argv[1] == "trajectory":
+        import numpy as np
+        twolink.limit_cycle(2, 0.3).trajectory(np.linspace(0.0, 2 * np.pi, 10_000_000))
+    else:
+        twolink.limit_cycle(2, 0.3, samples=10_000_000, integrator=sys.argv[1])
     print("finished", flush=True)
 except KeyboardInterrupt:
     print("interrupted", flush=True)
 """
 
 
-@pytest.mark.parametrize("integrator", ["collocation", "dopri5"])
+@pytest.mark.parametrize("integrator", ["collocation", "dopri5", "trajectory"])
 def test_ctrl_c_stops_a_long_limit_cycle_promptly(integrator):
     p = subprocess.Popen([sys.executable, "-c", CHILD, integrator], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True)
