@@ -39,7 +39,7 @@ import numpy as np
 
 from . import _core
 from ._validate import drag_ratio as _check_ratio, integer, positive, real, reals
-from .strokes import Sinusoid, Stroke
+from .strokes import Sinusoid, Stroke, trig_extremes
 
 #: Default tolerances of the quadrature (tighter than the cycles' default rtol = 1e-8, so that
 #: for a cycle the error of its θ dominates).
@@ -78,8 +78,9 @@ def _nodes(nodes) -> int:
 
 def _extrema(stroke: Stroke) -> tuple[float, float]:
     """The times (t_min, t_max) of the minimum and maximum of α(t) over one period, with
-    t_min < t_max < t_min + 2π; NotImplementedError if α has more than one of each. (The
-    values α(t_min), α(t_max) are the stroke's `range`; only the times are found here.)"""
+    t_min < t_max < t_min + 2π; NotImplementedError if α has more than one of each. A scan of
+    α̇'s sign counts the turns; the times themselves are the exact extremes of the stroke's
+    trigonometric polynomial (`strokes.trig_extremes`, as the optimiser's bounds use)."""
     # An irrational offset keeps the scan away from the exact extrema of simple strokes.
     t = (np.arange(_SCAN) + (math.sqrt(5) - 1) / 2) * (2 * math.pi / _SCAN)
     _, ad = stroke(t)
@@ -91,18 +92,7 @@ def _extrema(stroke: Stroke) -> tuple[float, float]:
         raise NotImplementedError(
             f"the strip decomposition needs one maximum and one minimum of α per period; this stroke "
             f"has {len(turns) // 2} of each (its loop in (α, θ) may cross itself)")
-    found = {}
-    for i in turns:
-        lo, hi = t[i], t[i] + 2 * math.pi / _SCAN
-        up_first = bool(rising[i])  # α̇ ≥ 0 at lo: a maximum between lo and hi
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if (stroke(mid)[1] >= 0) == up_first:
-                lo = mid
-            else:
-                hi = mid
-        found["max" if up_first else "min"] = 0.5 * (lo + hi)
-    t_min, t_max = found["min"], found["max"]
+    _, t_min, _, t_max = trig_extremes(stroke.c0, stroke.a, stroke.b)
     if t_max < t_min:
         t_max += 2 * math.pi
     return t_min, t_max
