@@ -52,7 +52,7 @@ fn guarded<R>(name: &str, f: impl FnOnce() -> PyResult<R>) -> PyResult<R> {
 /// A 1-D float64 array from any array-like: borrowed where numpy's layout allows it, else
 /// converted once (unaligned buffers from out-of-band pickling, non-contiguous views,
 /// other dtypes, lists).
-fn float_vec(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+pub(crate) fn float_vec(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     let v = match obj.extract::<PyReadonlyArray1<'_, f64>>().ok().and_then(|a| a.as_slice().ok().map(|s| s.to_vec())) {
         Some(v) => v,
         None => {

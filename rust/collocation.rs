@@ -29,7 +29,7 @@ use nalgebra::{DMatrix, DVector};
 use realfft::num_complex::Complex;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 
-use crate::cycle::{normalise_theta, sample_times, CycleOptions, Integrator, LastIterate, LimitCycle, Samples, Status, Totals, Work};
+use crate::cycle::{normalise_theta, sample_times, CycleOptions, Integrator, LimitCycle, Samples, Status, Totals, Work};
 use crate::linearised;
 use crate::model::{Rates, Swimmer};
 use crate::stroke::Stroke;
@@ -241,9 +241,7 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     let shift = opts.theta_guess.map(|g| g - lin(0.0)).unwrap_or(0.0);
     let mut theta: Vec<f64> = (0..n).map(|j| lin(TAU * j as f64 / n as f64) + shift).collect();
     let fail = |work: Work, status: Status, message: String, theta: &[f64]| {
-        let mut c = LimitCycle::failed(swimmer, stroke, opts.samples, Integrator::Collocation, work, status, message);
-        c.last_iterate = Some(LastIterate { theta0: theta[0], dx: f64::NAN, dy: f64::NAN, efficiency: f64::NAN });
-        c
+        LimitCycle::failed(swimmer, stroke, opts.samples, Integrator::Collocation, work, status, message, theta[0])
     };
     let mut first_grid = true;
     // Newton's quadratic constant, |s_next| / |s|², carried from grid to grid.

@@ -325,12 +325,15 @@ impl LimitCycle {
     }
 
     /// A cycle that was not found, with nothing to report but why.
-    pub fn failed(swimmer: &Swimmer, stroke: &Stroke, n_samples: usize, integrator: Integrator, work: Work, status: Status, message: String) -> Self {
+    /// `theta0` is where the solver stopped (kept in `last_iterate`, the only figure it has).
+    #[allow(clippy::too_many_arguments)]
+    pub fn failed(swimmer: &Swimmer, stroke: &Stroke, n_samples: usize, integrator: Integrator, work: Work, status: Status, message: String, theta0: f64) -> Self {
         let nan = f64::NAN;
         let totals = Totals { theta0: nan, residual: nan, dx: nan, dy: nan, hinge_dx: nan, hinge_dy: nan, work: nan, hinge_work: nan, log_mu: nan };
         let mut c = LimitCycle::from_totals(swimmer, totals, nan_samples(n_samples, stroke), integrator, work);
         c.status = status;
         c.message = message;
+        c.last_iterate = Some(LastIterate { theta0, dx: nan, dy: nan, efficiency: nan });
         c
     }
 

@@ -1,7 +1,7 @@
 //! Python bindings of `hydrodynamics` (`twolink._core.hydro_*`), and the kinematics name
 //! "hydro:<model>:<L/R>" by which `limit_cycle`, `map_points` and the rest select a table.
 
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -9,7 +9,7 @@ use rayon::prelude::*;
 
 use crate::hydrodynamics::{self, CoefficientTable, Model, Resolution, TABLE_RESOLUTION, TABLE_VERSION};
 use crate::bindings::run_watched;
-use crate::bindings::real;
+use crate::bindings::{float_vec, real};
 use crate::model::Kinematics;
 use crate::sweep::Progress;
 use std::sync::atomic::Ordering;
@@ -27,17 +27,13 @@ pub fn table_kinematics(spec: &str) -> PyResult<Kinematics> {
     Ok(Kinematics::Table(hydrodynamics::table(model(m)?, aspect)?))
 }
 
-fn values<'a>(name: &str, a: &'a PyReadonlyArray1<'_, f64>) -> PyResult<&'a [f64]> {
-    a.as_slice().map_err(|_| PyValueError::new_err(format!("{name} must be a contiguous float64 array")))
-}
-
 /// ℛ(α) (n × 4 × 4, flattened row-major) at θ for each α, solved in parallel (Ctrl-C stops
 /// it); `level` None is the tables' resolution, else refinement level ℓ (`Resolution::level`).
 #[pyfunction]
 #[pyo3(signature = (alpha, aspect_ratio, model_name, theta=None, level=None))]
 fn hydro_resistance<'py>(
     py: Python<'py>,
-    alpha: PyReadonlyArray1<'py, f64>,
+    alpha: &Bound<'py, PyAny>,
     aspect_ratio: &Bound<'py, PyAny>,
     model_name: &str,
     theta: Option<&Bound<'py, PyAny>>,
@@ -47,7 +43,7 @@ fn hydro_resistance<'py>(
     let theta = theta.map(|v| real("theta", v)).transpose()?.unwrap_or(0.0);
     let m = model(model_name)?;
     hydrodynamics::check_aspect_for(m, aspect_ratio)?;
-    let al = values("alpha", &alpha)?.to_vec();
+    let al = float_vec("alpha", alpha)?;
     for &x in &al {
         crate::error::check_open("alpha", x, 0.0, 2.0 * std::f64::consts::PI, "in (0, 2π)")?;
     }
@@ -123,11 +119,11 @@ fn hydro_register(aspect_ratio: f64, model_name: &str, version: u32, series: Vec
 
 /// a, r, dr, b, k, d and `valid` at an array of α from the table of (model, L/R).
 #[pyfunction]
-fn hydro_coefficients<'py>(py: Python<'py>, alpha: PyReadonlyArray1<'py, f64>, aspect_ratio: &Bound<'py, PyAny>, model_name: &str) -> PyResult<Bound<'py, PyDict>> {
+fn hydro_coefficients<'py>(py: Python<'py>, alpha: &Bound<'py, PyAny>, aspect_ratio: &Bound<'py, PyAny>, model_name: &str) -> PyResult<Bound<'py, PyDict>> {
     let aspect_ratio = real("aspect_ratio", aspect_ratio)?;
     let m = model(model_name)?;
     let t = py.detach(|| hydrodynamics::table(m, aspect_ratio))?;
-    let al = values("alpha", &alpha)?;
+    let al = &float_vec("alpha", alpha)?;
     for &x in al {
         if !(x.is_finite() && (0.0..=2.0 * std::f64::consts::PI).contains(&x)) {
             return Err(PyValueError::new_err(format!("alpha must be finite and in [0, 2π], got {x}")));

@@ -16,7 +16,7 @@ use std::f64::consts::TAU;
 
 use nalgebra::SVector;
 
-use crate::cycle::{normalise_theta, sample_times, CycleOptions, Integrator, LastIterate, LimitCycle, Samples, Status, Totals, Work};
+use crate::cycle::{normalise_theta, sample_times, CycleOptions, Integrator, LimitCycle, Samples, Status, Totals, Work};
 use crate::linearised;
 use crate::model::{Rates, Swimmer};
 use crate::stepper::{integrate, integrate_through_cancellable, Failure, Options, Solution, Stats, System};
@@ -278,9 +278,7 @@ pub fn solve_with<P: PeriodIntegrator>(integ: &P, swimmer: &Swimmer, stroke: &St
     let times = sample_times(opts.samples);
     let tightened = |o: &Options| Options { rtol: o.rtol * FINAL_TIGHTENING, atol: o.atol * FINAL_TIGHTENING, ..*o };
     let fail = |work: Work, status: Status, message: String, theta0: f64| {
-        let mut c = LimitCycle::failed(swimmer, stroke, opts.samples, Integrator::Dopri5, work, status, message);
-        c.last_iterate = Some(LastIterate { theta0, dx: f64::NAN, dy: f64::NAN, efficiency: f64::NAN });
-        c
+        LimitCycle::failed(swimmer, stroke, opts.samples, Integrator::Dopri5, work, status, message, theta0)
     };
     while work.periods < opts.max_periods {
         if cancel() {
