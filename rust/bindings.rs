@@ -223,7 +223,7 @@ fn family(kind: &str, coeffs: &[f64]) -> PyResult<StrokeFamily> {
         "sinusoid" if coeffs.is_empty() => Ok(StrokeFamily::Sinusoid),
         "fourier" if coeffs.len() % 2 == 1 => {
             let k = coeffs.len() / 2;
-            Ok(StrokeFamily::FourierShape { c0: coeffs[0], a: coeffs[1..1 + k].to_vec(), b: coeffs[1 + k..].to_vec() })
+            Ok(StrokeFamily::fourier_shape(coeffs[0], coeffs[1..1 + k].to_vec(), coeffs[1 + k..].to_vec())?)
         }
         _ => Err(Error::invalid("stroke family", "'sinusoid' or ('fourier', [c0, a.., b..])", format!("{kind:?}")).into()),
     }
@@ -665,6 +665,34 @@ fn stroke_range(stroke_kind: &str, stroke_coeffs: Vec<f64>) -> PyResult<(f64, f6
     Ok(stroke(stroke_kind, &stroke_coeffs)?.range())
 }
 
+/// (min, t_min, max, t_max) of q(t) = c0 + Σ (a_k cos kt + b_k sin kt), exactly
+/// (`stroke::trig_extremes`).
+#[pyfunction]
+fn trig_extremes(c0: &Bound<'_, PyAny>, a: &Bound<'_, PyAny>, b: &Bound<'_, PyAny>) -> PyResult<(f64, f64, f64, f64)> {
+    let c0 = real("c0", c0)?;
+    let (a, b) = (float_vec("a", a)?, float_vec("b", b)?);
+    let e = crate::stroke::trig_extremes(c0, &a, &b)?;
+    Ok((e.min, e.t_min, e.max, e.t_max))
+}
+
+/// The times of every critical point of Σ (a_k cos kt + b_k sin kt) (`stroke::critical_times`).
+#[pyfunction]
+fn critical_times<'py>(py: Python<'py>, a: &Bound<'py, PyAny>, b: &Bound<'py, PyAny>) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+    let (a, b) = (float_vec("a", a)?, float_vec("b", b)?);
+    same_length(&["a", "b"], &[a.len(), b.len()])?;
+    Ok(crate::stroke::critical_times(&a, &b)?.into_pyarray(py))
+}
+
+/// θ(t) of the linearised cycle (Eq. 7) for the paper's sinusoid, at flat arrays of equal
+/// length (t, α0, γ) (`linearised::theta_of`).
+#[pyfunction]
+fn linearised_theta<'py>(py: Python<'py>, t: &Bound<'py, PyAny>, alpha0: &Bound<'py, PyAny>, gamma: &Bound<'py, PyAny>) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+    let (t, a0, g) = (float_vec("t", t)?, float_vec("alpha0", alpha0)?, float_vec("gamma", gamma)?);
+    same_length(&["t", "alpha0", "gamma"], &[t.len(), a0.len(), g.len()])?;
+    let kappa = crate::linearised::KAPPA_PER_GAMMA;
+    Ok((0..t.len()).map(|i| crate::linearised::theta_of(kappa * g[i], 0.5 * a0[i], &[0.0], &[0.5 * a0[i]], t[i])).collect::<Vec<_>>().into_pyarray(py))
+}
+
 /// Every default and bound of the core, read by the Python package (one source of truth).
 fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
@@ -682,6 +710,7 @@ fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("paper_drag_ratio", crate::model::PAPER_DRAG_RATIO)?;
     d.set_item("alpha0_min", crate::stroke::ALPHA0_MIN)?;
     d.set_item("max_harmonics", crate::stroke::MAX_HARMONICS)?;
+    d.set_item("kappa_per_gamma", crate::linearised::KAPPA_PER_GAMMA)?;
     Ok(d)
 }
 
@@ -697,6 +726,9 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rft_velocity, m)?)?;
     m.add_function(wrap_pyfunction!(stroke_eval, m)?)?;
     m.add_function(wrap_pyfunction!(stroke_range, m)?)?;
+    m.add_function(wrap_pyfunction!(trig_extremes, m)?)?;
+    m.add_function(wrap_pyfunction!(critical_times, m)?)?;
+    m.add_function(wrap_pyfunction!(linearised_theta, m)?)?;
     crate::hydro_bindings::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("DEFAULTS", defaults(m.py())?)?;

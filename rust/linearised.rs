@@ -12,8 +12,20 @@ pub const KAPPA_PER_GAMMA: f64 = 6.0;
 
 /// θ(t) of the linearised cycle (the paper's Eq. 7 for its sinusoid).
 pub fn theta(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> f64 {
-    let mut theta = 0.5 * stroke.mean();
-    harmonics(swimmer, stroke, |re, im, m| {
+    let kappa = KAPPA_PER_GAMMA * swimmer.gamma;
+    match stroke {
+        Stroke::Sinusoid { alpha0 } => theta_of(kappa, 0.5 * alpha0, &[0.0], &[0.5 * alpha0], t),
+        Stroke::Fourier { c0, a, b, .. } => theta_of(kappa, *c0, a, b, t),
+    }
+}
+
+/// θ(t) of the linearised cycle with relaxation rate κ (= 6γ) for the stroke
+/// α = c0 + Σ (a_m cos mt + b_m sin mt); for the paper's sinusoid (c0 = b_1 = α0/2) it is
+/// Eq. 7, α0/4 + α0 κ/(4 (1 + κ²)) (κ sin t - cos t). Any κ ≥ 0 and coefficients (the theory
+/// is linear in them); `twolink.linearized.theta` is this.
+pub fn theta_of(kappa: f64, c0: f64, a: &[f64], b: &[f64], t: f64) -> f64 {
+    let mut theta = 0.5 * c0;
+    series_harmonics(kappa, a, b, |re, im, m| {
         let (s, c) = (m * t).sin_cos();
         theta += re * c - im * s;
     });
@@ -61,18 +73,18 @@ pub fn stroke_and_swing(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> (f64, f64
 
 /// Calls `f(re, im, m)` with the response θ_m = re + i im to each harmonic m of the stroke.
 #[inline]
-fn harmonics(swimmer: &Swimmer, stroke: &Stroke, mut f: impl FnMut(f64, f64, f64)) {
+fn harmonics(swimmer: &Swimmer, stroke: &Stroke, f: impl FnMut(f64, f64, f64)) {
     let kappa = KAPPA_PER_GAMMA * swimmer.gamma;
     // The sinusoid as its one-term Fourier series, so both strokes take the same arithmetic.
-    let sine_b: [f64; 1];
-    let (c0, a, b): (f64, &[f64], &[f64]) = match stroke {
-        Stroke::Sinusoid { alpha0 } => {
-            sine_b = [0.5 * alpha0];
-            (0.5 * alpha0, &[0.0], &sine_b)
-        }
-        Stroke::Fourier { c0, a, b, .. } => (*c0, a, b),
-    };
-    let _ = c0;
+    match stroke {
+        Stroke::Sinusoid { alpha0 } => series_harmonics(kappa, &[0.0], &[0.5 * alpha0], f),
+        Stroke::Fourier { a, b, .. } => series_harmonics(kappa, a, b, f),
+    }
+}
+
+/// `harmonics` for the series a, b with relaxation rate κ.
+#[inline]
+fn series_harmonics(kappa: f64, a: &[f64], b: &[f64], mut f: impl FnMut(f64, f64, f64)) {
     for (m, (am, bm)) in a.iter().zip(b).enumerate() {
         let m = (m + 1) as f64;
         // θ_m = (a_m - i b_m)/2 · κ/(κ + i m), the response to the harmonic (a_m - i b_m) e^{imt}.

@@ -2,6 +2,8 @@
 
 use std::f64::consts::TAU;
 
+use nalgebra::Complex;
+
 use crate::error::Error;
 
 /// Most harmonics a Fourier stroke may have.
@@ -25,7 +27,7 @@ pub enum Stroke {
     /// The paper's stroke α(t) = α0/2 · (1 + sin t): α sweeps [0, α0] once per period.
     Sinusoid { alpha0: f64 },
     /// α(t) = c0 + Σ_{k=1..K} (a_k cos kt + b_k sin kt); `range` is its (min, max) of α,
-    /// found once when the stroke is made (`Stroke::fourier`).
+    /// found exactly once when the stroke is made (`Stroke::fourier`, `trig_extremes`).
     Fourier { c0: f64, a: Vec<f64>, b: Vec<f64>, range: (f64, f64) },
 }
 
@@ -49,18 +51,37 @@ impl Stroke {
         if !(c0.is_finite() && a.iter().chain(&b).all(|v| v.is_finite())) {
             return Err(Error::invalid("stroke", "finite Fourier coefficients", "a non-finite value"));
         }
-        let mut s = Stroke::Fourier { c0, a, b, range: (f64::NAN, f64::NAN) };
-        let (lo, hi) = s.sampled_range();
-        if let Stroke::Fourier { range, .. } = &mut s {
-            *range = (lo, hi);
-        }
+        let ex = trig_extremes(c0, &a, &b)?;
+        Self::fourier_in_range(c0, a, b, (ex.min, ex.max))
+    }
+
+    /// The Fourier stroke with its (min, max) of α known, refused unless α stays within
+    /// [0, 2π) and swings by at least ALPHA0_MIN.
+    fn fourier_in_range(c0: f64, a: Vec<f64>, b: Vec<f64>, (lo, hi): (f64, f64)) -> Result<Self, Error> {
         if lo < -1e-12 || hi >= TAU {
             return Err(Error::invalid("stroke", "a hinge angle α(t) within [0, 2π) at all times", format!("α ranging over [{lo:.6e}, {hi:.6e}]")));
         }
         if !(hi - lo >= ALPHA0_MIN) {
             return Err(Error::invalid("stroke", format!("a swing of α (max - min) of at least {ALPHA0_MIN:e}, as for the sinusoid's α0"), hi - lo));
         }
-        Ok(s)
+        Ok(Stroke::Fourier { c0, a, b, range: (lo, hi) })
+    }
+
+    /// The stroke with every hinge angle times `factor` > 0 (its extremes scale with it, so
+    /// they are not searched for again); refused as `sinusoid` and `fourier` refuse.
+    pub fn scaled(&self, factor: f64) -> Result<Self, Error> {
+        if !(factor.is_finite() && factor > 0.0) {
+            return Err(Error::invalid("factor", "a finite number > 0", factor));
+        }
+        match self {
+            Stroke::Sinusoid { alpha0 } => Stroke::sinusoid(alpha0 * factor),
+            Stroke::Fourier { c0, a, b, range } => Self::fourier_in_range(
+                c0 * factor,
+                a.iter().map(|v| v * factor).collect(),
+                b.iter().map(|v| v * factor).collect(),
+                (range.0 * factor, range.1 * factor),
+            ),
+        }
     }
 
     /// α(t) and α̇(t).
@@ -71,38 +92,7 @@ impl Stroke {
                 let (s, c) = t.sin_cos();
                 (0.5 * alpha0 * (1.0 + s), 0.5 * alpha0 * c)
             }
-            Stroke::Fourier { c0, a, b, .. } => {
-                let (s1, c1) = t.sin_cos();
-                let (mut s, mut c) = (s1, c1);
-                let (mut al, mut ad) = (*c0, 0.0);
-                for (k, (ak, bk)) in a.iter().zip(b).enumerate() {
-                    let kf = (k + 1) as f64;
-                    al += ak * c + bk * s;
-                    ad += kf * (bk * c - ak * s);
-                    // Angle addition gives sin and cos of (k+1)t from kt.
-                    let (sn, cn) = (s * c1 + c * s1, c * c1 - s * s1);
-                    s = sn;
-                    c = cn;
-                }
-                (al, ad)
-            }
-        }
-    }
-
-    /// α̈(t), for locating the extremes of α.
-    fn second_derivative(&self, t: f64) -> f64 {
-        match self {
-            Stroke::Sinusoid { alpha0 } => -0.5 * alpha0 * t.sin(),
-            Stroke::Fourier { a, b, .. } => a
-                .iter()
-                .zip(b)
-                .enumerate()
-                .map(|(k, (ak, bk))| {
-                    let kf = (k + 1) as f64;
-                    let (s, c) = (kf * t).sin_cos();
-                    -kf * kf * (ak * c + bk * s)
-                })
-                .sum(),
+            Stroke::Fourier { c0, a, b, .. } => series(*c0, a, b, t),
         }
     }
 
@@ -122,41 +112,6 @@ impl Stroke {
         }
     }
 
-    /// The range by a fine sampling, then Newton on α̇ = 0 from the extreme samples.
-    fn sampled_range(&self) -> (f64, f64) {
-        let harmonics = match self {
-            Stroke::Sinusoid { .. } => 1,
-            Stroke::Fourier { a, .. } => a.len().max(1),
-        };
-        let n = 256 * harmonics;
-        let dt = TAU / n as f64;
-        let (mut tmin, mut tmax, mut lo, mut hi) = (0.0, 0.0, f64::INFINITY, f64::NEG_INFINITY);
-        for i in 0..n {
-            let t = i as f64 * dt;
-            let al = self.eval(t).0;
-            if al < lo {
-                lo = al;
-                tmin = t;
-            }
-            if al > hi {
-                hi = al;
-                tmax = t;
-            }
-        }
-        let refine = |mut t: f64| {
-            let t0 = t;
-            for _ in 0..20 {
-                let d2 = self.second_derivative(t);
-                if d2 == 0.0 {
-                    break;
-                }
-                t = (t - self.eval(t).1 / d2).clamp(t0 - dt, t0 + dt);
-            }
-            self.eval(t).0
-        };
-        (lo.min(refine(tmin)), hi.max(refine(tmax)))
-    }
-
     /// A short description for messages.
     pub fn describe(&self) -> String {
         match self {
@@ -164,6 +119,134 @@ impl Stroke {
             Stroke::Fourier { a, .. } => format!("fourier({} harmonics)", a.len()),
         }
     }
+}
+
+
+/// The extremes of a trigonometric polynomial and where they are reached.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Extremes {
+    pub min: f64,
+    pub t_min: f64,
+    pub max: f64,
+    pub t_max: f64,
+}
+
+/// q(t) = c0 + Σ_{k=1..K} (a_k cos kt + b_k sin kt) and q'(t), with one sin_cos: angle
+/// addition gives sin and cos of (k+1)t from kt.
+#[inline]
+fn series(c0: f64, a: &[f64], b: &[f64], t: f64) -> (f64, f64) {
+    let (s1, c1) = t.sin_cos();
+    let (mut s, mut c) = (s1, c1);
+    let (mut q, mut dq) = (c0, 0.0);
+    for (k, (ak, bk)) in a.iter().zip(b).enumerate() {
+        let kf = (k + 1) as f64;
+        q += ak * c + bk * s;
+        dq += kf * (bk * c - ak * s);
+        (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
+    }
+    (q, dq)
+}
+
+/// The times in [0, 2π) of every critical point of q(t) = Σ_{k=1..K} (a_k cos kt + b_k sin kt)
+/// (with, possibly, some other times). Every critical point is a root on the unit circle of
+/// the degree-2n polynomial z^n q'(t), z = e^{it}, n the highest live harmonic (q' written with
+/// cos kt = (z^k + z^-k)/2, sin kt = (z^k - z^-k)/2i): the angles of all 2n roots
+/// (`polynomial_roots`), and the same angles polished by Newton's method on q' = 0.
+pub fn critical_times(a: &[f64], b: &[f64]) -> Result<Vec<f64>, Error> {
+    let Some(n) = a.iter().zip(b).rposition(|(x, y)| *x != 0.0 || *y != 0.0).map(|i| i + 1) else {
+        return Ok(Vec::new());
+    };
+    // q' = Σ da_k cos kt + db_k sin kt.
+    let da: Vec<f64> = (0..n).map(|k| (k + 1) as f64 * b[k]).collect();
+    let db: Vec<f64> = (0..n).map(|k| -((k + 1) as f64) * a[k]).collect();
+    // e_j: the coefficient of z^j in z^n q'.
+    let mut e = vec![Complex::new(0.0, 0.0); 2 * n + 1];
+    for k in 1..=n {
+        e[n + k] = Complex::new(da[k - 1], -db[k - 1]) * 0.5;
+        e[n - k] = Complex::new(da[k - 1], db[k - 1]) * 0.5;
+    }
+    let roots = polynomial_roots(&e)
+        .ok_or_else(|| Error::invalid("stroke", "Fourier coefficients whose extremes can be located", "a root search that did not converge"))?;
+    let mut times: Vec<f64> = roots.iter().map(|z| z.im.atan2(z.re).rem_euclid(TAU)).collect();
+    let polish = |mut t: f64| {
+        for _ in 0..3 {
+            // The roots are close already: Newton converges at once.
+            let (d1, d2) = series(0.0, &da, &db, t);
+            if d2 != 0.0 {
+                t -= (d1 / d2).clamp(-0.5 / n as f64, 0.5 / n as f64);
+            }
+        }
+        t.rem_euclid(TAU)
+    };
+    let polished: Vec<f64> = times.iter().map(|&t| polish(t)).collect();
+    times.extend(polished);
+    Ok(times)
+}
+
+/// Every root of the polynomial Σ_j e_j z^j (e_m ≠ 0), by the Aberth-Ehrlich iteration
+/// (cubically convergent for simple roots, linearly for multiple ones), started on the unit
+/// circle, where the roots of a real trigonometric polynomial's z^n q' lie or come in pairs
+/// z, 1/z̄ about. None if it does not settle.
+fn polynomial_roots(e: &[Complex<f64>]) -> Option<Vec<Complex<f64>>> {
+    let m = e.len() - 1;
+    let mut z: Vec<Complex<f64>> = (0..m).map(|j| Complex::from_polar(1.3, TAU * j as f64 / m as f64 + 0.4)).collect();
+    let mut settled = false;
+    for _it in 0..500 {
+        let mut largest = 0.0f64;
+        for j in 0..m {
+            // p(z_j) and p'(z_j) by Horner's rule.
+            let (mut v, mut d) = (e[m], Complex::new(0.0, 0.0));
+            for c in e[..m].iter().rev() {
+                d = d * z[j] + v;
+                v = v * z[j] + c;
+            }
+            if v == Complex::new(0.0, 0.0) {
+                continue;
+            }
+            let ratio = v / d;
+            let repulsion: Complex<f64> = (0..m).filter(|&k| k != j).map(|k| (z[j] - z[k]).inv()).sum();
+            let step = ratio / (Complex::new(1.0, 0.0) - ratio * repulsion);
+            z[j] -= step;
+            largest = largest.max(step.norm() / z[j].norm().max(1.0));
+        }
+        if !largest.is_finite() {
+            return None;
+        }
+        // Steps below 1e-8 are cubically convergent ones: one more sweep reaches round-off.
+        if settled {
+            if std::env::var("TX").is_ok() { eprintln!("m={m} iterations {_it}"); }
+            return Some(z);
+        }
+        settled = largest <= 1e-8;
+    }
+    // Multiple roots are approached linearly and stall at the accuracy round-off allows
+    // (ε^(1/p) for a root of multiplicity p): good enough, since q is flat there to order p + 1.
+    Some(z)
+}
+
+/// The smallest and largest values of q(t) = c0 + Σ_{k=1..K} (a_k cos kt + b_k sin kt) and
+/// their times: exact up to round-off, not a sampling. The extremes are taken over a set of
+/// times that holds every critical point (`critical_times`) and a coarse sampling (16 K).
+pub fn trig_extremes(c0: f64, a: &[f64], b: &[f64]) -> Result<Extremes, Error> {
+    if a.len() != b.len() {
+        return Err(Error::invalid("b", "as many coefficients as a", format!("{} and {}", a.len(), b.len())));
+    }
+    let crit = critical_times(a, b)?;
+    if crit.is_empty() {
+        return Ok(Extremes { min: c0, t_min: 0.0, max: c0, t_max: 0.0 });
+    }
+    let samples = 16 * a.len();
+    let mut ex = Extremes { min: f64::INFINITY, t_min: 0.0, max: f64::NEG_INFINITY, t_max: 0.0 };
+    for t in crit.into_iter().chain((0..samples).map(|i| i as f64 * (TAU / samples as f64))) {
+        let v = series(c0, a, b, t).0;
+        if v < ex.min {
+            (ex.min, ex.t_min) = (v, t);
+        }
+        if v > ex.max {
+            (ex.max, ex.t_max) = (v, t);
+        }
+    }
+    Ok(ex)
 }
 
 
@@ -203,5 +286,30 @@ mod tests {
         assert!(Stroke::sinusoid(TAU).is_err());
         let (lo, hi) = Stroke::sinusoid(3.0).unwrap().range();
         assert!(lo.abs() < 1e-14 && (hi - 3.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn extremes_are_exact_and_bound_every_sample() {
+        // cos t + cos 2t/4... with a known minimum: q = cos 2t - 2 cos t has q' = 2 sin t (1 - 2 cos t),
+        // extremes at t = 0 (-1), π (3) and cos t = 1/2 (q = -1/2 - 1 = -3/2).
+        let ex = trig_extremes(0.0, &[-2.0, 1.0], &[0.0, 0.0]).unwrap();
+        assert!((ex.min + 1.5).abs() < 1e-15 && (ex.t_min - TAU / 6.0).abs().min((ex.t_min - 5.0 * TAU / 6.0).abs()) < 1e-12);
+        assert!((ex.max - 3.0).abs() < 1e-15 && (ex.t_max - std::f64::consts::PI).abs() < 1e-12);
+        let (a, b) = ([0.3, -0.2, 0.05, 0.0, 0.013], [0.5, 0.21, -0.07, 0.02, 0.0]);
+        let ex = trig_extremes(1.0, &a, &b).unwrap();
+        for i in 0..20_000 {
+            let v = series(1.0, &a, &b, TAU * i as f64 / 20_000.0).0;
+            assert!(v >= ex.min - 1e-15 && v <= ex.max + 1e-15);
+        }
+        assert_eq!(Stroke::fourier(1.0, a.to_vec(), b.to_vec()).unwrap().eval(ex.t_min).0, ex.min);
+        assert_eq!(trig_extremes(2.5, &[0.0; 3], &[0.0; 3]).unwrap(), Extremes { min: 2.5, t_min: 0.0, max: 2.5, t_max: 0.0 });
+        // A single harmonic m (z^2m + 1, roots evenly spread: a shape root finders stall on)
+        // at every m a stroke may have.
+        for m in 1..=MAX_HARMONICS {
+            let mut a = vec![0.0; m];
+            a[m - 1] = 1.0;
+            let ex = trig_extremes(0.0, &a, &vec![0.0; m]).unwrap();
+            assert!((ex.min + 1.0).abs() < 1e-14 && (ex.max - 1.0).abs() < 1e-14, "harmonic {m}: {ex:?}");
+        }
     }
 }

@@ -16,24 +16,29 @@ use crate::stroke::Stroke;
 pub enum StrokeFamily {
     /// The paper's α(t) = α0/2 · (1 + sin t).
     Sinusoid,
-    /// α(t) = α0 · g(t) / max g for a Fourier shape g ≥ 0 (c0, a, b): the stroke's largest
-    /// hinge angle is α0, as for the sinusoid.
-    FourierShape { c0: f64, a: Vec<f64>, b: Vec<f64> },
+    /// α(t) = α0 · g(t) / max g for a Fourier shape g ≥ 0 (`StrokeFamily::fourier_shape`): the
+    /// stroke's largest hinge angle is α0, as for the sinusoid.
+    FourierShape { shape: Stroke },
 }
 
 impl StrokeFamily {
+    /// The family of the Fourier shape g = c0 + Σ (a_k cos kt + b_k sin kt), a valid stroke
+    /// with a positive largest angle (its extremes are found once, here).
+    pub fn fourier_shape(c0: f64, a: Vec<f64>, b: Vec<f64>) -> Result<Self, Error> {
+        let shape = Stroke::fourier(c0, a, b)?;
+        let (_, hi) = shape.range();
+        if !(hi > 0.0) {
+            return Err(Error::invalid("stroke", "a shape with a positive largest angle", hi));
+        }
+        Ok(StrokeFamily::FourierShape { shape })
+    }
+
     pub fn member(&self, alpha0: f64) -> Result<Stroke, Error> {
         match self {
             StrokeFamily::Sinusoid => Stroke::sinusoid(alpha0),
-            StrokeFamily::FourierShape { c0, a, b } => {
+            StrokeFamily::FourierShape { shape } => {
                 crate::stroke::check_alpha0(alpha0)?;
-                let shape = Stroke::fourier(*c0, a.clone(), b.clone())?;
-                let (_, hi) = shape.range();
-                if !(hi > 0.0) {
-                    return Err(Error::invalid("stroke", "a shape with a positive largest angle", hi));
-                }
-                let s = alpha0 / hi;
-                Stroke::fourier(c0 * s, a.iter().map(|v| v * s).collect(), b.iter().map(|v| v * s).collect())
+                shape.scaled(alpha0 / shape.range().1)
             }
         }
     }

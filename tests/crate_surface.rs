@@ -239,7 +239,7 @@ fn sweep_matches_single_cycles_and_the_fourier_family() {
         assert_eq!(*c, cycle(a0, g, None));
     }
     // α0 · g(t) / max g with g = 1 + sin t is the paper's stroke.
-    let f = settings(StrokeFamily::FourierShape { c0: 1.0, a: vec![0.0], b: vec![1.0] });
+    let f = settings(StrokeFamily::fourier_shape(1.0, vec![0.0], vec![1.0]).unwrap());
     let four = sweep::sweep(&f, &pts, 4, &Progress::default(), |_, _| {}).unwrap();
     for (c, d) in out.iter().zip(&four) {
         assert!(d.converged());

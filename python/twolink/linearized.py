@@ -24,12 +24,12 @@ import math
 
 import numpy as np
 
-from . import geometry
+from . import _core, geometry
 from ._validate import TWO_PI, broadcast, reals, shaped
 from .strokes import Sinusoid
 
-#: The small-stroke rotation rate per unit γ, C_θ ≈ 6γ (α/2 - θ) (Eq. 6).
-K_PER_GAMMA = 6.0
+#: The small-stroke rotation rate per unit γ, C_θ ≈ 6γ (α/2 - θ) (Eq. 6), from the core.
+K_PER_GAMMA = _core.DEFAULTS["kappa_per_gamma"]
 
 
 def _alpha0(value) -> np.ndarray:
@@ -56,8 +56,12 @@ def _area(a0, k):
     return math.pi * a0 * a0 * k / (8 * (1 + k * k))
 
 
-def _theta(t, a0, k):
-    return a0 / 4 + a0 * k / (4 * (1 + k * k)) * (k * np.sin(t) - np.cos(t))
+def _theta(t, a0, g):
+    """Eq. 7 at flat arrays of equal length, by the core (`linearised::theta_of`), which
+    starts both solvers from it."""
+    shape = np.broadcast(t, a0, g).shape
+    flat = [np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), shape)).ravel() for v in (t, a0, g)]
+    return _core.linearised_theta(*flat).reshape(shape)
 
 
 def _b1(e):
@@ -75,7 +79,7 @@ def theta(t, alpha0, gamma):
     """θ(t) of the linearised limit cycle for α = α0/2 (1 + sin t) (paper Eq. 7), radians.
     t: time(s) in 1/σ. Broadcasts over t, α0 and γ (a float for scalars)."""
     shape, scalar, (tt, a0, g) = broadcast(t=_times(t), alpha0=_alpha0(alpha0), gamma=_gamma(gamma))
-    return shaped(shape, scalar, _theta(tt, a0, _rate(g)))
+    return shaped(shape, scalar, _theta(tt, a0, g))
 
 
 def alpha(t, alpha0):
@@ -112,8 +116,9 @@ def displacement(alpha0, gamma, *, drag_ratio=0.5, rtol: float = geometry.RTOL, 
     shape, scalar, (a0, g, e) = broadcast(alpha0=_alpha0(alpha0), gamma=_gamma(gamma),
                                           drag_ratio=_ratio(drag_ratio))
     dx, dy = np.empty(a0.size), np.empty(a0.size)
-    for i, (a, k, r) in enumerate(zip(a0, _rate(g), e)):
-        dx[i], dy[i] = geometry.loop_displacement(Sinusoid(a), lambda t, a=a, k=k: _theta(t, a, k), drag_ratio=r, rtol=rtol, atol=atol,
+    for i, (a, gi, r) in enumerate(zip(a0, g, e)):
+        dx[i], dy[i] = geometry.loop_displacement(Sinusoid(a), lambda t, a=a, gi=gi: _theta(t, a, gi),
+                                                  drag_ratio=r, rtol=rtol, atol=atol,
                                                   nodes=nodes)
     return shaped(shape, scalar, (dx, dy))
 

@@ -32,7 +32,7 @@ import numpy as np
 
 from ._validate import DEFAULTS, GAMMA_RANGE, TWO_PI, choice, drag_ratio as _check_ratio, gamma as _check_gamma, integer, positive, real, tolerances
 from .cycle import LimitCycle, limit_cycle
-from .strokes import _trig_values, critical_times, trig_extremes
+from .strokes import critical_times, trig_extremes
 from .strokes import Fourier, Sinusoid, Stroke
 
 #: The figures of merit that can be maximised.

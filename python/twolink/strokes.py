@@ -100,67 +100,25 @@ def _coefficients(name: str, value) -> np.ndarray:
 
 # --------------------------------------------------------------------------------------------
 # The extremes of a trigonometric polynomial, exactly (up to round-off): where a stroke's
-# α and α̇ reach their bounds (`twolink.optimize`), and when (`twolink.geometry`)
-
-
-def _trig_values(c0, a, b, t, derivative: int = 0):
-    """q(t) = c0 + Σ a_k cos kt + b_k sin kt (or its first or second derivative) at times t."""
-    k = np.arange(1, len(a) + 1, dtype=float)
-    arg = np.multiply.outer(np.asarray(t, dtype=float), k)
-    c, s = np.cos(arg), np.sin(arg)
-    if derivative == 0:
-        return c0 + c @ a + s @ b
-    if derivative == 1:
-        return c @ (k * b) - s @ (k * a)
-    return -(c @ (k * k * a) + s @ (k * k * b))
+# α and α̇ reach their bounds (`twolink.optimize`), and when (`twolink.geometry`); the core
+# validates strokes with the same function
 
 
 def critical_times(a, b) -> np.ndarray:
     """The times in [0, 2π) of every critical point of q(t) = Σ_{k=1..K} (a_k cos kt + b_k sin kt)
-    (with, possibly, some other times). Every critical point is a root on the unit circle of
-    the degree-2K polynomial z^K q'(t), z = e^{it} (q' written with cos kt = (z^k + z^-k)/2,
-    sin kt = (z^k - z^-k)/2i); the angles of all 2K roots are taken and polished by Newton's
-    method on q' = 0."""
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    live = np.nonzero((a != 0.0) | (b != 0.0))[0]
-    if live.size == 0:
-        return np.zeros(0)
-    n = int(live[-1]) + 1
-    a, b = a[:n], b[:n]
-    k = np.arange(1, n + 1, dtype=float)
-    da, db = k * b, -k * a  # q' = Σ da_k cos kt + db_k sin kt
-    e = np.zeros(2 * n + 1, dtype=complex)
-    e[n + 1:] = (da - 1j * db) / 2
-    e[:n][::-1] = (da + 1j * db) / 2
-    t = np.mod(np.angle(np.roots(e[::-1])), TWO_PI)
-    polished = t.copy()
-    for _ in range(3):  # the roots are close already: Newton converges at once
-        arg = np.multiply.outer(polished, k)
-        c, sn = np.cos(arg), np.sin(arg)
-        d1 = c @ da + sn @ db
-        d2 = c @ (k * db) - sn @ (k * da)
-        step = np.where(d2 != 0.0, d1 / np.where(d2 != 0.0, d2, 1.0), 0.0)
-        polished = polished - np.clip(step, -0.5 / n, 0.5 / n)
-    return np.concatenate([t, np.mod(polished, TWO_PI)])
+    (with, possibly, some other times): the angles of the roots of z^K q'(t), z = e^{it},
+    polished by Newton's method (the core's `stroke::critical_times`)."""
+    return _core.critical_times(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
 
 
 def trig_extremes(c0, a, b) -> tuple[float, float, float, float]:
     """(min, t_min, max, t_max) of q(t) = c0 + Σ_{k=1..K} (a_k cos kt + b_k sin kt).
 
-    Exact up to round-off, not a sampling: the extremes are taken over a set of times that
-    contains every critical point (`critical_times`), and a coarse sampling.
+    Exact up to round-off, not a sampling: taken over every critical point (`critical_times`)
+    and a coarse sampling, by the core's `stroke::trig_extremes`, which validates Fourier
+    strokes with the same extremes.
     """
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    t = critical_times(a, b)
-    if t.size == 0:
-        return float(c0), 0.0, float(c0), 0.0
-    n = len(a)
-    cand = np.concatenate([t, np.arange(16 * n) * (TWO_PI / (16 * n))])
-    v = _trig_values(c0, a, b, cand)
-    i, j = int(np.argmin(v)), int(np.argmax(v))
-    return float(v[i]), float(cand[i]), float(v[j]), float(cand[j])
+    return _core.trig_extremes(c0, np.asarray(a, dtype=float), np.asarray(b, dtype=float))
 
 
 def as_stroke(value, name: str = "alpha0") -> Stroke:
