@@ -63,7 +63,7 @@ impl System<1> for Theta<'_> {
     #[inline]
     fn rhs(&self, t: f64, y: &SVector<f64, 1>) -> SVector<f64, 1> {
         let (alpha, _) = self.stroke.eval(t);
-        SVector::<f64, 1>::new(self.swimmer.rotation(alpha, y[0]).0)
+        SVector::<f64, 1>::new(self.swimmer.buoyant_rotation(alpha, y[0]).0)
     }
 }
 

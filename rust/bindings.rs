@@ -544,7 +544,7 @@ fn connection<'py>(
     let drag_ratio = real("drag_ratio", drag_ratio)?;
     check_ratio(drag_ratio)?;
     let fr = match frame {
-        "rotation" => Frame::Rotation,
+        "rotation" => Frame::CentreOfRotation,
         "hinge" => Frame::Hinge,
         other => return Err(Error::invalid("frame", "'rotation' or 'hinge'", format!("{other:?}")).into()),
     };

@@ -278,7 +278,7 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             centred.iter_mut().zip(&theta).for_each(|(c, v)| *c = v - mean);
             fft.derivative(&centred, &mut residual);
             for j in 0..n {
-                let (c, dc) = nodes.rotation(j, theta[j]);
+                let (c, dc) = nodes.buoyant_rotation(j, theta[j]);
                 residual[j] = c - residual[j];
                 diag[j] = dc;
             }
@@ -431,7 +431,7 @@ impl Nodes {
 
     /// C_θ and ∂C_θ/∂θ at node j, as `Swimmer::rotation` gives them.
     #[inline]
-    fn rotation(&self, j: usize, theta: f64) -> (f64, f64) {
+    fn buoyant_rotation(&self, j: usize, theta: f64) -> (f64, f64) {
         let (s, c) = (self.half_alpha[j] - theta).sin_cos();
         (self.gain[j] * s, -self.gain[j] * c)
     }

@@ -8,7 +8,7 @@ use crate::model::{closed_form, Coefficients, Swimmer};
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Frame {
     /// The centre of buoyant rotation (x', y'), where translation comes only from α̇ (Eq. 5).
-    Rotation,
+    CentreOfRotation,
     /// The hinge (x, y): the α̇ part of Eq. 3 (the buoyant drift r C_θ comes on top).
     Hinge,
 }
@@ -18,7 +18,7 @@ pub enum Frame {
 pub fn connection(alpha: f64, theta: f64, frame: Frame, ratio: f64) -> (f64, f64) {
     let co: Coefficients = closed_form(alpha, ratio);
     let g = match frame {
-        Frame::Rotation => co.b,
+        Frame::CentreOfRotation => co.b,
         Frame::Hinge => co.a,
     };
     let (s, c) = theta.sin_cos();
@@ -37,7 +37,7 @@ pub fn curl(alpha: f64, theta: f64, ratio: f64) -> (f64, f64) {
 /// C_θ(α, θ), the buoyant rotation rate (Eq. 3).
 #[inline]
 pub fn buoyant_rotation(alpha: f64, theta: f64, swimmer: &Swimmer) -> f64 {
-    swimmer.rotation(alpha, theta).0
+    swimmer.buoyant_rotation(alpha, theta).0
 }
 
 #[cfg(test)]
@@ -49,8 +49,8 @@ mod tests {
         for i in 0..30 {
             let (al, th) = (0.2 * i as f64 + 0.05, 0.37 * i as f64 - 3.0);
             let h = 1e-6;
-            let (xp, yp) = connection(al, th + h, Frame::Rotation, 0.5);
-            let (xm, ym) = connection(al, th - h, Frame::Rotation, 0.5);
+            let (xp, yp) = connection(al, th + h, Frame::CentreOfRotation, 0.5);
+            let (xm, ym) = connection(al, th - h, Frame::CentreOfRotation, 0.5);
             let (cx, cy) = curl(al, th, 0.5);
             assert!((-(xp - xm) / (2.0 * h) - cx).abs() < 1e-8);
             assert!((-(yp - ym) / (2.0 * h) - cy).abs() < 1e-8);

@@ -238,7 +238,7 @@ impl Swimmer {
 
     /// C_θ(α, θ) and ∂C_θ/∂θ (the variational equation's coefficient).
     #[inline]
-    pub fn rotation(&self, alpha: f64, theta: f64) -> (f64, f64) {
+    pub fn buoyant_rotation(&self, alpha: f64, theta: f64) -> (f64, f64) {
         let k = match self.kinematics {
             Kinematics::ClosedForm => closed_form(alpha, self.drag_ratio).k,
             Kinematics::RftSolve => rft_coefficients(alpha, self.drag_ratio).k,

@@ -60,7 +60,7 @@ impl System<2> for PeriodMap<'_> {
     fn rhs(&self, t: f64, y: &SVector<f64, 2>) -> SVector<f64, 2> {
         let f = &self.0;
         let (alpha, _, u, du) = f.at(t, y[0]);
-        let (c, dc) = f.swimmer.rotation(alpha, f.theta0 + u);
+        let (c, dc) = f.swimmer.buoyant_rotation(alpha, f.theta0 + u);
         SVector::<f64, 2>::new((c - du) / f.sigma, dc)
     }
 }

@@ -172,7 +172,7 @@ fn limit_cycle_is_periodic_stable_and_independent_of_the_guess() {
         // Periodic: integrating the θ equation once more from θ0 (RK4, fine fixed steps).
         let sw = Swimmer::new(g, 0.5).unwrap();
         let st = Stroke::sinusoid(a0).unwrap();
-        let f = |t: f64, th: f64| sw.rotation(st.eval(t).0, th).0;
+        let f = |t: f64, th: f64| sw.buoyant_rotation(st.eval(t).0, th).0;
         let n = 20_000;
         let h = TAU / n as f64;
         let mut th = c.theta0;
