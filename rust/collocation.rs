@@ -227,6 +227,54 @@ struct Check {
     tol: f64,
 }
 
+/// Δx', Δy', the hinge displacement, the work and ln μ over the period from the rates at the
+/// nodes, by the trapezoidal rule (spectrally accurate for periodic integrands).
+fn period_totals(rates: &[Rates], theta0: f64) -> Totals {
+    let h = TAU / rates.len() as f64;
+    let sum = |f: &dyn Fn(&Rates) -> f64| rates.iter().map(f).sum::<f64>() * h;
+    Totals {
+        theta0,
+        residual: 0.0,
+        dx: sum(&|r| r.centre_net[0]),
+        dy: sum(&|r| r.centre_net[1]),
+        hinge_dx: sum(&|r| r.hinge_net[0]),
+        hinge_dy: sum(&|r| r.hinge_net[1]),
+        work: sum(&|r| r.power),
+        hinge_work: sum(&|r| r.hinge_power),
+        log_mu: sum(&|r| r.theta_dot_theta),
+    }
+}
+
+/// The spectrum of every integrand summed over the period (and of the plain rates when
+/// samples are asked for) with its figure's tolerance in the accuracy contract.
+fn integrand_checks(fft: &mut Spectral, rates: &[Rates], totals: &Totals, opts: &CycleOptions) -> Vec<Check> {
+    let (rtol, atol) = (opts.integration.rtol, opts.integration.atol);
+    let h = TAU / rates.len() as f64;
+    let l1 = |f: &dyn Fn(&Rates) -> f64| rates.iter().map(|r| f(r).abs()).sum::<f64>() * h;
+    let d_centre = l1(&|r| r.centre_net.norm());
+    let d_hinge = l1(&|r| r.hinge_net.norm());
+    let mut col = |f: &dyn Fn(&Rates) -> f64| fft.amplitudes(&rates.iter().map(f).collect::<Vec<_>>());
+    let quad = |scale: f64| (rtol * scale + atol) / TAU;
+    let mut checks = vec![
+        Check { name: "ẋ'", amp: col(&|r| r.centre_net[0]), tol: quad(d_centre) },
+        Check { name: "ẏ'", amp: col(&|r| r.centre_net[1]), tol: quad(d_centre) },
+        Check { name: "ẋ (hinge)", amp: col(&|r| r.hinge_net[0]), tol: quad(d_hinge) },
+        Check { name: "ẏ (hinge)", amp: col(&|r| r.hinge_net[1]), tol: quad(d_hinge) },
+        Check { name: "P", amp: col(&|r| r.power), tol: quad(totals.work.abs()) },
+        Check { name: "τ α̇", amp: col(&|r| r.hinge_power), tol: quad(totals.work.abs()) },
+        Check { name: "∂C_θ/∂θ", amp: col(&|r| r.theta_dot_theta), tol: quad(totals.log_mu.abs()) },
+    ];
+    if opts.samples > 0 {
+        let s_centre = l1(&|r| r.centre.norm());
+        let s_hinge = l1(&|r| r.hinge.norm());
+        checks.push(Check { name: "ẋ' (samples)", amp: col(&|r| r.centre[0]), tol: quad(s_centre) });
+        checks.push(Check { name: "ẏ' (samples)", amp: col(&|r| r.centre[1]), tol: quad(s_centre) });
+        checks.push(Check { name: "ẋ (hinge samples)", amp: col(&|r| r.hinge[0]), tol: quad(s_hinge) });
+        checks.push(Check { name: "ẏ (hinge samples)", amp: col(&|r| r.hinge[1]), tol: quad(s_hinge) });
+    }
+    checks
+}
+
 /// The limit cycle by collocation; not converged (with why) when Newton's method fails, the
 /// cycle is not resolved with `N_MAX` points, or it is unstable.
 pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &dyn Fn() -> bool) -> LimitCycle {
@@ -334,48 +382,13 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         let rates: Vec<Rates> = (0..n).map(|j| swimmer.rates_about(strokes[j].0, strokes[j].1, theta0, theta[j] - theta0)).collect();
         work.stats.nfev += n;
 
-        // Quadratures over the period by the trapezoidal rule.
-        let h = TAU / n as f64;
-        let sum = |f: &dyn Fn(&Rates) -> f64| rates.iter().map(f).sum::<f64>() * h;
-        let l1 = |f: &dyn Fn(&Rates) -> f64| rates.iter().map(|r| f(r).abs()).sum::<f64>() * h;
-        let totals = Totals {
-            theta0,
-            residual: 0.0,
-            dx: sum(&|r| r.centre_net[0]),
-            dy: sum(&|r| r.centre_net[1]),
-            hinge_dx: sum(&|r| r.hinge_net[0]),
-            hinge_dy: sum(&|r| r.hinge_net[1]),
-            work: sum(&|r| r.power),
-            hinge_work: sum(&|r| r.hinge_power),
-            log_mu: sum(&|r| r.theta_dot_theta),
-        };
-
+        let totals = period_totals(&rates, theta0);
         // Every integrand resolved to its figure's tolerance (the trapezoidal rule's error is
         // about 2π times the first modes beyond the grid, below the top eighth's largest).
         let swing = spread(&theta);
-        let d_centre = l1(&|r| r.centre_net.norm());
-        let d_hinge = l1(&|r| r.hinge_net.norm());
         let theta_amp = fft.amplitudes(&theta.iter().map(|v| v - theta0).collect::<Vec<_>>());
-        let mut col = |f: &dyn Fn(&Rates) -> f64| fft.amplitudes(&rates.iter().map(f).collect::<Vec<_>>());
-        let quad = |scale: f64| (rtol * scale + atol) / TAU;
-        let mut checks = vec![
-            Check { name: "θ", amp: theta_amp, tol: (rtol * swing + atol * swing.min(1.0)).min(opts.theta_tolerance(theta0)) },
-            Check { name: "ẋ'", amp: col(&|r| r.centre_net[0]), tol: quad(d_centre) },
-            Check { name: "ẏ'", amp: col(&|r| r.centre_net[1]), tol: quad(d_centre) },
-            Check { name: "ẋ (hinge)", amp: col(&|r| r.hinge_net[0]), tol: quad(d_hinge) },
-            Check { name: "ẏ (hinge)", amp: col(&|r| r.hinge_net[1]), tol: quad(d_hinge) },
-            Check { name: "P", amp: col(&|r| r.power), tol: quad(totals.work.abs()) },
-            Check { name: "τ α̇", amp: col(&|r| r.hinge_power), tol: quad(totals.work.abs()) },
-            Check { name: "∂C_θ/∂θ", amp: col(&|r| r.theta_dot_theta), tol: quad(totals.log_mu.abs()) },
-        ];
-        if opts.samples > 0 {
-            let s_centre = l1(&|r| r.centre.norm());
-            let s_hinge = l1(&|r| r.hinge.norm());
-            checks.push(Check { name: "ẋ' (samples)", amp: col(&|r| r.centre[0]), tol: quad(s_centre) });
-            checks.push(Check { name: "ẏ' (samples)", amp: col(&|r| r.centre[1]), tol: quad(s_centre) });
-            checks.push(Check { name: "ẋ (hinge samples)", amp: col(&|r| r.hinge[0]), tol: quad(s_hinge) });
-            checks.push(Check { name: "ẏ (hinge samples)", amp: col(&|r| r.hinge[1]), tol: quad(s_hinge) });
-        }
+        let mut checks = vec![Check { name: "θ", amp: theta_amp, tol: (rtol * swing + atol * swing.min(1.0)).min(opts.theta_tolerance(theta0)) }];
+        checks.extend(integrand_checks(&mut fft, &rates, &totals, opts));
         let unresolved: Vec<&Check> = checks.iter().filter(|c| !(tail(&c.amp, n) <= c.tol)).collect();
         if let Some(worst) = unresolved.iter().max_by(|a, b| (tail(&a.amp, n) / a.tol).total_cmp(&(tail(&b.amp, n) / b.tol))) {
             // Jump straight to the grid the spectra's geometric decay asks for.
@@ -506,8 +519,8 @@ impl Gmres {
                 }
                 let (head, tail) = self.v.split_at_mut(j + 1);
                 let w = &mut tail[0];
-                for i in 0..n {
-                    w[i] = head[j][i] + (c - d[i]) * self.z[i];
+                for ((w, v), (d, z)) in w.iter_mut().zip(&head[j]).zip(d.iter().zip(&self.z)) {
+                    *w = v + (c - d) * z;
                 }
                 let col = &mut self.h[j];
                 for (i, vi) in head.iter().enumerate() {
@@ -556,8 +569,8 @@ impl Gmres {
             x.iter_mut().zip(&self.z).for_each(|(x, z)| *x += z);
             // The true residual b - J x, which the estimate |g_k| tracks in exact arithmetic.
             fft.derivative(x, &mut self.r);
-            for i in 0..n {
-                self.r[i] = b[i] - (self.r[i] - d[i] * x[i]);
+            for ((r, b), (d, x)) in self.r.iter_mut().zip(b).zip(d.iter().zip(x.iter())) {
+                *r = b - (*r - d * x);
             }
             beta = norm(&self.r);
             if !beta.is_finite() {
@@ -574,8 +587,19 @@ impl Gmres {
 }
 
 
+/// Σ a_i b_i, in four interleaved partial sums (a single running sum is bound by the latency
+/// of its additions, and GMRES's orthogonalisation is mostly dot products).
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(a, b)| a * b).sum()
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let mut tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    let mut acc = [0.0f64; 4];
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    tail += (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    tail
 }
 
 fn norm(a: &[f64]) -> f64 {
