@@ -399,9 +399,7 @@ fn map_points<'py>(
     let max_periods = int("max_periods", max_periods)?;
     let chunk = chunk.filter(|v| !v.is_none()).map(|v| count("chunk", v, 1, 1 << 20)).transpose()?.unwrap_or(16);
     let (a0, g) = (float_vec("alpha0", alpha0)?, float_vec("gamma", gamma)?);
-    if a0.len() != g.len() {
-        return Err(PyValueError::new_err(format!("alpha0 and gamma must have the same length, got {} and {}", a0.len(), g.len())));
-    }
+    same_length(&["alpha0", "gamma"], &[a0.len(), g.len()])?;
     let points: Vec<(f64, f64)> = a0.iter().copied().zip(g.iter().copied()).collect();
     let settings = SweepSettings {
         family: family(family_kind, &family_coeffs)?,
@@ -516,11 +514,6 @@ fn trajectory<'py>(
     })
 }
 
-fn check_ratio(drag_ratio: f64) -> PyResult<()> {
-    Swimmer::new(1.0, drag_ratio)?;
-    Ok(())
-}
-
 fn pair<'py>(py: Python<'py>, n: usize, f: impl Fn(usize) -> (f64, f64)) -> (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>) {
     let (mut x, mut y) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for i in 0..n {
@@ -542,7 +535,7 @@ fn connection<'py>(
     drag_ratio: &Bound<'py, PyAny>,
 ) -> PyResult<(Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>)> {
     let drag_ratio = real("drag_ratio", drag_ratio)?;
-    check_ratio(drag_ratio)?;
+    crate::model::check_drag_ratio(drag_ratio)?;
     let fr = match frame {
         "rotation" => Frame::CentreOfRotation,
         "hinge" => Frame::Hinge,
@@ -562,7 +555,7 @@ fn curl<'py>(
     drag_ratio: &Bound<'py, PyAny>,
 ) -> PyResult<(Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>)> {
     let drag_ratio = real("drag_ratio", drag_ratio)?;
-    check_ratio(drag_ratio)?;
+    crate::model::check_drag_ratio(drag_ratio)?;
     let (a, t) = (float_vec("alpha", alpha)?, float_vec("theta", theta)?);
     same_length(&["alpha", "theta"], &[a.len(), t.len()])?;
     Ok(pair(py, a.len(), |i| fields::curl(a[i], t[i], drag_ratio)))
@@ -589,7 +582,7 @@ fn buoyant_rotation<'py>(
 #[pyfunction]
 fn coefficients<'py>(py: Python<'py>, alpha: &Bound<'py, PyAny>, drag_ratio: &Bound<'py, PyAny>, kinematics_name: &str) -> PyResult<Bound<'py, PyDict>> {
     let drag_ratio = real("drag_ratio", drag_ratio)?;
-    check_ratio(drag_ratio)?;
+    crate::model::check_drag_ratio(drag_ratio)?;
     let sw = Swimmer::new(1.0, drag_ratio)?.with_kinematics(kinematics(kinematics_name)?);
     let cs: Vec<_> = float_vec("alpha", alpha)?.iter().map(|&al| sw.coefficients(al)).collect();
     let d = PyDict::new(py);

@@ -201,15 +201,22 @@ pub struct Rates {
     pub hinge_power: f64,
 }
 
+/// Checks a drag ratio ε = η∥/η⊥ in [DRAG_RATIO_MIN, 1].
+pub fn check_drag_ratio(drag_ratio: f64) -> Result<f64, Error> {
+    if drag_ratio.is_finite() && (DRAG_RATIO_MIN..=1.0).contains(&drag_ratio) {
+        Ok(drag_ratio)
+    } else {
+        Err(Error::invalid("drag_ratio", format!("in [{DRAG_RATIO_MIN:e}, 1]"), drag_ratio))
+    }
+}
+
 impl Swimmer {
     /// Checks γ in [GAMMA_MIN, GAMMA_MAX] and the drag ratio in [DRAG_RATIO_MIN, 1].
     pub fn new(gamma: f64, drag_ratio: f64) -> Result<Self, Error> {
         if !(gamma.is_finite() && (GAMMA_MIN..=GAMMA_MAX).contains(&gamma)) {
             return Err(Error::invalid("gamma", format!("in [{GAMMA_MIN:e}, {GAMMA_MAX:e}]"), gamma));
         }
-        if !(drag_ratio.is_finite() && (DRAG_RATIO_MIN..=1.0).contains(&drag_ratio)) {
-            return Err(Error::invalid("drag_ratio", format!("in [{DRAG_RATIO_MIN:e}, 1]"), drag_ratio));
-        }
+        check_drag_ratio(drag_ratio)?;
         Ok(Swimmer { gamma, drag_ratio, kinematics: Kinematics::ClosedForm })
     }
 
