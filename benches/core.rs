@@ -147,12 +147,12 @@ fn ode_limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> L
 
 /// θ and ln μ from θ0 over a period: the system Newton's iterations carry.
 fn period_map<'a>(swimmer: &'a Swimmer, stroke: &'a Stroke, theta0: f64) -> PeriodMap<'a> {
-    PeriodMap(Frame { swimmer, stroke, theta0, sigma: shooting::rest_scale(swimmer, stroke), linear: true })
+    PeriodMap(Frame::new(swimmer, stroke, theta0, shooting::rest_scale(swimmer, stroke), true))
 }
 
 /// The full 8-state period from θ0.
 fn full_period<'a>(swimmer: &'a Swimmer, stroke: &'a Stroke, theta0: f64) -> FullPeriod<'a> {
-    FullPeriod(Frame { swimmer, stroke, theta0, sigma: shooting::rest_scale(swimmer, stroke), linear: true })
+    FullPeriod(Frame::new(swimmer, stroke, theta0, shooting::rest_scale(swimmer, stroke), true))
 }
 
 /// One period of twolink's stepper on θ and ln μ.

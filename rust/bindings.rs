@@ -483,7 +483,7 @@ fn trajectory<'py>(
         }
         let watch = SignalWatch::new();
         let rows = py.detach(|| {
-                let sys = FullPeriod(shooting::Frame { swimmer: &sw, stroke: &st, theta0, sigma: 1.0, linear: false });
+                let sys = FullPeriod(shooting::Frame::new(&sw, &st, theta0, 1.0, false));
                 let y0 = nalgebra::SVector::<f64, 12>::zeros();
                 let mut out: Vec<[f64; 12]> = Vec::with_capacity(ts.len());
                 let mut next = 0;

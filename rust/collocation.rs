@@ -31,7 +31,7 @@ use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 
 use crate::cycle::{normalise_theta, sample_times, CycleOptions, Integrator, LimitCycle, Samples, Status, Totals, Work};
 use crate::linearised;
-use crate::model::{Rates, Swimmer};
+use crate::model::{Heading, Rates, Swimmer};
 use crate::stroke::Stroke;
 
 /// First and largest number of collocation points.
@@ -379,7 +379,8 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         }
         let strokes = &nodes.strokes;
         let theta0 = theta[0];
-        let rates: Vec<Rates> = (0..n).map(|j| swimmer.rates_about(strokes[j].0, strokes[j].1, theta0, theta[j] - theta0)).collect();
+        let start = Heading::new(theta0);
+        let rates: Vec<Rates> = (0..n).map(|j| swimmer.rates_about(strokes[j].0, strokes[j].1, start, theta[j] - theta0)).collect();
         work.stats.nfev += n;
 
         let totals = period_totals(&rates, theta0);
@@ -630,6 +631,7 @@ fn sample(swimmer: &Swimmer, stroke: &Stroke, theta: &[f64], rates: &[Rates], to
         return s;
     }
     let theta0 = theta[0];
+    let start = Heading::new(theta0);
     let mut fft = Spectral::new(theta.len());
     let th = Interpolant::new(&mut fft, &theta.iter().map(|v| v - theta0).collect::<Vec<_>>());
     let mut col = |f: fn(&Rates) -> f64| Interpolant::new(&mut fft, &rates.iter().map(f).collect::<Vec<_>>());
@@ -654,7 +656,7 @@ fn sample(swimmer: &Swimmer, stroke: &Stroke, theta: &[f64], rates: &[Rates], to
         s.y.push(q[1]);
         s.hinge_x.push(q[2]);
         s.hinge_y.push(q[3]);
-        s.power.push(swimmer.rates_about(alpha, alpha_dot, theta0, u).power);
+        s.power.push(swimmer.rates_about(alpha, alpha_dot, start, u).power);
     }
     s
 }

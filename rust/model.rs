@@ -57,6 +57,12 @@ pub struct Coefficients {
 #[inline]
 pub fn closed_form(alpha: f64, ratio: f64) -> Coefficients {
     let (s, c) = (0.5 * alpha).sin_cos();
+    closed_form_at(s, c, ratio)
+}
+
+/// `closed_form` from s = sin(α/2), c = cos(α/2).
+#[inline]
+fn closed_form_at(s: f64, c: f64, ratio: f64) -> Coefficients {
     let (s2, c2) = (s * s, c * c);
     let q = c2 + ratio * s2;
     let p = s2 + ratio * c2;
@@ -137,6 +143,12 @@ pub fn rft_coefficients(alpha: f64, ratio: f64) -> Coefficients {
 #[inline]
 pub fn power(alpha: f64, alpha_dot: f64, v: Vector2<f64>, theta_dot: f64, ratio: f64) -> (f64, f64) {
     let (s, c) = (0.5 * alpha).sin_cos();
+    power_at(s, c, alpha_dot, v, theta_dot, ratio)
+}
+
+/// `power` from s = sin(α/2), c = cos(α/2).
+#[inline]
+fn power_at(s: f64, c: f64, alpha_dot: f64, v: Vector2<f64>, theta_dot: f64, ratio: f64) -> (f64, f64) {
     // Body frame (θ = 0): buoyant arm u = (s, c), n = (-c, s); drag arm u = (-s, c), n = (-c, -s).
     let (vn_b, vu_b) = (-c * v[0] + s * v[1], s * v[0] + c * v[1]);
     let (vn_d, vu_d) = (-c * v[0] - s * v[1], -s * v[0] + c * v[1]);
@@ -201,6 +213,34 @@ pub struct Rates {
     pub hinge_power: f64,
 }
 
+/// (sin θ, cos θ) of θ = θ0 + u and e(θ) - e(θ0) = -2 sin(u/2) (cos m, sin m), m = θ0 + u/2,
+/// from the sines and cosines of θ0 and u/2 alone (angle addition; cos u = 1 - 2 sin²(u/2)):
+/// the difference keeps its relative accuracy however small the swing u.
+#[inline]
+fn turned(start: Heading, u: f64) -> ((f64, f64), Vector2<f64>) {
+    let (s0, c0) = (start.sin, start.cos);
+    let (sh, ch) = (0.5 * u).sin_cos();
+    let (su, cu) = (2.0 * sh * ch, 1.0 - 2.0 * sh * sh);
+    let (sm, cm) = (s0 * ch + c0 * sh, c0 * ch - s0 * sh);
+    ((s0 * cu + c0 * su, c0 * cu - s0 * su), Vector2::new(cm, sm) * (-2.0 * sh))
+}
+
+/// An orientation θ0 with its sine and cosine, found once for all the rates about it
+/// (`Swimmer::rates_about`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Heading {
+    pub theta: f64,
+    sin: f64,
+    cos: f64,
+}
+
+impl Heading {
+    pub fn new(theta: f64) -> Self {
+        let (sin, cos) = theta.sin_cos();
+        Heading { theta, sin, cos }
+    }
+}
+
 /// Checks a drag ratio ε = η∥/η⊥ in [DRAG_RATIO_MIN, 1].
 pub fn check_drag_ratio(drag_ratio: f64) -> Result<f64, Error> {
     if drag_ratio.is_finite() && (DRAG_RATIO_MIN..=1.0).contains(&drag_ratio) {
@@ -260,7 +300,7 @@ impl Swimmer {
     /// dissipated and hinge powers.
     #[inline]
     pub fn rates(&self, alpha: f64, alpha_dot: f64, theta: f64) -> Rates {
-        self.rates_about(alpha, alpha_dot, theta, 0.0)
+        self.rates_about(alpha, alpha_dot, Heading::new(theta), 0.0)
     }
 
     /// All rates at θ = θ0 + u, with the net parts `centre_net`, `hinge_net` taken relative
@@ -268,18 +308,21 @@ impl Swimmer {
     /// itself, so it keeps its relative accuracy however small the swing of θ about θ0 (tiny
     /// γ or α0, where the net displacement is a small remainder of the stroke's motion).
     #[inline]
-    pub fn rates_about(&self, alpha: f64, alpha_dot: f64, theta0: f64, u: f64) -> Rates {
+    pub fn rates_about(&self, alpha: f64, alpha_dot: f64, start: Heading, u: f64) -> Rates {
         if let Kinematics::Table(t) = self.kinematics {
-            return self.table_rates_about(t, alpha, alpha_dot, theta0, u);
+            return self.table_rates_about(t, alpha, alpha_dot, start, u);
         }
-        let theta = theta0 + u;
-        let co = self.coefficients(alpha);
-        let (sth, cth) = theta.sin_cos();
+        let theta = start.theta + u;
+        let ((sth, cth), swing) = turned(start, u);
         let axis = Vector2::new(-sth, cth); // e(θ)
         let side = Vector2::new(cth, sth); // across the medial line
-        let (sm, cm) = (theta0 + 0.5 * u).sin_cos();
-        let swing = Vector2::new(cm, sm) * (-2.0 * (0.5 * u).sin()); // e(θ) - e(θ0)
-        let (sp, cp) = (0.5 * alpha - theta).sin_cos();
+        // sin and cos of α/2 serve the coefficients, the power and α/2 - θ.
+        let (sa, ca) = (0.5 * alpha).sin_cos();
+        let co = match self.kinematics {
+            Kinematics::ClosedForm => closed_form_at(sa, ca, self.drag_ratio),
+            _ => self.coefficients(alpha),
+        };
+        let (sp, cp) = (sa * cth - ca * sth, ca * cth + sa * sth);
         let g = self.gamma * co.k;
         let (theta_dot, v_body, hinge, hinge_net) = match self.kinematics {
             Kinematics::ClosedForm => {
@@ -292,13 +335,12 @@ impl Swimmer {
             Kinematics::RftSolve => {
                 let v = rft_velocity(alpha, theta, alpha_dot, self.gamma, self.drag_ratio);
                 let h = Vector2::new(v[0], v[1]);
-                let (sth0, cth0) = theta0.sin_cos();
-                (v[2], Vector2::new(h.dot(&side), h.dot(&axis)), h, h - Vector2::new(-sth0, cth0) * (co.a * alpha_dot))
+                (v[2], Vector2::new(h.dot(&side), h.dot(&axis)), h, h - Vector2::new(-start.sin, start.cos) * (co.a * alpha_dot))
             }
         };
         let centre = axis * (co.b * alpha_dot);
         let centre_net = swing * (co.b * alpha_dot);
-        let (power, hinge_power) = power(alpha, alpha_dot, v_body, theta_dot, self.drag_ratio);
+        let (power, hinge_power) = power_at(sa, ca, alpha_dot, v_body, theta_dot, self.drag_ratio);
         Rates { theta_dot, theta_dot_theta: -g * cp, centre, hinge, centre_net, hinge_net, power, hinge_power }
     }
 
@@ -306,15 +348,12 @@ impl Swimmer {
     /// buoyant torque G = γ sin(α/2 - θ); the hinge puts in τ α̇ with τ = D α̇ + G/2 (minus the
     /// drag arm's drag moment about the hinge: Q_α = (M_d - M_b)/2 and M_d + M_b = -G).
     #[inline]
-    fn table_rates_about(&self, t: &CoefficientTable, alpha: f64, alpha_dot: f64, theta0: f64, u: f64) -> Rates {
+    fn table_rates_about(&self, t: &CoefficientTable, alpha: f64, alpha_dot: f64, start: Heading, u: f64) -> Rates {
         let [a, r, dr, k, d] = t.evaluate(alpha);
-        let theta = theta0 + u;
-        let (sth, cth) = theta.sin_cos();
+        let ((sth, cth), swing) = turned(start, u);
         let axis = Vector2::new(-sth, cth);
         let side = Vector2::new(cth, sth);
-        let (sm, cm) = (theta0 + 0.5 * u).sin_cos();
-        let swing = Vector2::new(cm, sm) * (-2.0 * (0.5 * u).sin()); // e(θ) - e(θ0)
-        let (sp, cp) = (0.5 * alpha - theta).sin_cos();
+        let (sp, cp) = (0.5 * alpha - (start.theta + u)).sin_cos();
         let g = self.gamma * k;
         let td = g * sp;
         let torque = self.gamma * sp;

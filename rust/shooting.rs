@@ -18,7 +18,7 @@ use nalgebra::SVector;
 
 use crate::cycle::{normalise_theta, sample_times, CycleOptions, Integrator, LimitCycle, Samples, Status, Totals, Work};
 use crate::linearised;
-use crate::model::{Rates, Swimmer};
+use crate::model::{Heading, Rates, Swimmer};
 use crate::stepper::{integrate, integrate_through_cancellable, Failure, Options, Solution, Stats, System};
 use crate::stroke::Stroke;
 
@@ -31,9 +31,15 @@ pub struct Frame<'a> {
     pub sigma: f64,
     /// Whether Θ rides along (off for `trajectory`, which integrates θ itself).
     pub linear: bool,
+    /// θ0 with its sine and cosine.
+    start: Heading,
 }
 
-impl Frame<'_> {
+impl<'a> Frame<'a> {
+    pub fn new(swimmer: &'a Swimmer, stroke: &'a Stroke, theta0: f64, sigma: f64, linear: bool) -> Self {
+        Frame { swimmer, stroke, theta0, sigma, linear, start: Heading::new(theta0) }
+    }
+
     /// α, α̇, θ - θ0 at t given w, and Θ'(t) (what w's equation subtracts).
     #[inline]
     fn at(&self, t: f64, w: f64) -> (f64, f64, f64, f64) {
@@ -97,7 +103,7 @@ impl FullPeriod<'_> {
     fn head(&self, t: f64, w: f64) -> ([f64; 8], Rates) {
         let f = &self.0;
         let (alpha, alpha_dot, u, du) = f.at(t, w);
-        let r = f.swimmer.rates_about(alpha, alpha_dot, f.theta0, u);
+        let r = f.swimmer.rates_about(alpha, alpha_dot, f.start, u);
         ([(r.theta_dot - du) / f.sigma, r.theta_dot_theta, r.centre_net[0], r.centre_net[1], r.hinge_net[0], r.hinge_net[1], r.power, r.hinge_power], r)
     }
 }
@@ -236,7 +242,7 @@ fn final_period<P: PeriodIntegrator>(
         s.y.push(y[ix::Y]);
         s.hinge_x.push(y[ix::HX]);
         s.hinge_y.push(y[ix::HY]);
-        s.power.push(swimmer.rates_about(alpha, alpha_dot, theta0, u).power);
+        s.power.push(swimmer.rates_about(alpha, alpha_dot, frame.start, u).power);
     };
     let y0 = SVector::<f64, 12>::zeros();
     let mut next = 0;
@@ -270,7 +276,7 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
 /// `solve` with the periods integrated by `integ` (samples always by the crate's own).
 pub fn solve_with<P: PeriodIntegrator>(integ: &P, swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &dyn Fn() -> bool) -> LimitCycle {
     let sigma = rest_scale(swimmer, stroke);
-    let frame = |theta0: f64| Frame { swimmer, stroke, theta0, sigma, linear: true };
+    let frame = |theta0: f64| Frame::new(swimmer, stroke, theta0, sigma, true);
     let mut o = opts.integration;
     let mut work = Work::default();
     let guess = opts.theta_guess.unwrap_or_else(|| linearised::theta(swimmer, stroke, 0.0));
