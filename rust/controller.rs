@@ -19,7 +19,9 @@ const ERR_FLOOR: f64 = 1e-4;
 /// The controller's memory between steps.
 #[derive(Debug, Clone, Copy)]
 pub struct Controller {
-    err_prev: f64,
+    /// ln of the last accepted step's error (at least ERR_FLOOR's): the PI factor is
+    /// exp(-α ln err + β ln err_prev), one exp and one ln a step instead of two powers.
+    log_err_prev: f64,
     rejected: bool,
     alpha: f64,
     beta: f64,
@@ -35,21 +37,23 @@ impl Controller {
     /// A controller for an error estimate of order `q` (the step ratio goes as err^(-1/(q+1))).
     pub fn new(q: i32) -> Self {
         let scale = (ERROR_ORDER as f64 + 1.0) / (q as f64 + 1.0);
-        Controller { err_prev: ERR_FLOOR, rejected: false, alpha: ALPHA * scale, beta: BETA * scale }
+        Controller { log_err_prev: ERR_FLOOR.ln(), rejected: false, alpha: ALPHA * scale, beta: BETA * scale }
     }
 
     /// Given the scaled error norm of a trial step of size `h`, says whether to accept it and
     /// returns the next step size to try.
     pub fn accept(&mut self, err: f64, h: f64) -> (bool, f64) {
         if err <= 1.0 {
+            let log_err = err.ln();
             let factor = if err == 0.0 {
                 MAX_FACTOR
             } else {
-                (SAFETY * err.powf(-self.alpha) * self.err_prev.powf(self.beta)).clamp(MIN_FACTOR, MAX_FACTOR)
+                (SAFETY * (self.beta * self.log_err_prev - self.alpha * log_err).exp()).clamp(MIN_FACTOR, MAX_FACTOR)
             };
             // No growth straight after a rejection (Hairer; SciPy does the same).
             let factor = if self.rejected { factor.min(1.0) } else { factor };
-            self.err_prev = err.max(ERR_FLOOR);
+            // Floored (ln 0 = -∞ too).
+            self.log_err_prev = log_err.max(ERR_FLOOR.ln());
             self.rejected = false;
             (true, h * factor)
         } else {
