@@ -836,26 +836,34 @@ impl CoefficientTable {
         let [a, r, dr, k, d] = if al >= self.lo {
             self.series_at(al)
         } else {
-            let g = self.rft_values(al);
+            // One closed form for all five (the same values as `rft_values`, to the bit).
+            let c = crate::model::closed_form(al, self.rft_ratio);
+            let d_rft = crate::model::power(al, 1.0, Vector2::new(0.0, c.a), 0.0, self.rft_ratio).0;
             let dd = al - self.lo;
-            let e = self.join.map(|p| (p[0] + dd * (p[1] + dd * (p[2] / 2.0 + dd * p[3] / 6.0))).exp());
+            let e = self.join.map(|p| Self::join_factor(p, dd));
             let p = self.join[1];
-            let dr_rft = crate::model::closed_form(al, self.rft_ratio).dr;
             let slope = p[1] + dd * (p[2] + dd * p[3] / 2.0);
-            [g[0] * e[0], g[1] * e[1], (dr_rft + g[1] * slope) * e[1], g[2] * e[2], g[3] * e[3]]
+            [c.a * e[0], c.r * e[1], (c.dr + c.r * slope) * e[1], c.k * e[2], d_rft * e[3]]
         };
         // a, k, D even about π; r odd, so r' even.
         [a, flip * r, dr, k, d]
     }
 
-    /// k(α) alone (the rotation rate's coefficient, evaluated at every step).
+    /// The continuation's factor exp(p0 + p1 d + p2 d²/2 + p3 d³/6) at d = α - lo (`join`).
+    #[inline]
+    fn join_factor(p: [f64; 4], dd: f64) -> f64 {
+        (p[0] + dd * (p[1] + dd * (p[2] / 2.0 + dd * p[3] / 6.0))).exp()
+    }
+
+    /// k(α) alone (the rotation rate's coefficient, evaluated at every step; below `lo` without
+    /// the other four functions, the same value as `evaluate`'s to the bit).
     #[inline]
     pub fn k(&self, alpha: f64) -> f64 {
         let al = if alpha > PI { 2.0 * PI - alpha } else { alpha };
         if al >= self.lo {
             clenshaw(&self.series[2], self.to_unit(al).0).0
         } else {
-            self.evaluate(alpha)[3]
+            crate::model::closed_form(al, self.rft_ratio).k * Self::join_factor(self.join[2], al - self.lo)
         }
     }
 
@@ -1118,6 +1126,19 @@ mod tests {
             let (l1, r1) = ((f(t.lo) - f(t.lo - h)) / h, (f(t.lo + h) - f(t.lo)) / h);
             let (l2, r2) = ((f(t.lo) - 2.0 * f(t.lo - h) + f(t.lo - 2.0 * h)) / (h * h), (f(t.lo + 2.0 * h) - 2.0 * f(t.lo + h) + f(t.lo)) / (h * h));
             assert!((l1 - r1).abs() < 1e-2 * (1.0 + r1.abs()) && (l2 - r2).abs() < 0.05 * (1.0 + r2.abs()), "function {i}: slopes {l1} {r1}, curvatures {l2} {r2}");
+        }
+        // k alone is evaluate's k to the bit, on both sides of lo and reflected.
+        for j in 0..=400 {
+            let x = 2.0 * PI * j as f64 / 400.0;
+            assert_eq!(t.k(x).to_bits(), t.evaluate(x)[3].to_bits(), "α {x}");
+        }
+        // Below lo: the RFT functions (`rft_values`) times the factors.
+        for x in [1e-3 * t.lo, 0.3 * t.lo, 0.9 * t.lo] {
+            let (g, v) = (t.rft_values(x), t.evaluate(x));
+            for (i, j) in [(0usize, 0usize), (1, 1), (2, 3), (3, 4)] {
+                let want = g[i] * CoefficientTable::join_factor(t.join[i], x - t.lo);
+                assert!((v[j] - want).abs() <= 1e-15 * want.abs(), "function {i} at {x}: {} vs {want}", v[j]);
+            }
         }
         // The continuation stays finite and signed as RFT's down to α = 0.
         for x in [0.0, 0.25 * t.lo, 0.5 * t.lo] {
