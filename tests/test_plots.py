@@ -196,3 +196,62 @@ def test_plots_accept_strokes():
     np.testing.assert_allclose(drawn.get_xdata()[::50], twolink.limit_cycle(stroke, 0.3, samples=400).alpha[::50])
     assert cycle.converged
     assert isinstance(twolink.plot.swimmer(cycle), Figure)
+
+
+def _labelled_figure(**kw) -> Figure:
+    fig = Figure(figsize=(6.0, 5.0), **kw)
+    ax = fig.add_subplot()
+    ax.plot([1, 10, 100], [0, 1, 0])
+    ax.set_xscale("log")
+    ax.set_xlabel("γ")
+    ax.set_ylabel("α0 (rad)")
+    fig.suptitle("a title")
+    return fig
+
+
+def test_save_crops_a_png_as_matplotlib_tight_does(tmp_path):
+    """One render cropped to the drawn pixels: the picture of bbox_inches="tight" (whose box
+    is the artists' extents, a pixel or two larger than their ink), the same margin of
+    background around it."""
+    from twolink.plot._render import PAD_INCHES, save
+
+    ours, tight = tmp_path / "ours.png", tmp_path / "tight.png"
+    save(_labelled_figure(), ours, dpi=100)
+    _labelled_figure().savefig(tight, dpi=100, bbox_inches="tight")
+    a, b = np.asarray(Image.open(ours)), np.asarray(Image.open(tight))
+    assert a.shape[2] == b.shape[2] == 4
+    assert abs(a.shape[0] - b.shape[0]) <= 4 and abs(a.shape[1] - b.shape[1]) <= 4
+    drawn = np.any(a != a[0, 0], axis=2)
+    rows, cols = np.flatnonzero(drawn.any(axis=1)), np.flatnonzero(drawn.any(axis=0))
+    pad = round(PAD_INCHES * 100)
+    assert (rows[0], cols[0]) == (pad, pad)
+    assert (a.shape[0] - 1 - rows[-1], a.shape[1] - 1 - cols[-1]) == (pad, pad)
+    # the same picture: the mean colour of each row agrees once aligned at the first drawn row
+    tight_rows = np.flatnonzero(np.any(b != b[0, 0], axis=2).any(axis=1))
+    n = min(rows[-1] - rows[0], tight_rows[-1] - tight_rows[0])
+    mine = a[rows[0]:rows[0] + n, :, :3].mean(axis=(1, 2))
+    theirs = b[tight_rows[0]:tight_rows[0] + n, :, :3].mean(axis=(1, 2))
+    assert np.corrcoef(mine, theirs)[0, 1] > 0.95
+    assert Image.open(ours).info["dpi"] == pytest.approx((100, 100), abs=0.1)
+
+
+def test_save_leaves_what_reaches_the_edge_and_other_formats_to_matplotlib(tmp_path):
+    """A drawing at the canvas's edge may go beyond it: matplotlib's tight box then, as for PDF."""
+    from twolink.plot._render import save
+
+    def edge() -> Figure:
+        fig = _labelled_figure()
+        fig.axes[0].set_position([0.0, 0.0, 1.0, 1.0])
+        fig.axes[0].set_facecolor("tab:red")
+        return fig
+
+    ours, tight = tmp_path / "ours.png", tmp_path / "tight.png"
+    save(edge(), ours, dpi=50)
+    edge().savefig(tight, dpi=50, bbox_inches="tight")
+    assert np.array_equal(np.asarray(Image.open(ours)), np.asarray(Image.open(tight)))
+    fig = _labelled_figure()
+    canvas, dpi = fig.canvas, fig.dpi
+    save(fig, tmp_path / "f.pdf")
+    assert (tmp_path / "f.pdf").read_bytes()[:4] == b"%PDF"
+    save(fig, tmp_path / "f.png", dpi=50)
+    assert fig.canvas is canvas and fig.dpi == dpi  # the figure is left as it was

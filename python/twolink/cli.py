@@ -12,6 +12,7 @@ import math
 import os
 import re
 import sys
+import threading
 from pathlib import Path
 
 from . import _validate as check
@@ -241,7 +242,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _save(fig, path: Path) -> None:
-    fig.savefig(path, dpi=150, bbox_inches="tight")
+    from .plot._render import save
+
+    save(fig, path, dpi=150)
     print(f"wrote {path}")
 
 
@@ -282,10 +285,16 @@ def cmd_map(args) -> int:
     """`twolink map`: the efficiency map (Fig. 4), its figure, its data and a summary."""
     writable(args.out, "--out", _FIGURE_SUFFIXES)
     writable(args.data, "--data", (".npz",))
+    hyd = _hydrodynamics(args)
+    # matplotlib's import and first use take longer than the default sweep: start them now, on
+    # another thread, while the sweep runs with the interpreter detached.
+    from .plot._render import warm_up
+
+    warming = threading.Thread(target=warm_up, name="twolink-figure-warm-up")
+    warming.start()
     from .maps import efficiency_map
 
     partial = args.data.with_name(args.data.name + ".partial")
-    hyd = _hydrodynamics(args)
     try:
         m = efficiency_map(args.alpha0, args.gamma, drag_ratio=args.drag_ratio, rtol=args.rtol, atol=args.atol,
                            threads=args.threads, progress=not args.no_progress,
@@ -301,17 +310,10 @@ def cmd_map(args) -> int:
 
         shutil.rmtree(partial, ignore_errors=True)
 
-    import matplotlib
-
-    if "matplotlib.pyplot" not in sys.modules:  # files only: no GUI backend needed
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    warming.join()
     from .plot.fig4 import efficiency_map as draw
 
-    fig = draw(m)
-    _save(fig, args.out)
-    plt.close(fig)
+    _save(draw(m), args.out)
 
     e, ea, eg = m.best("efficiency")
     s, sa, sg = m.best("mean_speed")
@@ -400,12 +402,6 @@ def cmd_figures(args) -> int:
     """`twolink figures DIR`: Fig. 2, Fig. 3, the swimmer (PNG and GIF) and Fig. 4 on a small
     grid, written into DIR."""
     out = _directory(args.dir, "DIR")  # made now if it does not exist
-    import matplotlib
-
-    if "matplotlib.pyplot" not in sys.modules:  # files only: no GUI backend needed
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from .cycle import limit_cycle
     from .maps import efficiency_map
     from .plot.fig4 import efficiency_map as draw_map
@@ -422,9 +418,7 @@ def cmd_figures(args) -> int:
     print(f"wrote {out / 'swimmer.gif'}")
     m = efficiency_map(grid(FIGURES_ALPHA0, allow_log=False), grid(FIGURES_GAMMA), rtol=1e-6,
                        threads=args.threads, progress=False)
-    fig = draw_map(m)
-    _save(fig, out / "fig4.png")
-    plt.close(fig)
+    _save(draw_map(m), out / "fig4.png")
     return 0
 
 

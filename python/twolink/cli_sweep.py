@@ -114,18 +114,11 @@ def cmd_plot(args) -> int:
     from .sweeps import open_sweep, slice_map
 
     m = slice_map(open_sweep(args.store), **selection)
-    import matplotlib
-
-    if "matplotlib.pyplot" not in sys.modules:
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from .plot.fig4 import efficiency_map as draw
 
     where = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in m.settings["selection"].items())
     fig = draw(m, title=f"Efficiency E (%, contours) and mean speed ŝ (colour){', ' + where if where else ''}")
     _save(fig, args.out)
-    plt.close(fig)
     e, ea, eg = m.best("efficiency")
     print(f"best efficiency E = {100 * e:.4g} % at α0 = {ea:.4g}, γ = {eg:.4g}" + (f" ({where})" if where else ""))
     return 0

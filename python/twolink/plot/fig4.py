@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-import matplotlib.pyplot as plt
 from matplotlib import patheffects
+from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from .. import linearized
@@ -32,7 +32,7 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
     e = np.ma.masked_where(~ok | ~np.isfinite(m.efficiency), 100.0 * m.efficiency)
     s = np.ma.masked_where(~ok | ~np.isfinite(m.mean_speed), m.mean_speed)
 
-    fig = plt.figure(figsize=figsize)
+    fig = Figure(figsize=figsize)
     gs = fig.add_gridspec(2, 3, width_ratios=(4.0, 1.3, 0.15), height_ratios=(1.3, 4.0),
                           wspace=0.08, hspace=0.08)
     ax = fig.add_subplot(gs[1, 0])

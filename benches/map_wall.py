@@ -1,0 +1,79 @@
+"""Wall time of the default `twolink map` (120 x 120 points, the figure and the data), end to end.
+
+    python benches/map_wall.py                     # 7 runs of `python -m twolink map` in a scratch directory
+    python benches/map_wall.py --runs 9 --against /work/main/python   # alternating with another checkout
+
+Each run is a fresh interpreter (`python -m twolink map`, the progress bar on stderr, as a user
+runs it), timed from the parent; runs alternate between this checkout and --against (another
+PYTHONPATH), so both see the same load. Prints best, median and range per checkout, and one
+in-process breakdown (imports, sweep, data file, figure) of this checkout. Nothing is asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parents[1] / "python"
+
+BREAKDOWN = r"""
+import time
+t0 = time.perf_counter()
+import numpy
+t1 = time.perf_counter()
+from twolink.cli import DEFAULT_ALPHA0, DEFAULT_GAMMA, grid
+from twolink.maps import efficiency_map
+t2 = time.perf_counter()
+m = efficiency_map(grid(DEFAULT_ALPHA0, allow_log=False), grid(DEFAULT_GAMMA), progress=False)
+t3 = time.perf_counter()
+m.save("b.npz")
+t4 = time.perf_counter()
+from twolink.plot.fig4 import efficiency_map as draw
+from twolink.plot._render import save
+t5 = time.perf_counter()
+fig = draw(m)
+t6 = time.perf_counter()
+save(fig, "b.png", dpi=150)
+t7 = time.perf_counter()
+print(f"numpy {t1 - t0:.3f} s, twolink {t2 - t1:.3f} s, sweep {t3 - t2:.3f} s, npz {t4 - t3:.3f} s, "
+      f"matplotlib import {t5 - t4:.3f} s, draw {t6 - t5:.3f} s, render and write {t7 - t6:.3f} s "
+      f"(one after another, no overlap)")
+"""
+
+
+def once(pythonpath: str, where: str) -> float:
+    env = dict(os.environ, PYTHONPATH=pythonpath)
+    began = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "twolink", "map"], cwd=where, env=env, check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - began
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--runs", type=int, default=7)
+    p.add_argument("--against", default=None, metavar="PYTHONPATH", help="another checkout's python/ directory")
+    args = p.parse_args()
+    paths = {"this checkout": str(HERE)}
+    if args.against:
+        paths["against"] = args.against
+    times = {k: [] for k in paths}
+    with tempfile.TemporaryDirectory() as where:
+        for _ in range(args.runs):
+            for k, path in paths.items():
+                times[k].append(once(path, where))
+        for k, ts in times.items():
+            print(f"{k} ({paths[k]}): best {min(ts):.2f} s, median {statistics.median(ts):.2f} s, "
+                  f"range {min(ts):.2f}-{max(ts):.2f} s over {len(ts)} runs")
+        env = dict(os.environ, PYTHONPATH=str(HERE))
+        subprocess.run([sys.executable, "-c", BREAKDOWN], cwd=where, env=env, check=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,69 @@
+"""Writing figures to files, and getting matplotlib ready on another thread.
+
+`save` writes a figure cropped to what is drawn plus a margin, as ``bbox_inches="tight"`` does,
+but a PNG in one render: matplotlib's tight box costs a layout pass and a measuring pass before
+the real render, about half of a figure's time; the box of the drawn pixels costs nothing.
+`warm_up` imports matplotlib and builds its lazy caches, so that a command can do it while
+its sweep runs (the sweep works with the interpreter detached).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+#: The margin around what is drawn, in inches (matplotlib's default savefig.pad_inches).
+PAD_INCHES = 0.1
+
+
+def save(fig, path, *, dpi: float = 150) -> Path:
+    """Write ``fig`` to ``path`` (the format from its suffix) at ``dpi``, cropped to what is
+    drawn plus `PAD_INCHES`. A PNG is rendered once and cropped to its drawn pixels; anything
+    drawn at the canvas's edge (so perhaps beyond it), and every other format, is left to
+    matplotlib's ``bbox_inches="tight"``."""
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+        return path
+    import numpy as np
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.image import imsave
+
+    canvas, figure_dpi = fig.canvas, fig.dpi
+    try:
+        fig.set_dpi(dpi)
+        agg = FigureCanvasAgg(fig)
+        agg.draw()
+        rgba = np.asarray(agg.buffer_rgba())
+        pixels = rgba.view(np.uint32)[:, :, 0]
+        drawn = pixels != pixels[0, 0]  # the corner is background unless the drawing reaches the edge
+        rows, cols = np.flatnonzero(drawn.any(axis=1)), np.flatnonzero(drawn.any(axis=0))
+        h, w = pixels.shape
+        inside = rows.size and rows[0] > 0 and cols[0] > 0 and rows[-1] < h - 1 and cols[-1] < w - 1
+        if inside:  # the drawn box and the margin around it (of background, where beyond the canvas)
+            pad = round(PAD_INCHES * dpi)
+            (top, bottom), (left, right) = (rows[0], rows[-1] + 1), (cols[0], cols[-1] + 1)
+            out = np.empty((bottom - top + 2 * pad, right - left + 2 * pad), np.uint32)
+            out[...] = pixels[0, 0]
+            out[pad:-pad or None, pad:-pad or None] = pixels[top:bottom, left:right]
+            imsave(path, out.view(np.uint8).reshape(*out.shape, 4), format="png", origin="upper", dpi=dpi)
+    finally:
+        fig.set_canvas(canvas)
+        fig.set_dpi(figure_dpi)
+    if not inside:
+        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+    return path
+
+
+def warm_up() -> None:
+    """Import matplotlib's figure, Agg canvas and Fig. 4, and build the mathtext parser (the
+    log axes' labels, 10^k) and its fonts. Failures are left for the figure's own import to
+    report."""
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: F401
+        from matplotlib.mathtext import MathTextParser
+
+        from . import fig4  # noqa: F401
+
+        MathTextParser("agg").parse(r"$\mathdefault{10^{-1}}$", 150)
+    except Exception:  # noqa: BLE001 (reported when the figure is drawn)
+        pass
