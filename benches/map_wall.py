@@ -5,7 +5,8 @@
 
 Each run is a fresh interpreter (`python -m twolink map`, the progress bar on stderr, as a user
 runs it), timed from the parent; runs alternate between this checkout and --against (another
-PYTHONPATH), so both see the same load. Prints best, median and range per checkout, and one
+PYTHONPATH), so both see the same load. Prints best, median and range of the wall time and the
+median CPU time (user + system, every thread) per checkout, and one
 in-process breakdown (imports, sweep, data file, figure) of this checkout. Nothing is asserted.
 """
 
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -47,12 +49,18 @@ print(f"numpy {t1 - t0:.3f} s, twolink {t2 - t1:.3f} s, sweep {t3 - t2:.3f} s, n
 """
 
 
-def once(pythonpath: str, where: str) -> float:
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def once(pythonpath: str, where: str) -> tuple[float, float]:
+    """(wall, CPU) seconds of one `python -m twolink map`."""
     env = dict(os.environ, PYTHONPATH=pythonpath)
-    began = time.perf_counter()
+    cpu, began = _children_cpu(), time.perf_counter()
     subprocess.run([sys.executable, "-m", "twolink", "map"], cwd=where, env=env, check=True,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - began
+    return time.perf_counter() - began, _children_cpu() - cpu
 
 
 def main() -> None:
@@ -68,9 +76,11 @@ def main() -> None:
         for _ in range(args.runs):
             for k, path in paths.items():
                 times[k].append(once(path, where))
-        for k, ts in times.items():
-            print(f"{k} ({paths[k]}): best {min(ts):.2f} s, median {statistics.median(ts):.2f} s, "
-                  f"range {min(ts):.2f}-{max(ts):.2f} s over {len(ts)} runs")
+        for k, runs in times.items():
+            ts, cpu = [w for w, _ in runs], [c for _, c in runs]
+            print(f"{k} ({paths[k]}): wall best {min(ts):.2f} s, median {statistics.median(ts):.2f} s, "
+                  f"range {min(ts):.2f}-{max(ts):.2f} s over {len(ts)} runs; CPU (all threads) median "
+                  f"{statistics.median(cpu):.2f} s")
         env = dict(os.environ, PYTHONPATH=str(HERE))
         subprocess.run([sys.executable, "-c", BREAKDOWN], cwd=where, env=env, check=True)
 
