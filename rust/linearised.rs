@@ -1,7 +1,7 @@
 //! The linearised cycle (the paper's Eq. 6-7): for small strokes C_θ ≈ κ (α/2 - θ) with
 //! κ = 6γ, so θ̇ + κθ = κα/2, solved harmonic by harmonic for any Fourier stroke. Both
-//! solvers start Newton from it; Python's `twolink.linearized` is the same theory in closed
-//! form for the paper's sinusoid.
+//! solvers start Newton from it, and Python's `twolink.linearized.theta` is `theta_of` for the
+//! paper's sinusoid.
 
 use crate::model::Swimmer;
 use crate::stroke::Stroke;
