@@ -51,14 +51,7 @@ pub fn swing_since_start(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> f64 {
 #[inline]
 pub fn stroke_and_swing(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> (f64, f64, f64, f64) {
     if let Stroke::Sinusoid { alpha0 } = stroke {
-        let kappa = KAPPA_PER_GAMMA * swimmer.gamma;
-        let half = 0.5 * alpha0;
-        let g = kappa / (2.0 * (kappa * kappa + 1.0));
-        // As `harmonics` with a = [0], b = [α0/2], m = 1.
-        let (re, im) = (-g * half, -g * half * kappa);
-        let (s, c) = (0.5 * t).sin_cos();
-        let (sin, cos) = (2.0 * s * c, (c - s) * (c + s));
-        return (half * (1.0 + sin), half * cos, -2.0 * s * (re * s + im * c), -(re * sin + im * cos));
+        return sinusoid_stroke_and_swing(*alpha0, sinusoid_response(swimmer, *alpha0), t);
     }
     let (alpha, alpha_dot) = stroke.eval(t);
     let (mut big, mut rate) = (0.0, 0.0);
@@ -69,6 +62,26 @@ pub fn stroke_and_swing(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> (f64, f64
         rate -= m * (re * sin + im * cos);
     });
     (alpha, alpha_dot, big, rate)
+}
+
+/// The response θ_1 = re + i im of the linearised cycle to the paper's sinusoid (`harmonics`
+/// with a = [0], b = [α0/2]): what `sinusoid_stroke_and_swing` needs, found once per period.
+#[inline]
+pub fn sinusoid_response(swimmer: &Swimmer, alpha0: f64) -> (f64, f64) {
+    let kappa = KAPPA_PER_GAMMA * swimmer.gamma;
+    let half = 0.5 * alpha0;
+    let g = kappa / (2.0 * (kappa * kappa + 1.0));
+    (-g * half, -g * half * kappa)
+}
+
+/// `stroke_and_swing` for the paper's sinusoid from its response (`sinusoid_response`): one
+/// sin_cos of t/2, which also gives α(t).
+#[inline]
+pub fn sinusoid_stroke_and_swing(alpha0: f64, (re, im): (f64, f64), t: f64) -> (f64, f64, f64, f64) {
+    let half = 0.5 * alpha0;
+    let (s, c) = (0.5 * t).sin_cos();
+    let (sin, cos) = (2.0 * s * c, (c - s) * (c + s));
+    (half * (1.0 + sin), half * cos, -2.0 * s * (re * s + im * c), -(re * sin + im * cos))
 }
 
 /// Calls `f(re, im, m)` with the response θ_m = re + i im to each harmonic m of the stroke.

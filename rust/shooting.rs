@@ -33,11 +33,17 @@ pub struct Frame<'a> {
     pub linear: bool,
     /// θ0 with its sine and cosine.
     start: Heading,
+    /// For the paper's sinusoid: α0 and the linearised cycle's response to it, found once.
+    sine: Option<(f64, (f64, f64))>,
 }
 
 impl<'a> Frame<'a> {
     pub fn new(swimmer: &'a Swimmer, stroke: &'a Stroke, theta0: f64, sigma: f64, linear: bool) -> Self {
-        Frame { swimmer, stroke, theta0, sigma, linear, start: Heading::new(theta0) }
+        let sine = match stroke {
+            Stroke::Sinusoid { alpha0 } => Some((*alpha0, linearised::sinusoid_response(swimmer, *alpha0))),
+            Stroke::Fourier { .. } => None,
+        };
+        Frame { swimmer, stroke, theta0, sigma, linear, start: Heading::new(theta0), sine }
     }
 
     /// α, α̇, θ - θ0 at t given w, and Θ'(t) (what w's equation subtracts).
@@ -47,7 +53,10 @@ impl<'a> Frame<'a> {
             let (alpha, alpha_dot) = self.stroke.eval(t);
             return (alpha, alpha_dot, self.sigma * w, 0.0);
         }
-        let (alpha, alpha_dot, big, dbig) = linearised::stroke_and_swing(self.swimmer, self.stroke, t);
+        let (alpha, alpha_dot, big, dbig) = match self.sine {
+            Some((alpha0, response)) => linearised::sinusoid_stroke_and_swing(alpha0, response, t),
+            None => linearised::stroke_and_swing(self.swimmer, self.stroke, t),
+        };
         (alpha, alpha_dot, big + self.sigma * w, dbig)
     }
 
