@@ -443,7 +443,7 @@ impl Nodes {
         Nodes { strokes, half_alpha, gain }
     }
 
-    /// C_θ and ∂C_θ/∂θ at node j, as `Swimmer::rotation` gives them.
+    /// C_θ and ∂C_θ/∂θ at node j, as `Swimmer::buoyant_rotation` gives them.
     #[inline]
     fn buoyant_rotation(&self, j: usize, theta: f64) -> (f64, f64) {
         let (s, c) = (self.half_alpha[j] - theta).sin_cos();
