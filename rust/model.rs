@@ -383,6 +383,22 @@ impl Swimmer {
 mod tests {
     use super::*;
 
+    #[test]
+    fn turned_is_the_direct_trigonometry() {
+        for k in 0..200 {
+            let (theta0, u) = (-7.0 + 0.0731 * k as f64, (0.37 * k as f64).sin() * 3.0);
+            let ((s, c), swing) = turned(Heading::new(theta0), u);
+            let (s_ref, c_ref) = (theta0 + u).sin_cos();
+            assert!((s - s_ref).abs() < 4e-15 && (c - c_ref).abs() < 4e-15, "θ0 = {theta0}, u = {u}");
+            let direct = e(theta0 + u) - e(theta0);
+            assert!((swing - direct).norm() < 4e-15, "θ0 = {theta0}, u = {u}");
+        }
+        // A tiny swing keeps its relative accuracy (the direct difference would not).
+        let (_, swing) = turned(Heading::new(1.0), 1e-12);
+        let exact = Vector2::new(-(1.0f64).cos(), -(1.0f64).sin()) * 1e-12;
+        assert!((swing - exact).norm() < 1e-12 * 1e-12);
+    }
+
     // The paper's Eq. 3-4 at ε = 1/2, written out as printed, for the closed forms to meet.
     /// a(α), the hinge speed along the medial line per unit α̇ (paper Eq. 3 at ε = 1/2).
     fn a(alpha: f64) -> f64 {
