@@ -44,44 +44,53 @@ pub fn swing_since_start(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> f64 {
     d
 }
 
-/// The stroke (α, α̇) and the linearised cycle's Θ(t) = θ(t) - θ(0) and Θ'(t) at t, in one
-/// pass: one sin_cos of mt/2 per harmonic m (sin mt = 2 sin(mt/2) cos(mt/2), cos mt - 1 =
-/// -2 sin²(mt/2)), which for the paper's sinusoid also gives its α(t). Θ' is the derivative
-/// of the series itself, equal to κ (α/2 - θ) without that difference's cancellation.
-#[inline]
-pub fn stroke_and_swing(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> (f64, f64, f64, f64) {
-    if let Stroke::Sinusoid { alpha0 } = stroke {
-        return sinusoid_stroke_and_swing(*alpha0, sinusoid_response(swimmer, *alpha0), t);
+/// The stroke (α, α̇) and the linearised cycle's Θ(t) = θ(t) - θ(0) and Θ'(t) at any t
+/// (`Swing::at`), with what does not depend on t found once (`Swing::new`): for the paper's
+/// sinusoid, its response θ_1 = re + i im (`harmonics` with a = [0], b = [α0/2]).
+#[derive(Debug, Clone, Copy)]
+pub struct Swing<'a> {
+    swimmer: &'a Swimmer,
+    stroke: &'a Stroke,
+    /// α0 and θ_1 for the sinusoid.
+    sine: Option<(f64, (f64, f64))>,
+}
+
+impl<'a> Swing<'a> {
+    pub fn new(swimmer: &'a Swimmer, stroke: &'a Stroke) -> Self {
+        let sine = match stroke {
+            Stroke::Sinusoid { alpha0 } => {
+                let kappa = KAPPA_PER_GAMMA * swimmer.gamma;
+                let half = 0.5 * alpha0;
+                let g = kappa / (2.0 * (kappa * kappa + 1.0));
+                Some((*alpha0, (-g * half, -g * half * kappa)))
+            }
+            Stroke::Fourier { .. } => None,
+        };
+        Swing { swimmer, stroke, sine }
     }
-    let (alpha, alpha_dot) = stroke.eval(t);
-    let (mut big, mut rate) = (0.0, 0.0);
-    harmonics(swimmer, stroke, |re, im, m| {
-        let (s, c) = (0.5 * m * t).sin_cos();
-        let (sin, cos) = (2.0 * s * c, (c - s) * (c + s));
-        big -= 2.0 * s * (re * s + im * c);
-        rate -= m * (re * sin + im * cos);
-    });
-    (alpha, alpha_dot, big, rate)
-}
 
-/// The response θ_1 = re + i im of the linearised cycle to the paper's sinusoid (`harmonics`
-/// with a = [0], b = [α0/2]): what `sinusoid_stroke_and_swing` needs, found once per period.
-#[inline]
-pub fn sinusoid_response(swimmer: &Swimmer, alpha0: f64) -> (f64, f64) {
-    let kappa = KAPPA_PER_GAMMA * swimmer.gamma;
-    let half = 0.5 * alpha0;
-    let g = kappa / (2.0 * (kappa * kappa + 1.0));
-    (-g * half, -g * half * kappa)
-}
-
-/// `stroke_and_swing` for the paper's sinusoid from its response (`sinusoid_response`): one
-/// sin_cos of t/2, which also gives α(t).
-#[inline]
-pub fn sinusoid_stroke_and_swing(alpha0: f64, (re, im): (f64, f64), t: f64) -> (f64, f64, f64, f64) {
-    let half = 0.5 * alpha0;
-    let (s, c) = (0.5 * t).sin_cos();
-    let (sin, cos) = (2.0 * s * c, (c - s) * (c + s));
-    (half * (1.0 + sin), half * cos, -2.0 * s * (re * s + im * c), -(re * sin + im * cos))
+    /// (α, α̇, Θ, Θ') at t in one pass: one sin_cos of mt/2 per harmonic m (sin mt =
+    /// 2 sin(mt/2) cos(mt/2), cos mt - 1 = -2 sin²(mt/2)), which for the paper's sinusoid also
+    /// gives its α(t). Θ' is the derivative of the series itself, equal to κ (α/2 - θ) without
+    /// that difference's cancellation.
+    #[inline]
+    pub fn at(&self, t: f64) -> (f64, f64, f64, f64) {
+        if let Some((alpha0, (re, im))) = self.sine {
+            let half = 0.5 * alpha0;
+            let (s, c) = (0.5 * t).sin_cos();
+            let (sin, cos) = (2.0 * s * c, (c - s) * (c + s));
+            return (half * (1.0 + sin), half * cos, -2.0 * s * (re * s + im * c), -(re * sin + im * cos));
+        }
+        let (alpha, alpha_dot) = self.stroke.eval(t);
+        let (mut big, mut rate) = (0.0, 0.0);
+        harmonics(self.swimmer, self.stroke, |re, im, m| {
+            let (s, c) = (0.5 * m * t).sin_cos();
+            let (sin, cos) = (2.0 * s * c, (c - s) * (c + s));
+            big -= 2.0 * s * (re * s + im * c);
+            rate -= m * (re * sin + im * cos);
+        });
+        (alpha, alpha_dot, big, rate)
+    }
 }
 
 /// Calls `f(re, im, m)` with the response θ_m = re + i im to each harmonic m of the stroke.
@@ -132,7 +141,7 @@ mod tests {
             assert!((theta(&sw, &four, t) - eq7).abs() < 1e-14);
             // One pass gives the stroke, Θ and Θ' = κ (α/2 - θ) for either form of the stroke.
             for st in [&sin, &four] {
-                let (al, ad, big, rate) = stroke_and_swing(&sw, st, t);
+                let (al, ad, big, rate) = Swing::new(&sw, st).at(t);
                 let (al_e, ad_e) = st.eval(t);
                 assert!((al - al_e).abs() < 1e-14 && (ad - ad_e).abs() < 1e-14);
                 assert!((big - swing_since_start(&sw, st, t)).abs() < 1e-14);

@@ -27,23 +27,18 @@ use crate::stroke::Stroke;
 pub struct Frame<'a> {
     pub swimmer: &'a Swimmer,
     pub stroke: &'a Stroke,
-    pub theta0: f64,
     pub sigma: f64,
     /// Whether Θ rides along (off for `trajectory`, which integrates θ itself).
     pub linear: bool,
     /// θ0 with its sine and cosine.
-    start: Heading,
-    /// For the paper's sinusoid: α0 and the linearised cycle's response to it, found once.
-    sine: Option<(f64, (f64, f64))>,
+    pub start: Heading,
+    /// The stroke and the linearised swing Θ.
+    swing: linearised::Swing<'a>,
 }
 
 impl<'a> Frame<'a> {
     pub fn new(swimmer: &'a Swimmer, stroke: &'a Stroke, theta0: f64, sigma: f64, linear: bool) -> Self {
-        let sine = match stroke {
-            Stroke::Sinusoid { alpha0 } => Some((*alpha0, linearised::sinusoid_response(swimmer, *alpha0))),
-            Stroke::Fourier { .. } => None,
-        };
-        Frame { swimmer, stroke, theta0, sigma, linear, start: Heading::new(theta0), sine }
+        Frame { swimmer, stroke, sigma, linear, start: Heading::new(theta0), swing: linearised::Swing::new(swimmer, stroke) }
     }
 
     /// α, α̇, θ - θ0 at t given w, and Θ'(t) (what w's equation subtracts).
@@ -53,10 +48,7 @@ impl<'a> Frame<'a> {
             let (alpha, alpha_dot) = self.stroke.eval(t);
             return (alpha, alpha_dot, self.sigma * w, 0.0);
         }
-        let (alpha, alpha_dot, big, dbig) = match self.sine {
-            Some((alpha0, response)) => linearised::sinusoid_stroke_and_swing(alpha0, response, t),
-            None => linearised::stroke_and_swing(self.swimmer, self.stroke, t),
-        };
+        let (alpha, alpha_dot, big, dbig) = self.swing.at(t);
         (alpha, alpha_dot, big + self.sigma * w, dbig)
     }
 
@@ -75,7 +67,7 @@ impl System<2> for PeriodMap<'_> {
     fn rhs(&self, t: f64, y: &SVector<f64, 2>) -> SVector<f64, 2> {
         let f = &self.0;
         let (alpha, _, u, du) = f.at(t, y[0]);
-        let (c, dc) = f.swimmer.buoyant_rotation(alpha, f.theta0 + u);
+        let (c, dc) = f.swimmer.buoyant_rotation(alpha, f.start.theta + u);
         SVector::<f64, 2>::new((c - du) / f.sigma, dc)
     }
 }
@@ -233,7 +225,7 @@ fn final_period<P: PeriodIntegrator>(
     times: &[f64],
     cancel: &dyn Fn() -> bool,
 ) -> ([f64; 8], Samples, Stats, Option<Failure>) {
-    let (swimmer, stroke, theta0) = (frame.swimmer, frame.stroke, frame.theta0);
+    let (swimmer, stroke, theta0) = (frame.swimmer, frame.stroke, frame.start.theta);
     let sys = FullPeriod(frame);
     if times.is_empty() {
         let sol: Solution<8> = integ.period(&sys, o);
