@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _core
-from ._validate import TWO_PI, alpha0 as _alpha0, real, reals
+from ._validate import alpha0 as _alpha0, real, reals
 
 
 class Stroke:
@@ -108,7 +108,7 @@ def critical_times(a, b) -> np.ndarray:
     """The times in [0, 2π) of every critical point of q(t) = Σ_{k=1..K} (a_k cos kt + b_k sin kt)
     (with, possibly, some other times): the angles of the roots of z^K q'(t), z = e^{it},
     polished by Newton's method (the core's `stroke::critical_times`)."""
-    return _core.critical_times(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+    return _core.critical_times(a, b)
 
 
 def trig_extremes(c0, a, b) -> tuple[float, float, float, float]:
@@ -118,7 +118,7 @@ def trig_extremes(c0, a, b) -> tuple[float, float, float, float]:
     and a coarse sampling, by the core's `stroke::trig_extremes`, which validates Fourier
     strokes with the same extremes.
     """
-    return _core.trig_extremes(c0, np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+    return _core.trig_extremes(c0, a, b)
 
 
 def as_stroke(value, name: str = "alpha0") -> Stroke:
