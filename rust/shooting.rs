@@ -193,6 +193,26 @@ impl PeriodNewton {
 /// tenth of the tolerance they stay within the contract's K (measured by benches/accuracy.py).
 pub const FINAL_TIGHTENING: f64 = 0.1;
 
+/// How much looser the first Newton period is when it starts from the linearised cycle
+/// (inexact Newton): its F only has to be accurate relative to the linear guess's error, far
+/// above the tolerance, to give a step that the tight periods after it refine; θ0 and every
+/// figure still come from, and are certified by, the periods at the full tolerance. A quarter
+/// of the steps of a tight period at rtol 1e-8 (the 25 points of benches/vs_peers.py: 25%
+/// fewer evaluations, the same periods and the same answers).
+pub const FIRST_LOOSENING: f64 = 1e3;
+
+/// The loosest relative tolerance the first period is given.
+pub const LOOSEST_FIRST_RTOL: f64 = 1e-5;
+
+/// The options of the first period from the linearised guess: `FIRST_LOOSENING` times looser,
+/// at most `LOOSEST_FIRST_RTOL`, with no first step to carry; `None` (a tight first period)
+/// when that would loosen by less than 100 (at rtol above 1e-7), where the rough period would
+/// save less than it can cost (the period after it is never the last).
+fn loosened(o: &Options) -> Option<Options> {
+    let factor = FIRST_LOOSENING.min(LOOSEST_FIRST_RTOL / o.rtol);
+    (factor >= 100.0).then(|| Options { rtol: o.rtol * factor, atol: o.atol * factor, first_step: None, ..*o })
+}
+
 /// The scale σ of what the linear theory leaves of θ's swing: at most the swing itself, and
 /// at most 1/κ (the lag α/2 - θ at large γ); at most a radian.
 pub fn rest_scale(swimmer: &Swimmer, stroke: &Stroke) -> f64 {
@@ -315,15 +335,20 @@ pub fn solve_with<P: PeriodIntegrator>(integ: &P, swimmer: &Swimmer, stroke: &St
                 return c.reject(why.0, why.1);
             }
         } else {
-            let sol: Solution<2> = integ.period(&PeriodMap(frame(start)), &o);
+            let rough = if work.periods == 1 && opts.theta_guess.is_none() { loosened(&o) } else { None };
+            let sol: Solution<2> = integ.period(&PeriodMap(frame(start)), rough.as_ref().unwrap_or(&o));
             work.stats += sol.stats;
             if let Some(fl) = sol.failure {
                 return fail(work, Status::IntegrationFailed, format!("integration of period {} failed: {fl}", work.periods), start);
             }
-            if sol.first_step.is_finite() {
+            if sol.first_step.is_finite() && rough.is_none() {
                 o.first_step = Some(sol.first_step);
             }
             newton.update(sigma * sol.y[0], sol.y[1], false, opts, stroke);
+            if rough.is_some() {
+                // Its F is not accurate enough to decide that the next period is the last.
+                newton.full_next = false;
+            }
         }
     }
     fail(work, Status::NotConverged, not_settled(opts, newton.error, newton.theta0), newton.theta0)
