@@ -8,10 +8,12 @@ use std::time::{Duration, Instant};
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use numpy::{IntoPyArray, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict};
+use pyo3::intern;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyBool, PyDict, PyString};
 
 use crate::cycle::{self, CycleOptions, Integrator, LimitCycle};
 use crate::error::Error;
@@ -236,55 +238,89 @@ fn cycle_options(rtol: f64, atol: f64, max_periods: i64, method: &str) -> PyResu
     Ok(o.with_max_periods(mp)?)
 }
 
-fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle) -> PyResult<Bound<'py, PyDict>> {
+/// Empty, read-only sample arrays for results without samples (one shared array).
+static NO_SAMPLES: PyOnceLock<Py<PyArray1<f64>>> = PyOnceLock::new();
+
+/// Everything `twolink.LimitCycle` holds, in one dict: the figures, the counters, the status,
+/// the samples (shared empty arrays when none were asked for), and the inputs it echoes
+/// (`inputs`: the stroke, γ, the drag ratio, the tolerances, the kinematics); the keys are
+/// interned strings, so building it costs a store per field.
+fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle, inputs: [(&Bound<'py, PyString>, Bound<'py, PyAny>); 6]) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     for (k, v) in [
-        ("theta0", c.theta0),
-        ("residual", c.residual),
-        ("dx", c.dx),
-        ("dy", c.dy),
-        ("hinge_dx", c.hinge_dx),
-        ("hinge_dy", c.hinge_dy),
-        ("work", c.work),
-        ("hinge_work", c.hinge_work),
-        ("mean_speed", c.mean_speed),
-        ("mean_power", c.mean_power),
-        ("efficiency", c.efficiency),
-        ("floquet", c.floquet),
-        ("floquet_exponent", c.floquet_exponent),
+        (intern!(py, "theta0"), c.theta0),
+        (intern!(py, "residual"), c.residual),
+        (intern!(py, "dx"), c.dx),
+        (intern!(py, "dy"), c.dy),
+        (intern!(py, "hinge_dx"), c.hinge_dx),
+        (intern!(py, "hinge_dy"), c.hinge_dy),
+        (intern!(py, "work"), c.work),
+        (intern!(py, "hinge_work"), c.hinge_work),
+        (intern!(py, "mean_speed"), c.mean_speed),
+        (intern!(py, "mean_power"), c.mean_power),
+        (intern!(py, "efficiency"), c.efficiency),
+        (intern!(py, "floquet"), c.floquet),
+        (intern!(py, "floquet_exponent"), c.floquet_exponent),
     ] {
         d.set_item(k, v)?;
     }
-    for (k, v) in [("iterations", c.iterations), ("periods", c.periods), ("points", c.points), ("nfev", c.stats.nfev), ("accepted", c.stats.accepted), ("rejected", c.stats.rejected)] {
+    for (k, v) in [
+        (intern!(py, "iterations"), c.iterations),
+        (intern!(py, "periods"), c.periods),
+        (intern!(py, "points"), c.points),
+        (intern!(py, "nfev"), c.stats.nfev),
+        (intern!(py, "accepted"), c.stats.accepted),
+        (intern!(py, "rejected"), c.stats.rejected),
+    ] {
         d.set_item(k, v)?;
     }
-    d.set_item("status", c.status as i32)?;
-    d.set_item("message", &c.message)?;
-    d.set_item("integrator", c.integrator.name())?;
+    d.set_item(intern!(py, "status"), c.status as i32)?;
+    d.set_item(intern!(py, "message"), &c.message)?;
+    let integrator = match c.integrator {
+        Integrator::Auto => intern!(py, "auto"),
+        Integrator::Dopri5 => intern!(py, "dopri5"),
+        Integrator::Collocation => intern!(py, "collocation"),
+    };
+    d.set_item(intern!(py, "integrator"), integrator)?;
     match &c.last_iterate {
         Some(l) => {
             let li = PyDict::new(py);
             for (k, v) in [("theta0", l.theta0), ("dx", l.dx), ("dy", l.dy), ("efficiency", l.efficiency)] {
                 li.set_item(k, v)?;
             }
-            d.set_item("last_iterate", li)?;
+            d.set_item(intern!(py, "last_iterate"), li)?;
         }
-        None => d.set_item("last_iterate", py.None())?,
+        None => d.set_item(intern!(py, "last_iterate"), py.None())?,
     }
+    for (k, v) in inputs {
+        d.set_item(k, v)?;
+    }
+    // RFT holds for every stroke; `twolink.limit_cycle` replaces these under slender-body theory.
+    d.set_item(intern!(py, "hydrodynamics_valid"), true)?;
+    d.set_item(intern!(py, "hydrodynamics_outside"), 0.0)?;
     let s = &c.samples;
+    let keys = [
+        intern!(py, "t"),
+        intern!(py, "alpha"),
+        intern!(py, "theta"),
+        intern!(py, "x"),
+        intern!(py, "y"),
+        intern!(py, "hinge_x"),
+        intern!(py, "hinge_y"),
+        intern!(py, "power"),
+    ];
     if s.t.is_empty() {
+        let empty = NO_SAMPLES.get_or_try_init(py, || -> PyResult<_> {
+            let a = PyArray1::<f64>::zeros(py, 0, false);
+            a.call_method1("setflags", (false,))?;
+            Ok(a.unbind())
+        })?;
+        for k in keys {
+            d.set_item(k, empty.bind(py))?;
+        }
         return Ok(d);
     }
-    for (k, v) in [
-        ("t", &s.t),
-        ("alpha", &s.alpha),
-        ("theta", &s.theta),
-        ("x", &s.x),
-        ("y", &s.y),
-        ("hinge_x", &s.hinge_x),
-        ("hinge_y", &s.hinge_y),
-        ("power", &s.power),
-    ] {
+    for (k, v) in keys.into_iter().zip([&s.t, &s.alpha, &s.theta, &s.x, &s.y, &s.hinge_x, &s.hinge_y, &s.power]) {
         d.set_item(k, v.clone().into_pyarray(py))?;
     }
     Ok(d)
@@ -334,7 +370,7 @@ fn columns<'py>(py: Python<'py>, cs: &[LimitCycle]) -> PyResult<Bound<'py, PyDic
 /// One limit cycle of the paper's model (see `twolink.limit_cycle`), computed with the
 /// interpreter detached and Ctrl-C watched.
 #[pyfunction]
-#[pyo3(signature = (stroke_kind, stroke_coeffs, gamma, *, drag_ratio, kinematics_name, rtol, atol, samples, theta_guess, max_periods, integrator_name="auto"))]
+#[pyo3(signature = (stroke_kind, stroke_coeffs, gamma, *, drag_ratio, kinematics_name, rtol, atol, samples, theta_guess, max_periods, integrator_name="auto", stroke=None))]
 #[allow(clippy::too_many_arguments)]
 fn limit_cycle<'py>(
     py: Python<'py>,
@@ -342,13 +378,14 @@ fn limit_cycle<'py>(
     stroke_coeffs: Vec<f64>,
     gamma: &Bound<'py, PyAny>,
     drag_ratio: &Bound<'py, PyAny>,
-    kinematics_name: &str,
+    kinematics_name: &Bound<'py, PyString>,
     rtol: &Bound<'py, PyAny>,
     atol: &Bound<'py, PyAny>,
     samples: &Bound<'py, PyAny>,
     theta_guess: Option<&Bound<'py, PyAny>>,
     max_periods: &Bound<'py, PyAny>,
     integrator_name: &str,
+    stroke: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let theta_guess = theta_guess.filter(|v| !v.is_none()).map(|v| real("theta_guess", v)).transpose()?;
     let gamma = real("gamma", gamma)?;
@@ -357,15 +394,24 @@ fn limit_cycle<'py>(
     let atol = real("atol", atol)?;
     let samples = int("samples", samples)?;
     let max_periods = int("max_periods", max_periods)?;
+    let kinematics_str = kinematics_name.to_str()?;
     guarded("limit_cycle", || {
-        let st = stroke(stroke_kind, &stroke_coeffs)?;
-        let sw = Swimmer::new(gamma, drag_ratio)?.with_kinematics(kinematics(kinematics_name)?);
+        let st = self::stroke(stroke_kind, &stroke_coeffs)?;
+        let sw = Swimmer::new(gamma, drag_ratio)?.with_kinematics(kinematics(kinematics_str)?);
         let n = usize::try_from(samples).map_err(|_| Error::invalid("samples", format!("an integer in [0, {}]", cycle::MAX_SAMPLES), samples))?;
         let o = cycle_options(rtol, atol, max_periods, integrator_name)?.with_samples(n)?.with_theta_guess(theta_guess)?;
         let watch = SignalWatch::new();
         let c = py.detach(|| limit_cycle_cancellable(&sw, &st, &o, &|| watch.cancelled()));
         let c = watch.into_result(c)??;
-        cycle_dict(py, &c)
+        let inputs = [
+            (intern!(py, "stroke"), stroke.unwrap_or_else(|| py.None().into_bound(py))),
+            (intern!(py, "gamma"), gamma.into_pyobject(py)?.into_any()),
+            (intern!(py, "drag_ratio"), drag_ratio.into_pyobject(py)?.into_any()),
+            (intern!(py, "rtol"), rtol.into_pyobject(py)?.into_any()),
+            (intern!(py, "atol"), atol.into_pyobject(py)?.into_any()),
+            (intern!(py, "kinematics"), kinematics_name.clone().into_any()),
+        ];
+        cycle_dict(py, &c, inputs)
     })
 }
 

@@ -22,6 +22,7 @@ def limit_cycle(
     theta_guess: float | None,
     max_periods: int,
     integrator_name: str = "auto",
+    stroke: object | None = None,
 ) -> dict[str, Any]: ...
 def map_points(
     alpha0: npt.ArrayLike,  # any float64-convertible 1-D array (unaligned, strided, other byte order)

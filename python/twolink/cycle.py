@@ -15,9 +15,6 @@ from ._validate import ALPHA0_MIN, ATOL_MAX, ATOL_MIN, DRAG_RATIO_RANGE, GAMMA_R
 from ._validate import RTOL_MAX, RTOL_MIN
 from .strokes import Sinusoid, Stroke, as_stroke
 
-_EMPTY = np.empty(0)
-_EMPTY.flags.writeable = False
-_NO_SAMPLES = {k: _EMPTY for k in ("t", "alpha", "theta", "x", "y", "hinge_x", "hinge_y", "power")}
 
 #: Status codes of a limit cycle (as in the Rust core).
 STATUS = {0: "converged", 1: "not converged", 2: "integration failed", 3: "unstable"}
@@ -202,7 +199,7 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _D["paper_drag_ratio"], rt
     if theta_guess is not None:
         theta_guess = real("theta_guess", theta_guess)
     stroke = _sinusoid(alpha0) if type(alpha0) is float and ALPHA0_MIN <= alpha0 < TWO_PI else as_stroke(alpha0)
-    flags = _RFT_FLAGS
+    flags = None
     if hydrodynamics is not None:
         from .hydrodynamics import as_hydrodynamics
         hyd = as_hydrodynamics(hydrodynamics)
@@ -211,19 +208,20 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _D["paper_drag_ratio"], rt
         kinematics, drag_ratio = hyd.kinematics, hyd.drag_ratio
         valid, outside = hyd.check(stroke)
         flags = {"hydrodynamics_valid": valid, "hydrodynamics_outside": outside}
+    # The core returns every field of the result, the inputs echoed included.
     d = _core.limit_cycle(stroke.kind, stroke.coefficients(), gamma, drag_ratio=drag_ratio,
                           kinematics_name=kinematics, rtol=rtol, atol=atol, samples=samples,
-                          theta_guess=theta_guess, max_periods=max_periods, integrator_name=integrator)
-    if samples == 0:  # the core sends sample arrays only when asked for
-        d.update(_NO_SAMPLES)
-    d.update(stroke=stroke, gamma=gamma, drag_ratio=drag_ratio, rtol=rtol, atol=atol, kinematics=kinematics, **flags)
+                          theta_guess=theta_guess, max_periods=max_periods, integrator_name=integrator,
+                          stroke=stroke)
+    if flags is not None:
+        d.update(flags)
     return _from_core(d)
 
 
 _G_LO, _G_HI = GAMMA_RANGE["lo"], GAMMA_RANGE["hi"]
 _R_LO = DRAG_RATIO_RANGE["lo"]
 _MAX_SAMPLES = _D["max_samples"]
-_RFT_FLAGS = {"hydrodynamics_valid": True, "hydrodynamics_outside": 0.0}  # RFT holds for every stroke
+_set = object.__setattr__
 _FIELDS = frozenset(f.name for f in fields(LimitCycle))
 
 # The paper's stroke by α0: a frozen value, so one instance serves every call with that α0.
@@ -231,7 +229,7 @@ _sinusoid = lru_cache(maxsize=4096)(Sinusoid)
 
 
 def _from_core(d: dict) -> LimitCycle:
-    """A LimitCycle from the core's dict plus the inputs: every field, in one __dict__ update."""
+    """A LimitCycle whose fields are the core's dict, which becomes its __dict__ (no copy)."""
     c = object.__new__(LimitCycle)
-    c.__dict__.update(d)
+    _set(c, "__dict__", d)
     return c
