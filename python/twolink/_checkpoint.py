@@ -81,20 +81,37 @@ def decode(d: dict, shape, done=None) -> dict:
     return out
 
 
+def write_atomic(path: Path, write) -> Path:
+    """``write(f)`` into a binary temporary file beside ``path``, flushed to disk, then an atomic
+    rename: readers see the old file or the new one, never a half-written one (the directory
+    must exist). Every file twolink writes goes through here or `atomic_savez`."""
+    fd, tmp = _temporary(path)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        _discard(tmp)
+        raise
+    return path
+
+
 def atomic_savez(path: Path, arrays: dict, *, exclusive: bool = False) -> bool:
-    """np.savez into a temporary file beside ``path``, then an atomic rename: readers see the
-    old file or the new one, never a half-written one. ``exclusive``: only if ``path`` does
-    not exist yet (False, and nothing written, if another writer made it first)."""
+    """np.savez into a temporary file beside ``path``, then an atomic rename (`write_atomic`).
+    ``exclusive``: only if ``path`` does not exist yet (False, and nothing written, if another
+    writer made it first)."""
     path.parent.mkdir(parents=True, exist_ok=True)
+    if not exclusive:
+        write_atomic(path, lambda f: np.savez(f, **arrays))
+        return True
     fd, tmp = _temporary(path)
     try:
         with os.fdopen(fd, "wb") as f:
             np.savez(f, **arrays)
             f.flush()
             os.fsync(f.fileno())
-        if not exclusive:
-            os.replace(tmp, path)
-            return True
         try:
             os.link(tmp, path)  # fails if path exists: the first writer wins
         except FileExistsError:
@@ -103,11 +120,15 @@ def atomic_savez(path: Path, arrays: dict, *, exclusive: bool = False) -> bool:
             os.unlink(tmp)
         return True
     except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+        _discard(tmp)
         raise
+
+
+def _discard(tmp: Path) -> None:
+    try:
+        os.unlink(tmp)
+    except OSError:
+        pass
 
 
 def _temporary(path: Path) -> tuple[int, Path]:

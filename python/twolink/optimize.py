@@ -22,7 +22,6 @@ import json
 import math
 import numbers
 import os
-import tempfile
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -30,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._checkpoint import write_atomic
 from ._validate import DEFAULTS, GAMMA_RANGE, TWO_PI, choice, drag_ratio as _check_ratio, gamma as _check_gamma, integer, positive, real, tolerances
 from .cycle import LimitCycle, limit_cycle
 from .strokes import critical_times, trig_extremes
@@ -550,20 +550,7 @@ def _digest(payload: dict) -> str:
 def _write_atomic(path: Path, text: str) -> Path:
     if not path.parent.is_dir():
         raise ValueError(f"path: the directory {str(path.parent)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
+    return write_atomic(path, lambda f: f.write(text.encode("utf-8")))
 
 
 def _read(path: Path, kind: str) -> dict:

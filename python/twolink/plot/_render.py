@@ -3,13 +3,15 @@
 `save` writes a figure cropped to what is drawn plus a margin, as ``bbox_inches="tight"`` does,
 but a PNG in one render: matplotlib's tight box costs a layout pass and a measuring pass before
 the real render, about half of a figure's time; the box of the drawn pixels costs nothing.
-`warm_up` imports matplotlib and builds its lazy caches, so that a command can do it while
+Files are written atomically (`twolink._checkpoint.write_atomic`). `warm_up` imports matplotlib and builds its lazy caches, so that a command can do it while
 its sweep runs (the sweep works with the interpreter detached).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+
+from .._checkpoint import write_atomic
 
 #: The margin around what is drawn, in inches (matplotlib's default savefig.pad_inches).
 PAD_INCHES = 0.1
@@ -21,9 +23,9 @@ def save(fig, path, *, dpi: float = 150) -> Path:
     drawn at the canvas's edge (so perhaps beyond it), and every other format, is left to
     matplotlib's ``bbox_inches="tight"``."""
     path = Path(path)
-    if path.suffix.lower() != ".png":
-        fig.savefig(path, dpi=dpi, bbox_inches="tight")
-        return path
+    fmt = path.suffix.lower()[1:] or None
+    if fmt != "png":
+        return write_atomic(path, lambda f: fig.savefig(f, format=fmt, dpi=dpi, bbox_inches="tight"))
     import numpy as np
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.image import imsave
@@ -45,12 +47,13 @@ def save(fig, path, *, dpi: float = 150) -> Path:
             out = np.empty((bottom - top + 2 * pad, right - left + 2 * pad), np.uint32)
             out[...] = pixels[0, 0]
             out[pad:-pad or None, pad:-pad or None] = pixels[top:bottom, left:right]
-            imsave(path, out.view(np.uint8).reshape(*out.shape, 4), format="png", origin="upper", dpi=dpi)
+            image = out.view(np.uint8).reshape(*out.shape, 4)
+            write_atomic(path, lambda f: imsave(f, image, format="png", origin="upper", dpi=dpi))
     finally:
         fig.set_canvas(canvas)
         fig.set_dpi(figure_dpi)
     if not inside:
-        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+        write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=dpi, bbox_inches="tight"))
     return path
 
 
