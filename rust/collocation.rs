@@ -296,7 +296,7 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     let mut curvature = 10.0f64;
     loop {
         work.points = n;
-        let mut fft = Spectral::new(n);
+        let mut ws = Workspace::take(n);
         // What depends on the stroke alone, once per grid: α, α̇ and γ k(α) at the nodes.
         let nodes = Nodes::new(swimmer, stroke, n);
         // Newton's method, each step solved by GMRES preconditioned with the circulant
@@ -306,11 +306,6 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         // which the net displacement is a remainder) the swing's.
         let mut converged = false;
         let mut newton_error = f64::INFINITY;
-        let mut residual = vec![0.0; n];
-        let mut diag = vec![0.0; n];
-        let mut centred = vec![0.0; n];
-        let mut step = vec![0.0; n];
-        let mut krylov = Gmres::new(n);
         // The last full step on this grid (steps on another grid are not comparable).
         let mut last_step: Option<f64> = None;
         // Only the first grid starts far from its solution (later ones from the last, refined):
@@ -323,33 +318,33 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             }
             work.iterations += 1;
             let mean = theta.iter().sum::<f64>() / n as f64;
-            centred.iter_mut().zip(&theta).for_each(|(c, v)| *c = v - mean);
-            fft.derivative(&centred, &mut residual);
+            ws.centred.iter_mut().zip(&theta).for_each(|(c, v)| *c = v - mean);
+            ws.fft.derivative(&ws.centred, &mut ws.residual);
             for j in 0..n {
                 let (c, dc) = nodes.buoyant_rotation(j, theta[j]);
-                residual[j] = c - residual[j];
-                diag[j] = dc;
+                ws.residual[j] = c - ws.residual[j];
+                ws.diag[j] = dc;
             }
             work.stats.nfev += n;
             // The step solves (D - diag(∂C_θ/∂θ)) s = -(D θ - C_θ).
             let loose = far;
-            if !krylov.solve(&mut fft, &diag, &residual, &mut step, loose) {
-                let Some(s) = dense_step(n, &diag, &residual) else {
+            if !ws.krylov.solve(&mut ws.fft, &ws.diag, &ws.residual, &mut ws.step, loose) {
+                let Some(s) = dense_step(n, &ws.diag, &ws.residual) else {
                     return fail(work, Status::NotConverged, format!("the collocation matrix is singular with {n} points"), &theta);
                 };
-                step = s;
+                ws.step = s;
             }
-            let big = step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let big = ws.step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             if !big.is_finite() {
                 return fail(work, Status::NotConverged, "Newton's method gave non-finite values".into(), &theta);
             }
             // A safeguard: no Newton step turns the body by more than half a radian.
             let damp = if big > 0.5 { 0.5 / big } else { 1.0 };
             for j in 0..n {
-                theta[j] += damp * step[j];
+                theta[j] += damp * ws.step[j];
             }
-            let step_mean = step.iter().sum::<f64>() / n as f64;
-            let shape = step.iter().fold(0.0f64, |m, v| m.max((v - step_mean).abs()));
+            let step_mean = ws.step.iter().sum::<f64>() / n as f64;
+            let shape = ws.step.iter().fold(0.0f64, |m, v| m.max((v - step_mean).abs()));
             let swing = spread(&theta);
             let (tol_mean, tol_shape) = (opts.theta_tolerance(theta[0]), rtol * swing + atol * swing.min(1.0));
             newton_error = step_mean.abs().max(shape);
@@ -387,9 +382,9 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         // Every integrand resolved to its figure's tolerance (the trapezoidal rule's error is
         // about 2π times the first modes beyond the grid, below the top eighth's largest).
         let swing = spread(&theta);
-        let theta_amp = fft.amplitudes(&theta.iter().map(|v| v - theta0).collect::<Vec<_>>());
+        let theta_amp = ws.fft.amplitudes(&theta.iter().map(|v| v - theta0).collect::<Vec<_>>());
         let mut checks = vec![Check { name: "θ", amp: theta_amp, tol: (rtol * swing + atol * swing.min(1.0)).min(opts.theta_tolerance(theta0)) }];
-        checks.extend(integrand_checks(&mut fft, &rates, &totals, opts));
+        checks.extend(integrand_checks(&mut ws.fft, &rates, &totals, opts));
         let unresolved: Vec<&Check> = checks.iter().filter(|c| !(tail(&c.amp, n) <= c.tol)).collect();
         if let Some(worst) = unresolved.iter().max_by(|a, b| (tail(&a.amp, n) / a.tol).total_cmp(&(tail(&b.amp, n) / b.tol))) {
             // Jump straight to the grid the spectra's geometric decay asks for.
@@ -405,11 +400,13 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
                 return fail(work, Status::NotConverged, m, &theta);
             }
             // Refine: the current solution, interpolated, starts Newton on the finer grid.
-            theta = fft.refine(&theta, finer);
+            theta = ws.fft.refine(&theta, finer);
+            ws.give_back();
             n = finer;
             continue;
         }
 
+        ws.give_back();
         // The cycle is defined up to whole turns: report the one within half a turn of the
         // stroke's equilibrium, as shooting does.
         let turned = normalise_theta(theta0, stroke) - theta0;
@@ -424,6 +421,52 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             return c.reject(Status::Unstable, m);
         }
         return c;
+    }
+}
+
+/// The buffers of one grid size (the FFTs, GMRES and Newton's vectors), kept per thread and
+/// reused by every cycle that thread solves on a grid of that size: each use overwrites them
+/// before reading, so results do not depend on what ran before (or on the thread).
+struct Workspace {
+    fft: Spectral,
+    krylov: Gmres,
+    residual: Vec<f64>,
+    diag: Vec<f64>,
+    centred: Vec<f64>,
+    step: Vec<f64>,
+}
+
+thread_local! {
+    static WORKSPACES: RefCell<Vec<Workspace>> = const { RefCell::new(Vec::new()) };
+}
+
+/// At most this many grid sizes' buffers are kept per thread.
+const WORKSPACES_KEPT: usize = 16;
+
+impl Workspace {
+    fn take(n: usize) -> Self {
+        let kept = WORKSPACES.with(|w| {
+            let mut w = w.borrow_mut();
+            w.iter().position(|x| x.fft.n == n).map(|i| w.swap_remove(i))
+        });
+        kept.unwrap_or_else(|| Workspace {
+            fft: Spectral::new(n),
+            krylov: Gmres::new(n),
+            residual: vec![0.0; n],
+            diag: vec![0.0; n],
+            centred: vec![0.0; n],
+            step: vec![0.0; n],
+        })
+    }
+
+    fn give_back(self) {
+        WORKSPACES.with(|w| {
+            let mut w = w.borrow_mut();
+            if w.len() == WORKSPACES_KEPT {
+                w.remove(0);
+            }
+            w.push(self);
+        });
     }
 }
 
