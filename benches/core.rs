@@ -299,8 +299,8 @@ fn cycle(c: &mut Criterion) {
             b.iter(|| ode_limit_cycle(&sw, black_box(&st), o))
         });
         let auto = cycle_options();
-        if auto.method(&sw, &st) != Integrator::Dopri5 {
-            let id = BenchmarkId::new(format!("twolink_default_{:?}", auto.method(&sw, &st)).to_lowercase(), gamma);
+        if auto.method(&sw) != Integrator::Dopri5 {
+            let id = BenchmarkId::new(format!("twolink_default_{:?}", auto.method(&sw)).to_lowercase(), gamma);
             g.bench_with_input(id, &auto, |b, o| b.iter(|| limit_cycle(&sw, black_box(&st), o)));
         }
     }

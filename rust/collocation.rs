@@ -33,10 +33,15 @@ use crate::cycle::{normalise_theta, sample_times, CycleOptions, Integrator, Limi
 use crate::linearised;
 use crate::model::{Heading, Rates, Swimmer};
 use crate::stroke::Stroke;
+use crate::time_map::TimeMap;
 
 /// First and largest number of collocation points.
 pub const N_START: usize = 32;
 pub const N_MAX: usize = 512;
+/// The first grid of a clustered time (`time_map`): where most such cycles end up (starting
+/// at 64, 96, 112, 128, 144, 160 or 192 points, 128 took the fewest evaluations over the
+/// sinusoid maps of benches/hydro_speed.py).
+pub const N_START_CLUSTERED: usize = 128;
 /// Newton iterations allowed per resolution.
 pub const MAX_NEWTON: usize = 30;
 
@@ -228,10 +233,11 @@ struct Check {
 }
 
 /// Δx', Δy', the hinge displacement, the work and ln μ over the period from the rates at the
-/// nodes, by the trapezoidal rule (spectrally accurate for periodic integrands).
-fn period_totals(rates: &[Rates], theta0: f64) -> Totals {
+/// nodes, by the trapezoidal rule in τ (∫ f dt = ∫ f φ' dτ, `weights` the φ'; spectrally
+/// accurate for periodic integrands).
+fn period_totals(rates: &[Rates], weights: &[f64], theta0: f64) -> Totals {
     let h = TAU / rates.len() as f64;
-    let sum = |f: &dyn Fn(&Rates) -> f64| rates.iter().map(f).sum::<f64>() * h;
+    let sum = |f: &dyn Fn(&Rates) -> f64| rates.iter().zip(weights).map(|(r, w)| w * f(r)).sum::<f64>() * h;
     Totals {
         theta0,
         residual: 0.0,
@@ -247,13 +253,14 @@ fn period_totals(rates: &[Rates], theta0: f64) -> Totals {
 
 /// The spectrum of every integrand summed over the period (and of the plain rates when
 /// samples are asked for) with its figure's tolerance in the accuracy contract.
-fn integrand_checks(fft: &mut Spectral, rates: &[Rates], totals: &Totals, opts: &CycleOptions) -> Vec<Check> {
+fn integrand_checks(fft: &mut Spectral, rates: &[Rates], weights: &[f64], totals: &Totals, opts: &CycleOptions) -> Vec<Check> {
     let (rtol, atol) = (opts.integration.rtol, opts.integration.atol);
     let h = TAU / rates.len() as f64;
-    let l1 = |f: &dyn Fn(&Rates) -> f64| rates.iter().map(|r| f(r).abs()).sum::<f64>() * h;
+    let l1 = |f: &dyn Fn(&Rates) -> f64| rates.iter().zip(weights).map(|(r, w)| w * f(r).abs()).sum::<f64>() * h;
     let d_centre = l1(&|r| r.centre_net.norm());
     let d_hinge = l1(&|r| r.hinge_net.norm());
-    let mut col = |f: &dyn Fn(&Rates) -> f64| fft.amplitudes(&rates.iter().map(f).collect::<Vec<_>>());
+    // The integrands in τ: f φ'.
+    let mut col = |f: &dyn Fn(&Rates) -> f64| fft.amplitudes(&rates.iter().zip(weights).map(|(r, w)| w * f(r)).collect::<Vec<_>>());
     let quad = |scale: f64| (rtol * scale + atol) / TAU;
     let mut checks = vec![
         Check { name: "ẋ'", amp: col(&|r| r.centre_net[0]), tol: quad(d_centre) },
@@ -284,10 +291,15 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     let (lo, hi) = stroke.range();
     // Large strokes need finer grids: start them where most end up.
     let mut n = if hi - lo > 4.0 { 2 * N_START } else { N_START };
+    // Points clustered where the stroke crosses a table's series edge (`time_map`).
+    let map = TimeMap::clustered(&swimmer.series_edge().map(|lo| stroke.crossings(&[lo, TAU - lo])).unwrap_or_default());
+    if !map.is_identity() {
+        n = N_START_CLUSTERED;
+    }
     // Start from the linearised cycle (Eq. 7), shifted to a given θ(0).
     let lin = |t: f64| linearised::theta(swimmer, stroke, t);
     let shift = opts.theta_guess.map(|g| g - lin(0.0)).unwrap_or(0.0);
-    let mut theta: Vec<f64> = (0..n).map(|j| lin(TAU * j as f64 / n as f64) + shift).collect();
+    let mut theta: Vec<f64> = (0..n).map(|j| lin(map.at(TAU * j as f64 / n as f64).0) + shift).collect();
     let fail = |work: Work, status: Status, message: String, theta: &[f64]| {
         LimitCycle::failed(swimmer, stroke, opts.samples, Integrator::Collocation, work, status, message, theta[0])
     };
@@ -298,7 +310,7 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         work.points = n;
         let mut ws = Workspace::take(n);
         // What depends on the stroke alone, once per grid: α, α̇ and γ k(α) at the nodes.
-        let nodes = Nodes::new(swimmer, stroke, n);
+        let nodes = Nodes::new(swimmer, stroke, &map, n);
         // Newton's method, each step solved by GMRES preconditioned with the circulant
         // D - c̄ I (dense LU where that does not converge). Newton's residual is exact, so the
         // inexact solves only slow the convergence, never move its limit. The step's mean (a
@@ -378,13 +390,13 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         let rates: Vec<Rates> = (0..n).map(|j| swimmer.rates_about(strokes[j].0, strokes[j].1, start, theta[j] - theta0)).collect();
         work.stats.nfev += n;
 
-        let totals = period_totals(&rates, theta0);
+        let totals = period_totals(&rates, &nodes.weights, theta0);
         // Every integrand resolved to its figure's tolerance (the trapezoidal rule's error is
         // about 2π times the first modes beyond the grid, below the top eighth's largest).
         let swing = spread(&theta);
         let theta_amp = ws.fft.amplitudes(&theta.iter().map(|v| v - theta0).collect::<Vec<_>>());
         let mut checks = vec![Check { name: "θ", amp: theta_amp, tol: (rtol * swing + atol * swing.min(1.0)).min(opts.theta_tolerance(theta0)) }];
-        checks.extend(integrand_checks(&mut ws.fft, &rates, &totals, opts));
+        checks.extend(integrand_checks(&mut ws.fft, &rates, &nodes.weights, &totals, opts));
         let unresolved: Vec<&Check> = checks.iter().filter(|c| !(tail(&c.amp, n) <= c.tol)).collect();
         if let Some(worst) = unresolved.iter().max_by(|a, b| (tail(&a.amp, n) / a.tol).total_cmp(&(tail(&b.amp, n) / b.tol))) {
             // Jump straight to the grid the spectra's geometric decay asks for.
@@ -414,7 +426,7 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             theta.iter_mut().for_each(|v| *v += turned);
         }
         let totals = Totals { theta0: theta[0], residual: newton_error.max(tail(&checks[0].amp, n)), ..totals };
-        let samples = sample(swimmer, stroke, &theta, &rates, &totals, opts.samples, cancel);
+        let samples = sample(swimmer, stroke, &map, &nodes.weights, &theta, &rates, &totals, opts.samples, cancel);
         let c = LimitCycle::from_totals(swimmer, totals, samples, Integrator::Collocation, work);
         if totals.log_mu >= 0.0 {
             let m = format!("the periodic solution found is not stable (ln μ = {:e} >= 0)", totals.log_mu);
@@ -470,23 +482,27 @@ impl Workspace {
     }
 }
 
-/// α, α̇ and the gain γ k(α) of C_θ = γ k(α) sin(α/2 - θ) at the nodes t_j = 2π j/N: all
-/// of C_θ that does not depend on θ, shared by every Newton iteration on the grid.
+/// The nodes τ_j = 2π j/N, their times t_j = φ(τ_j) and weights φ'(τ_j) (`TimeMap`; t = τ and
+/// weight one without a map), α, α̇ and the gain φ' γ k(α) of φ' C_θ = φ' γ k(α) sin(α/2 - θ)
+/// at them: all of the collocated right-hand side that does not depend on θ, shared by every
+/// Newton iteration on the grid.
 struct Nodes {
+    weights: Vec<f64>,
     strokes: Vec<(f64, f64)>,
     half_alpha: Vec<f64>,
     gain: Vec<f64>,
 }
 
 impl Nodes {
-    fn new(swimmer: &Swimmer, stroke: &Stroke, n: usize) -> Self {
-        let strokes: Vec<(f64, f64)> = (0..n).map(|j| stroke.eval(TAU * j as f64 / n as f64)).collect();
+    fn new(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, n: usize) -> Self {
+        let (times, weights): (Vec<f64>, Vec<f64>) = (0..n).map(|j| map.at(TAU * j as f64 / n as f64)).unzip();
+        let strokes: Vec<(f64, f64)> = times.iter().map(|&t| stroke.eval(t)).collect();
         let half_alpha = strokes.iter().map(|s| 0.5 * s.0).collect();
-        let gain = strokes.iter().map(|s| swimmer.gamma * swimmer.coefficients(s.0).k).collect();
-        Nodes { strokes, half_alpha, gain }
+        let gain = strokes.iter().zip(&weights).map(|(s, w)| w * swimmer.gamma * swimmer.rotation_gain(s.0)).collect();
+        Nodes { weights, strokes, half_alpha, gain }
     }
 
-    /// C_θ and ∂C_θ/∂θ at node j, as `Swimmer::buoyant_rotation` gives them.
+    /// φ' C_θ and φ' ∂C_θ/∂θ at node j (`Swimmer::buoyant_rotation`'s, times the weight).
     #[inline]
     fn buoyant_rotation(&self, j: usize, theta: f64) -> (f64, f64) {
         let (s, c) = (self.half_alpha[j] - theta).sin_cos();
@@ -668,7 +684,8 @@ fn spread(v: &[f64]) -> f64 {
 /// Samples at `sample_times(m)` from the trigonometric interpolants of θ and of the rates.
 /// At t = 0 and 2π the samples are the collocation values and the period's totals exactly.
 /// Stops early (the samples so far) once `cancel` says so, asked every 4096 samples.
-fn sample(swimmer: &Swimmer, stroke: &Stroke, theta: &[f64], rates: &[Rates], totals: &Totals, m: usize, cancel: &dyn Fn() -> bool) -> Samples {
+#[allow(clippy::too_many_arguments)]
+fn sample(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, weights: &[f64], theta: &[f64], rates: &[Rates], totals: &Totals, m: usize, cancel: &dyn Fn() -> bool) -> Samples {
     let mut s = Samples::default();
     if m == 0 {
         return s;
@@ -677,7 +694,8 @@ fn sample(swimmer: &Swimmer, stroke: &Stroke, theta: &[f64], rates: &[Rates], to
     let start = Heading::new(theta0);
     let mut fft = Spectral::new(theta.len());
     let th = Interpolant::new(&mut fft, &theta.iter().map(|v| v - theta0).collect::<Vec<_>>());
-    let mut col = |f: fn(&Rates) -> f64| Interpolant::new(&mut fft, &rates.iter().map(f).collect::<Vec<_>>());
+    // The rates in τ (times φ'), whose running integrals in τ are the positions at t = φ(τ).
+    let mut col = |f: fn(&Rates) -> f64| Interpolant::new(&mut fft, &rates.iter().zip(weights).map(|(r, w)| w * f(r)).collect::<Vec<_>>());
     let (xc, yc, xh, yh) = (col(|r| r.centre[0]), col(|r| r.centre[1]), col(|r| r.hinge[0]), col(|r| r.hinge[1]));
     let ends = [totals.dx, totals.dy, totals.hinge_dx, totals.hinge_dy];
     for (i, t) in sample_times(m).into_iter().enumerate() {
@@ -690,7 +708,8 @@ fn sample(swimmer: &Swimmer, stroke: &Stroke, theta: &[f64], rates: &[Rates], to
         } else if t == TAU {
             (0.0, ends)
         } else {
-            (th.eval(t).0, [xc.eval(t).1, yc.eval(t).1, xh.eval(t).1, yh.eval(t).1])
+            let tau = map.inverse(t);
+            (th.eval(tau).0, [xc.eval(tau).1, yc.eval(tau).1, xh.eval(tau).1, yh.eval(tau).1])
         };
         s.t.push(t);
         s.alpha.push(alpha);

@@ -142,21 +142,16 @@ impl CycleOptions {
     }
 
     /// The solver used for this swimmer and stroke (resolving `Auto`).
-    pub fn method(&self, swimmer: &Swimmer, stroke: &Stroke) -> Integrator {
+    pub fn method(&self, swimmer: &Swimmer) -> Integrator {
         match self.integrator {
             // Collocation is measured cheaper than Dormand-Prince over the whole range of
             // strokes and γ (`examples/crossover.rs`, rtol 1e-6..1e-10, since its Newton steps
-            // are FFT-preconditioned GMRES solves); the RFT solve has no closed-form k(α) for
-            // its nodes to reuse, and shooting carries it.
+            // are FFT-preconditioned GMRES solves), slender-body strokes that leave their
+            // table's series included (its points clustered where they cross the series' edge,
+            // `time_map`: 2-3× cheaper than Dormand-Prince there, benches/hydro_speed.py); the
+            // RFT solve has no closed-form k(α) for its nodes to reuse, and shooting carries it.
             Integrator::Auto => {
-                let (lo, hi) = stroke.range();
-                // Dopri5 for the RFT solve, and for strokes that leave a slender-body table's
-                // series for its continuation (joined to the third derivative only, so
-                // collocation needs 150-470 points there and often does not vouch for its
-                // result; inside, 32-64 points as for RFT: benches/hydro_speed.py).
-                let continued = matches!(swimmer.kinematics, Kinematics::Table(t)
-                    if t.model == crate::hydrodynamics::Model::Sbt && (lo < t.lo || hi > TAU - t.lo));
-                if swimmer.kinematics == Kinematics::RftSolve || continued {
+                if swimmer.kinematics == Kinematics::RftSolve {
                     Integrator::Dopri5
                 } else {
                     Integrator::Collocation

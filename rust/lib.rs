@@ -24,6 +24,7 @@ pub mod collocation;
 pub mod cycle;
 pub mod limit_cycle;
 pub mod shooting;
+pub mod time_map;
 
 pub mod sweep;
 

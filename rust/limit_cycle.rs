@@ -33,7 +33,7 @@ pub fn limit_cycle_cancellable(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleO
 /// shooting when it does not vouch for its result; the result says so. A solver asked for by
 /// name never gives way.
 fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &dyn Fn() -> bool) -> LimitCycle {
-    match opts.method(swimmer, stroke) {
+    match opts.method(swimmer) {
         Integrator::Collocation => {
             let c = collocation::solve(swimmer, stroke, opts, cancel);
             if c.converged() || opts.integrator == Integrator::Collocation || cancel() {

@@ -283,14 +283,30 @@ impl Swimmer {
         }
     }
 
-    /// C_θ(α, θ) and ∂C_θ/∂θ (the variational equation's coefficient).
+    /// Where a table's series end and its continuation starts (α = lo, and 2π - lo by the
+    /// symmetry): the coefficients are only C³ there (`hydrodynamics`), which collocation
+    /// clusters its points at (`time_map`); None for the closed forms and the RFT solve.
+    pub fn series_edge(&self) -> Option<f64> {
+        match self.kinematics {
+            Kinematics::Table(t) if t.lo > 0.0 => Some(t.lo),
+            _ => None,
+        }
+    }
+
+    /// k(α) of C_θ = γ k(α) sin(α/2 - θ) alone (a table's single series, not all four).
     #[inline]
-    pub fn buoyant_rotation(&self, alpha: f64, theta: f64) -> (f64, f64) {
-        let k = match self.kinematics {
+    pub fn rotation_gain(&self, alpha: f64) -> f64 {
+        match self.kinematics {
             Kinematics::ClosedForm => closed_form(alpha, self.drag_ratio).k,
             Kinematics::RftSolve => rft_coefficients(alpha, self.drag_ratio).k,
             Kinematics::Table(t) => t.k(alpha),
-        };
+        }
+    }
+
+    /// C_θ(α, θ) and ∂C_θ/∂θ (the variational equation's coefficient).
+    #[inline]
+    pub fn buoyant_rotation(&self, alpha: f64, theta: f64) -> (f64, f64) {
+        let k = self.rotation_gain(alpha);
         let (s, c) = (0.5 * alpha - theta).sin_cos();
         let g = self.gamma * k;
         (g * s, -g * c)

@@ -96,6 +96,58 @@ impl Stroke {
         }
     }
 
+    /// The times in [0, 2π) where α(t) crosses any of `levels`, in increasing order: for the
+    /// paper's sinusoid in closed form, for a Fourier stroke from the sign changes of α - level
+    /// on 128 samples, each refined by Newton's method kept inside its bracket (a level only
+    /// touched between samples is missed).
+    pub fn crossings(&self, levels: &[f64]) -> Vec<f64> {
+        let mut out = Vec::new();
+        for &level in levels {
+            match self {
+                Stroke::Sinusoid { alpha0 } => {
+                    let s = 2.0 * level / alpha0 - 1.0;
+                    if s > -1.0 && s < 1.0 {
+                        let a = s.asin();
+                        out.extend([a.rem_euclid(TAU), (std::f64::consts::PI - a).rem_euclid(TAU)]);
+                    }
+                }
+                Stroke::Fourier { .. } => {
+                    const SAMPLES: usize = 128;
+                    let at = |j: usize| TAU * j as f64 / SAMPLES as f64;
+                    let f = |t: f64| self.eval(t).0 - level;
+                    let mut prev = f(0.0);
+                    for j in 1..=SAMPLES {
+                        let next = f(at(j));
+                        if (prev < 0.0) != (next < 0.0) {
+                            let (mut a, mut b) = (at(j - 1), at(j));
+                            let rising = next > prev;
+                            let mut t = 0.5 * (a + b);
+                            for _ in 0..60 {
+                                let (v, dv) = self.eval(t);
+                                let g = v - level;
+                                if (g > 0.0) == rising {
+                                    b = t;
+                                } else {
+                                    a = t;
+                                }
+                                let newton = t - g / dv;
+                                let step = if newton > a && newton < b { newton } else { 0.5 * (a + b) };
+                                if (step - t).abs() <= 1e-15 * TAU {
+                                    break;
+                                }
+                                t = step;
+                            }
+                            out.push(t % TAU);
+                        }
+                        prev = next;
+                    }
+                }
+            }
+        }
+        out.sort_by(f64::total_cmp);
+        out
+    }
+
     /// Mean hinge angle over a period.
     pub fn mean(&self) -> f64 {
         match self {
@@ -253,6 +305,23 @@ pub fn trig_extremes(c0: f64, a: &[f64], b: &[f64]) -> Result<Extremes, Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn crossings_of_a_level_in_closed_form_and_by_search() {
+        // The sinusoid α0/2 (1 + sin t) as itself (closed form) and as a Fourier stroke (search).
+        for alpha0 in [0.3, 2.0, 6.2] {
+            let (s, f) = (Stroke::sinusoid(alpha0).unwrap(), Stroke::fourier(0.5 * alpha0, vec![0.0], vec![0.5 * alpha0]).unwrap());
+            let levels = [0.12, 0.61, TAU - 0.12];
+            let (a, b) = (s.crossings(&levels), f.crossings(&levels));
+            assert_eq!(a.len(), b.len(), "α0 = {alpha0}: {a:?} vs {b:?}");
+            for (x, y) in a.iter().zip(&b) {
+                assert!((x - y).abs() < 1e-12, "α0 = {alpha0}: {x} vs {y}");
+                assert!(levels.iter().any(|l| (s.eval(*x).0 - l).abs() < 1e-12));
+            }
+        }
+        // α0 = 2 crosses 0.12 and 0.61 twice each, and never 2π - 0.12.
+        assert_eq!(Stroke::sinusoid(2.0).unwrap().crossings(&[0.12, 0.61, TAU - 0.12]).len(), 4);
+    }
 
     #[test]
     fn fourier_with_one_sine_term_is_the_sinusoid() {

@@ -379,10 +379,9 @@ def test_accuracy_contract_holds_under_the_tables(model, aspect, kind, gamma, rt
                                            samples=accuracy.REF_SAMPLES, max_periods=400)
                 for integ in ("dopri5", "collocation")}
     assert c.converged, c.message
-    if kind == "inside":
-        assert c.integrator == "collocation"  # inside the series' range: as for RFT (rust/cycle.rs)
-    elif model == "sbt" and not isinstance(stroke, twolink.Fourier):
-        assert c.integrator == "dopri5"  # the stroke reaches the table's continuation
+    # Collocation, as for RFT (rust/cycle.rs), also where the stroke reaches the table's
+    # continuation (its points clustered where it crosses the series' edge, rust/time_map.rs).
+    assert c.integrator == "collocation", c.message
     assert refs["dopri5"].converged, refs["dopri5"].message
     judged = 0
     for integ, ref in refs.items():

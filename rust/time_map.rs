@@ -1,0 +1,188 @@
+//! A periodic change of time variable for collocation, t = φ(τ), that puts the collocation
+//! points where the period's integrands are least smooth: where a stroke crosses the edge of a
+//! slender-body table's series, whose continuation is joined to them to the third derivative
+//! only (`hydrodynamics`), so that a Fourier series in t converges only algebraically there,
+//! and the series themselves vary on the scale of that edge (hundreds of points in t, against
+//! about a hundred in τ).
+//!
+//! φ(τ) = τ - ε Σ_i [B(τ - c_i) - B(-c_i)], φ'(τ) = 1 - ε Σ_i (P(τ - c_i) - 1), with P the
+//! Poisson kernel (1 - r²)/(1 - 2r cos x + r²) (mean 1) and B(x) = 2 atan(q tan(x/2)) - x,
+//! q = (1 + r)/(1 - r), its periodic antiderivative less x: analytic, φ(0) = 0, φ(τ + 2π) =
+//! φ(τ) + 2π, and φ' = 1 - `DEPTH` at each centre (bumps apart), so points there are about
+//! 1/(1 - DEPTH) times denser in t. The centres c_i solve φ(c_i) = t_i, the times to cluster at
+//! (Newton's method on the few c_i). Collocation then solves dθ/dτ = φ'(τ) C_θ(α(φ(τ)), θ),
+//! and every period integral ∫ f dt is ∫ f φ' dτ.
+
+use std::f64::consts::{PI, TAU};
+
+/// The Poisson kernel's r: the width of each cluster is about 1 - r in τ. With `DEPTH`, chosen
+/// over r in [0.55, 0.85] and depths in [0.7, 0.97] by the evaluations of a 12 × 12 map of the
+/// sinusoid under slender-body theory (L/R = 20 and 100): 2 to 4 times fewer than unclustered.
+pub const WIDTH_R: f64 = 0.7;
+/// How much sparser in τ (denser in t) the points are at each centre: φ' = 1 - DEPTH there.
+pub const DEPTH: f64 = 0.97;
+/// The most centres a map takes (more: no map).
+pub const MAX_CENTRES: usize = 4;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimeMap {
+    /// The centres c_i in τ (none: the identity).
+    centres: Vec<f64>,
+    eps: f64,
+}
+
+impl TimeMap {
+    /// t = τ.
+    pub fn identity() -> Self {
+        TimeMap { centres: Vec::new(), eps: 0.0 }
+    }
+
+    /// Clustered at the times `t_i` (within [0, 2π)); the identity for none, for more than
+    /// `MAX_CENTRES`, or where the centres cannot be placed (Newton's method on them does not
+    /// settle).
+    pub fn clustered(times: &[f64]) -> Self {
+        if times.is_empty() || times.len() > MAX_CENTRES {
+            return Self::identity();
+        }
+        // ε from the depth at a lone centre: 1 - ε (P(0) - 1) = 1 - DEPTH, P(0) = (1+r)/(1-r);
+        // halved while overlapping bumps would take φ' near zero.
+        let p0 = (1.0 + WIDTH_R) / (1.0 - WIDTH_R);
+        let mut eps = DEPTH / (p0 - 1.0);
+        for _ in 0..4 {
+            if let Some(map) = Self::placed(times, eps) {
+                return map;
+            }
+            eps *= 0.5;
+        }
+        Self::identity()
+    }
+
+    /// The map with centres c_i solving φ(c_i) = t_i (Newton's method: F_i = φ(c_i) - t_i,
+    /// ∂F_i/∂c_k = δ_ik φ'(c_i) + ε (P(c_i - c_k) - P(c_k))), if they settle and φ' > 0.
+    fn placed(times: &[f64], eps: f64) -> Option<Self> {
+        let n = times.len();
+        let mut map = TimeMap { centres: times.to_vec(), eps };
+        for _ in 0..50 {
+            let f: Vec<f64> = (0..n).map(|i| map.at(map.centres[i]).0 - times[i]).collect();
+            if f.iter().all(|v| v.abs() <= 1e-14) {
+                return map.monotone().then_some(map);
+            }
+            let mut jac = nalgebra::DMatrix::<f64>::zeros(n, n);
+            for i in 0..n {
+                for k in 0..n {
+                    let (ci, ck) = (map.centres[i], map.centres[k]);
+                    jac[(i, k)] = eps * (poisson(ci - ck) - poisson(ck)) + if i == k { map.at(ci).1 } else { 0.0 };
+                }
+            }
+            let step = jac.lu().solve(&nalgebra::DVector::from_vec(f))?;
+            for (c, s) in map.centres.iter_mut().zip(step.iter()) {
+                *c -= s.clamp(-0.5, 0.5);
+            }
+        }
+        None
+    }
+
+    pub fn is_identity(&self) -> bool {
+        self.centres.is_empty()
+    }
+
+    /// (t, dt/dτ) at τ.
+    #[inline]
+    pub fn at(&self, tau: f64) -> (f64, f64) {
+        let (mut t, mut dt) = (tau, 1.0);
+        for &c in &self.centres {
+            t -= self.eps * (antiderivative(tau - c) - antiderivative(-c));
+            dt -= self.eps * (poisson(tau - c) - 1.0);
+        }
+        (t, dt)
+    }
+
+    /// τ with φ(τ) = t, for t in [0, 2π] (Newton's method from τ = t, kept inside a bracket).
+    pub fn inverse(&self, t: f64) -> f64 {
+        if self.is_identity() || t <= 0.0 || t >= TAU {
+            return t;
+        }
+        let (mut lo, mut hi) = (0.0, TAU);
+        let mut tau = t;
+        for _ in 0..100 {
+            let (v, d) = self.at(tau);
+            let f = v - t;
+            if f > 0.0 {
+                hi = tau;
+            } else {
+                lo = tau;
+            }
+            let next = tau - f / d;
+            let next = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
+            if (next - tau).abs() <= 4.0 * f64::EPSILON * TAU {
+                return next;
+            }
+            tau = next;
+        }
+        tau
+    }
+
+    /// Whether φ' stays well above zero: its least values are at the centres or midway
+    /// between neighbours (equal bumps), where it is checked.
+    fn monotone(&self) -> bool {
+        let mut c = self.centres.clone();
+        c.sort_by(f64::total_cmp);
+        let n = c.len();
+        (0..n).all(|i| {
+            let next = if i + 1 < n { c[i + 1] } else { c[0] + TAU };
+            self.at(c[i]).1 > 0.01 && self.at(0.5 * (c[i] + next)).1 > 0.01
+        })
+    }
+}
+
+/// P(x) = (1 - r²)/(1 - 2r cos x + r²).
+#[inline]
+fn poisson(x: f64) -> f64 {
+    let r = WIDTH_R;
+    (1.0 - r * r) / (1.0 - 2.0 * r * x.cos() + r * r)
+}
+
+/// B(x) = 2 atan(q tan(x/2)) - x on the branch continuous through x = 0, periodic: the
+/// antiderivative of P - 1 with B(0) = 0.
+#[inline]
+fn antiderivative(x: f64) -> f64 {
+    // x into (-π, π]: B is periodic, and there atan2 is continuous.
+    let y = x - TAU * ((x + PI) / TAU).floor();
+    let (s, c) = (0.5 * y).sin_cos();
+    2.0 * ((1.0 + WIDTH_R) * s).atan2((1.0 - WIDTH_R) * c) - y
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_map_is_a_periodic_increasing_change_of_time_with_its_derivative() {
+        for times in [vec![1.0], vec![3.3, 5.9], vec![0.2, 1.9, 4.0, 6.1]] {
+            let m = TimeMap::clustered(&times);
+            assert!(!m.is_identity(), "{times:?}");
+            // φ(0) = 0, φ(2π) = 2π, φ(c_i) = t_i.
+            assert!(m.at(0.0).0.abs() < 1e-14 && (m.at(TAU).0 - TAU).abs() < 1e-13);
+            for &t in &times {
+                let tau = m.inverse(t);
+                assert!((m.at(tau).0 - t).abs() < 1e-13, "{t}");
+                // Clustered there: φ' small.
+                assert!(m.at(tau).1 < 1.0 - 0.5 * DEPTH, "{t}: φ' = {}", m.at(tau).1);
+            }
+            // φ' is the derivative of φ (central differences), and φ is increasing.
+            for j in 0..200 {
+                let tau = -1.0 + 0.04 * j as f64;
+                let h = 1e-5;
+                let fd = (m.at(tau + h).0 - m.at(tau - h).0) / (2.0 * h);
+                assert!((fd - m.at(tau).1).abs() < 1e-8, "τ = {tau}: {fd} vs {}", m.at(tau).1);
+                assert!(m.at(tau).1 > 0.0);
+                // Periodic offset: φ(τ + 2π) = φ(τ) + 2π.
+                assert!((m.at(tau + TAU).0 - m.at(tau).0 - TAU).abs() < 1e-12);
+            }
+            // The mean of φ' over a period is one (the trapezoidal rule converges as r^N).
+            let mean = (0..256).map(|j| m.at(TAU * j as f64 / 256.0).1).sum::<f64>() / 256.0;
+            assert!((mean - 1.0).abs() < 1e-12, "{mean}");
+        }
+        assert!(TimeMap::clustered(&[]).is_identity());
+    }
+}
