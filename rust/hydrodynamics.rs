@@ -642,6 +642,84 @@ fn chop(mut s: Vec<f64>) -> Vec<f64> {
     s
 }
 
+/// Equal parts of x ∈ [-1, 1] that a table is evaluated by, and the most Chebyshev terms each
+/// part's series may take: a short series per part costs a tenth of the whole one (80-160
+/// terms), and reproduces it to round-off (`tests::pieces_are_the_series`).
+pub const PIECES: usize = 16;
+const PIECE_TERMS: usize = 28;
+const PIECE_CHOP: f64 = 1e-14;
+
+/// The part of x ∈ [-1, 1] and the local variable y ∈ [-1, 1] in it.
+#[inline]
+fn part(x: f64) -> (usize, f64) {
+    let u = (x + 1.0) * (0.5 * PIECES as f64);
+    let m = (u.floor().max(0.0) as usize).min(PIECES - 1);
+    (m, 2.0 * (u - m as f64) - 1.0)
+}
+
+/// Part `m` of the four packed series and of r's derivative in x: their interpolant at
+/// `PIECE_TERMS` Chebyshev points of the part (a cosine transform), with the trailing terms
+/// below `PIECE_CHOP` of each function's coefficient sum dropped: past ~8-12 terms the
+/// coefficients are the whole series' own round-off (1e-16 to 4e-15 of it).
+fn piece(packed: &[[f64; 4]], m: usize) -> Vec<[f64; 5]> {
+    use std::f64::consts::PI;
+    let n = PIECE_TERMS;
+    let (lo, w) = (-1.0 + 2.0 * m as f64 / PIECES as f64, 2.0 / PIECES as f64);
+    // Values at y_j = cos(π (j + 1/2) / n), x = lo + w (y + 1)/2.
+    let vals: Vec<[f64; 5]> = (0..n)
+        .map(|j| {
+            let y = (PI * (j as f64 + 0.5) / n as f64).cos();
+            let ([a, r, k, d], dr) = clenshaw4(packed, lo + 0.5 * w * (y + 1.0));
+            [a, r, k, d, dr]
+        })
+        .collect();
+    let mut c: Vec<[f64; 5]> = (0..n)
+        .map(|k| {
+            let mut acc = [0.0; 5];
+            for (j, v) in vals.iter().enumerate() {
+                let t = (PI * k as f64 * (j as f64 + 0.5) / n as f64).cos();
+                for i in 0..5 {
+                    acc[i] += v[i] * t;
+                }
+            }
+            acc.map(|a| a * if k == 0 { 1.0 } else { 2.0 } / n as f64)
+        })
+        .collect();
+    let sum: [f64; 5] = std::array::from_fn(|i| c.iter().map(|r| r[i].abs()).sum());
+    while c.len() > 2 && c.last().is_some_and(|r| (0..5).all(|i| r[i].abs() <= PIECE_CHOP * sum[i])) {
+        c.pop();
+    }
+    c
+}
+
+/// Σ c_k T_k(x) for five series at once (rows: the k-th coefficients), the recurrences side by
+/// side in the pipeline.
+#[inline]
+fn clenshaw5(rows: &[[f64; 5]], x: f64) -> [f64; 5] {
+    let (mut b1, mut b2) = ([0.0f64; 5], [0.0f64; 5]);
+    for c in rows.iter().skip(1).rev() {
+        for i in 0..5 {
+            let b0 = 2.0 * x * b1[i] - b2[i] + c[i];
+            b2[i] = b1[i];
+            b1[i] = b0;
+        }
+    }
+    let c0 = rows.first().copied().unwrap_or([0.0; 5]);
+    std::array::from_fn(|i| x * b1[i] - b2[i] + c0[i])
+}
+
+/// One lane of `clenshaw5` (the same arithmetic, so the same bits as that lane).
+#[inline]
+fn clenshaw_lane(rows: &[[f64; 5]], lane: usize, x: f64) -> f64 {
+    let (mut b1, mut b2) = (0.0f64, 0.0f64);
+    for c in rows.iter().skip(1).rev() {
+        let b0 = 2.0 * x * b1 - b2 + c[lane];
+        b2 = b1;
+        b1 = b0;
+    }
+    x * b1 - b2 + rows.first().map(|c| c[lane]).unwrap_or(0.0)
+}
+
 /// The coefficient functions of one model and aspect ratio, as Chebyshev series over the half
 /// range α ∈ [lo, π] (α → 2π - α maps a, k, D to themselves and r to -r; `tests`), in ln α
 /// for slender-body theory (whose functions vary fastest near contact) and in α for RFT.
@@ -669,6 +747,10 @@ pub struct CoefficientTable {
     join: [[f64; 4]; 4],
     /// The four series side by side, zero-padded to one length (`clenshaw4`).
     packed: Vec<[f64; 4]>,
+    /// a, r, k, D and dr/dx as `PIECES` short series over equal parts of x ∈ [-1, 1] (rows of
+    /// each part's Chebyshev coefficients in its local variable, `clenshaw5`): what evaluation
+    /// uses.
+    pieces: Vec<Vec<[f64; 5]>>,
 }
 
 impl PartialEq for CoefficientTable {
@@ -735,7 +817,7 @@ impl CoefficientTable {
             Model::Paper => (1.0, 0.5),
             _ => slender_coefficients(aspect_ratio),
         };
-        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min, join: [[0.0; 4]; 4], packed: Vec::new() }.joined())
+        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min, join: [[0.0; 4]; 4], packed: Vec::new(), pieces: Vec::new() }.joined())
     }
 
     /// A table from stored series (a disk cache), checked for shape and finiteness.
@@ -753,7 +835,7 @@ impl CoefficientTable {
             Model::Paper => (1.0, 0.5),
             _ => slender_coefficients(aspect_ratio),
         };
-        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min, join: [[0.0; 4]; 4], packed: Vec::new() }.joined())
+        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min, join: [[0.0; 4]; 4], packed: Vec::new(), pieces: Vec::new() }.joined())
     }
 
     /// The RFT functions a, r, k, D at drag ratio `rft_ratio`.
@@ -766,6 +848,7 @@ impl CoefficientTable {
     fn joined(mut self) -> Self {
         let n = self.series.iter().map(|c| c.len()).max().unwrap_or(0);
         self.packed = (0..n).map(|k| self.series.each_ref().map(|c| c.get(k).copied().unwrap_or(0.0))).collect();
+        self.pieces = (0..PIECES).map(|m| piece(&self.packed, m)).collect();
         if self.lo <= 0.0 {
             return self;
         }
@@ -825,7 +908,8 @@ impl CoefficientTable {
     /// (a, r, r', k, D) on [lo, π].
     fn series_at(&self, alpha: f64) -> [f64; 5] {
         let (x, dx) = self.to_unit(alpha);
-        let ([a, r, k, d], drx) = clenshaw4(&self.packed, x);
+        let (m, y) = part(x);
+        let [a, r, k, d, drx] = clenshaw5(&self.pieces[m], y);
         [a, r, drx * dx, k, d]
     }
 
@@ -861,7 +945,8 @@ impl CoefficientTable {
     pub fn k(&self, alpha: f64) -> f64 {
         let al = if alpha > PI { 2.0 * PI - alpha } else { alpha };
         if al >= self.lo {
-            clenshaw(&self.series[2], self.to_unit(al).0).0
+            let (m, y) = part(self.to_unit(al).0);
+            clenshaw_lane(&self.pieces[m], 2, y)
         } else {
             crate::model::closed_form(al, self.rft_ratio).k * Self::join_factor(self.join[2], al - self.lo)
         }
@@ -1085,6 +1170,29 @@ mod tests {
             last = now;
         }
         assert!(last.iter().all(|&d| d < 0.05));
+    }
+
+    #[test]
+    fn pieces_are_the_series() {
+        for (model, aspect) in [(Model::Sbt, 20.0), (Model::Sbt, 100.0), (Model::Rft, 100.0)] {
+            let t = table(model, aspect).unwrap();
+            let top: [f64; 4] = std::array::from_fn(|i| t.series[i].iter().map(|c| c.abs()).sum());
+            let (mut worst, mut worst_dr, mut terms) = (0.0f64, 0.0f64, 0);
+            for j in 0..=4000 {
+                let x = -1.0 + 2.0 * j as f64 / 4000.0;
+                let (whole, dr) = clenshaw4(&t.packed, x);
+                let (m, y) = part(x);
+                let v = clenshaw5(&t.pieces[m], y);
+                for i in 0..4 {
+                    worst = worst.max((v[i] - whole[i]).abs() / top[i]);
+                }
+                worst_dr = worst_dr.max((v[4] - dr).abs() / top[1]);
+                terms = terms.max(t.pieces[m].len());
+            }
+            println!("{model:?} L/R {aspect}: pieces of up to {terms} terms (the whole series {}), worst {worst:.1e}, r' {worst_dr:.1e}", t.packed.len());
+            assert!(worst < 2e-14 && worst_dr < 2e-13, "{worst} {worst_dr}");
+            assert!(terms < PIECE_TERMS, "a piece kept all its terms: not resolved");
+        }
     }
 
     #[test]

@@ -6,14 +6,14 @@
 //! about a hundred in τ).
 //!
 //! φ(τ) = τ - ε Σ_i [B(τ - c_i) - B(-c_i)], φ'(τ) = 1 - ε Σ_i (P(τ - c_i) - 1), with P the
-//! Poisson kernel (1 - r²)/(1 - 2r cos x + r²) (mean 1) and B(x) = 2 atan(q tan(x/2)) - x,
-//! q = (1 + r)/(1 - r), its periodic antiderivative less x: analytic, φ(0) = 0, φ(τ + 2π) =
+//! Poisson kernel (1 - r²)/(1 - 2r cos x + r²) (mean 1) and B(x) = 2 atan(r sin x /
+//! (1 - r cos x)) the periodic antiderivative of P - 1: analytic, φ(0) = 0, φ(τ + 2π) =
 //! φ(τ) + 2π, and φ' = 1 - `DEPTH` at each centre (bumps apart), so points there are about
 //! 1/(1 - DEPTH) times denser in t. The centres c_i solve φ(c_i) = t_i, the times to cluster at
 //! (Newton's method on the few c_i). Collocation then solves dθ/dτ = φ'(τ) C_θ(α(φ(τ)), θ),
 //! and every period integral ∫ f dt is ∫ f φ' dτ.
 
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 
 /// The Poisson kernel's r: the width of each cluster is about 1 - r in τ. With `DEPTH`, chosen
 /// over r in [0.55, 0.85] and depths in [0.7, 0.97] by the evaluations of a 12 × 12 map of the
@@ -26,15 +26,17 @@ pub const MAX_CENTRES: usize = 4;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct TimeMap {
-    /// The centres c_i in τ (none: the identity).
+    /// The centres c_i in τ (none: the identity), with (sin c_i, cos c_i) and B(-c_i).
     centres: Vec<f64>,
+    trig: Vec<(f64, f64)>,
+    offsets: Vec<f64>,
     eps: f64,
 }
 
 impl TimeMap {
     /// t = τ.
     pub fn identity() -> Self {
-        TimeMap { centres: Vec::new(), eps: 0.0 }
+        TimeMap { centres: Vec::new(), trig: Vec::new(), offsets: Vec::new(), eps: 0.0 }
     }
 
     /// Clustered at the times `t_i` (within [0, 2π)); the identity for none, for more than
@@ -61,7 +63,7 @@ impl TimeMap {
     /// ∂F_i/∂c_k = δ_ik φ'(c_i) + ε (P(c_i - c_k) - P(c_k))), if they settle and φ' > 0.
     fn placed(times: &[f64], eps: f64) -> Option<Self> {
         let n = times.len();
-        let mut map = TimeMap { centres: times.to_vec(), eps };
+        let mut map = TimeMap::with_centres(times.to_vec(), eps);
         for _ in 0..50 {
             let f: Vec<f64> = (0..n).map(|i| map.at(map.centres[i]).0 - times[i]).collect();
             if f.iter().all(|v| v.abs() <= 1e-14) {
@@ -75,11 +77,16 @@ impl TimeMap {
                 }
             }
             let step = jac.lu().solve(&nalgebra::DVector::from_vec(f))?;
-            for (c, s) in map.centres.iter_mut().zip(step.iter()) {
-                *c -= s.clamp(-0.5, 0.5);
-            }
+            let moved = map.centres.iter().zip(step.iter()).map(|(c, s)| c - s.clamp(-0.5, 0.5)).collect();
+            map = TimeMap::with_centres(moved, eps);
         }
         None
+    }
+
+    fn with_centres(centres: Vec<f64>, eps: f64) -> Self {
+        let trig = centres.iter().map(|c| c.sin_cos()).collect();
+        let offsets = centres.iter().map(|c| bump(-c.sin(), c.cos()).0).collect();
+        TimeMap { centres, trig, offsets, eps }
     }
 
     pub fn is_identity(&self) -> bool {
@@ -90,9 +97,16 @@ impl TimeMap {
     #[inline]
     pub fn at(&self, tau: f64) -> (f64, f64) {
         let (mut t, mut dt) = (tau, 1.0);
-        for &c in &self.centres {
-            t -= self.eps * (antiderivative(tau - c) - antiderivative(-c));
-            dt -= self.eps * (poisson(tau - c) - 1.0);
+        if self.centres.is_empty() {
+            return (t, dt);
+        }
+        // sin, cos of τ - c_i by angle addition from those of τ (one sin_cos per τ).
+        let (st, ct) = tau.sin_cos();
+        for (&(sc, cc), &b0) in self.trig.iter().zip(&self.offsets) {
+            let (s, c) = (st * cc - ct * sc, ct * cc + st * sc);
+            let (b, p) = bump(s, c);
+            t -= self.eps * (b - b0);
+            dt -= self.eps * p;
         }
         (t, dt)
     }
@@ -135,21 +149,21 @@ impl TimeMap {
     }
 }
 
+/// (B(x), P(x) - 1) from sin x, cos x: P(x) - 1 = 2 (r cos x - r²)/(1 - 2r cos x + r²), whose
+/// periodic antiderivative with B(0) = 0 is B(x) = 2 Σ r^k sin(kx)/k = 2 atan(r sin x /
+/// (1 - r cos x)) (1 - r cos x > 0: no branch to track).
+#[inline]
+fn bump(s: f64, c: f64) -> (f64, f64) {
+    let r = WIDTH_R;
+    let below = 1.0 - r * c;
+    (2.0 * (r * s / below).atan(), 2.0 * r * (c - r) / (1.0 - 2.0 * r * c + r * r))
+}
+
 /// P(x) = (1 - r²)/(1 - 2r cos x + r²).
 #[inline]
 fn poisson(x: f64) -> f64 {
     let r = WIDTH_R;
     (1.0 - r * r) / (1.0 - 2.0 * r * x.cos() + r * r)
-}
-
-/// B(x) = 2 atan(q tan(x/2)) - x on the branch continuous through x = 0, periodic: the
-/// antiderivative of P - 1 with B(0) = 0.
-#[inline]
-fn antiderivative(x: f64) -> f64 {
-    // x into (-π, π]: B is periodic, and there atan2 is continuous.
-    let y = x - TAU * ((x + PI) / TAU).floor();
-    let (s, c) = (0.5 * y).sin_cos();
-    2.0 * ((1.0 + WIDTH_R) * s).atan2((1.0 - WIDTH_R) * c) - y
 }
 
 #[cfg(test)]
