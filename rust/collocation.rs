@@ -38,10 +38,10 @@ use crate::time_map::TimeMap;
 /// First and largest number of collocation points.
 pub const N_START: usize = 32;
 pub const N_MAX: usize = 512;
-/// The first grid of a clustered time (`time_map`): where most such cycles end up (starting
-/// at 64, 96, 112, 128, 144, 160 or 192 points, 128 took the fewest evaluations over the
-/// sinusoid maps of benches/hydro_speed.py).
-pub const N_START_CLUSTERED: usize = 128;
+/// The first grid of a clustered time (`time_map`): where most such cycles end up (of 64, 96,
+/// 112, 128, 144, 160 and 192 points, 96 took the fewest evaluations over the sinusoid maps of
+/// benches/hydro_speed.py with the map's `WIDTH_R` and `DEPTH`).
+pub const N_START_CLUSTERED: usize = 96;
 /// Newton iterations allowed per resolution.
 pub const MAX_NEWTON: usize = 30;
 

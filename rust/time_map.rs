@@ -5,85 +5,92 @@
 //! and the series themselves vary on the scale of that edge (hundreds of points in t, against
 //! about a hundred in τ).
 //!
-//! φ(τ) = τ - ε Σ_i [B(τ - c_i) - B(-c_i)], φ'(τ) = 1 - ε Σ_i (P(τ - c_i) - 1), with P the
+//! φ(τ) = τ - Σ_i ε_i [B(τ - c_i) - B(-c_i)], φ'(τ) = 1 - Σ_i ε_i (P(τ - c_i) - 1), with P the
 //! Poisson kernel (1 - r²)/(1 - 2r cos x + r²) (mean 1) and B(x) = 2 atan(r sin x /
 //! (1 - r cos x)) the periodic antiderivative of P - 1: analytic, φ(0) = 0, φ(τ + 2π) =
-//! φ(τ) + 2π, and φ' = 1 - `DEPTH` at each centre (bumps apart), so points there are about
-//! 1/(1 - DEPTH) times denser in t. The centres c_i solve φ(c_i) = t_i, the times to cluster at
-//! (Newton's method on the few c_i). Collocation then solves dθ/dτ = φ'(τ) C_θ(α(φ(τ)), θ),
+//! φ(τ) + 2π, and φ' = 1 - `DEPTH` at each centre, so points there are 1/(1 - DEPTH) times
+//! denser in t. The centres c_i solve φ(c_i) = t_i, the times to cluster at, and the weights
+//! ε_i set the depth at every centre, the other bumps' tails included (Newton's method on the
+//! few c_i, a linear solve for the ε_i). Collocation then solves dθ/dτ = φ'(τ) C_θ(α(φ(τ)), θ),
 //! and every period integral ∫ f dt is ∫ f φ' dτ.
 
 use std::f64::consts::TAU;
 
-/// The Poisson kernel's r: the width of each cluster is about 1 - r in τ. With `DEPTH`, chosen
-/// over r in [0.55, 0.85] and depths in [0.7, 0.97] by the evaluations of a 12 × 12 map of the
-/// sinusoid under slender-body theory (L/R = 20 and 100): 2 to 4 times fewer than unclustered.
-pub const WIDTH_R: f64 = 0.7;
+/// The Poisson kernel's r: the width of each cluster is about 1 - r in τ. With `DEPTH` and
+/// collocation's first clustered grid, chosen over r in [0.5, 0.85], depths in [0.7, 0.97] and
+/// first grids of 64-192 points by the evaluations of maps of the sinusoid under slender-body
+/// theory (L/R = 20 and 100, α0 up to 2π): 3 to 6 times fewer than unclustered.
+pub const WIDTH_R: f64 = 0.6;
 /// How much sparser in τ (denser in t) the points are at each centre: φ' = 1 - DEPTH there.
-pub const DEPTH: f64 = 0.97;
+pub const DEPTH: f64 = 0.9;
 /// The most centres a map takes (more: no map).
 pub const MAX_CENTRES: usize = 4;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct TimeMap {
-    /// The centres c_i in τ (none: the identity), with (sin c_i, cos c_i) and B(-c_i).
+    /// The centres c_i in τ (none: the identity), with (sin c_i, cos c_i), B(-c_i) and the
+    /// weight ε_i of each bump.
     centres: Vec<f64>,
     trig: Vec<(f64, f64)>,
     offsets: Vec<f64>,
-    eps: f64,
+    eps: Vec<f64>,
 }
 
 impl TimeMap {
     /// t = τ.
     pub fn identity() -> Self {
-        TimeMap { centres: Vec::new(), trig: Vec::new(), offsets: Vec::new(), eps: 0.0 }
+        TimeMap { centres: Vec::new(), trig: Vec::new(), offsets: Vec::new(), eps: Vec::new() }
     }
 
-    /// Clustered at the times `t_i` (within [0, 2π)); the identity for none, for more than
-    /// `MAX_CENTRES`, or where the centres cannot be placed (Newton's method on them does not
-    /// settle).
+    /// Clustered at the times `t_i` (within [0, 2π)), with φ' = 1 - `DEPTH` at each (the
+    /// weights ε_i solve that, every bump's tail included); a shallower depth, halved, while
+    /// that cannot be met with φ' > 0 everywhere; the identity for none, for more than
+    /// `MAX_CENTRES` or where no depth can be met.
     pub fn clustered(times: &[f64]) -> Self {
         if times.is_empty() || times.len() > MAX_CENTRES {
             return Self::identity();
         }
-        // ε from the depth at a lone centre: 1 - ε (P(0) - 1) = 1 - DEPTH, P(0) = (1+r)/(1-r);
-        // halved while overlapping bumps would take φ' near zero.
-        let p0 = (1.0 + WIDTH_R) / (1.0 - WIDTH_R);
-        let mut eps = DEPTH / (p0 - 1.0);
+        let mut depth = DEPTH;
         for _ in 0..4 {
-            if let Some(map) = Self::placed(times, eps) {
+            if let Some(map) = Self::placed(times, depth) {
                 return map;
             }
-            eps *= 0.5;
+            depth *= 0.5;
         }
         Self::identity()
     }
 
-    /// The map with centres c_i solving φ(c_i) = t_i (Newton's method: F_i = φ(c_i) - t_i,
-    /// ∂F_i/∂c_k = δ_ik φ'(c_i) + ε (P(c_i - c_k) - P(c_k))), if they settle and φ' > 0.
-    fn placed(times: &[f64], eps: f64) -> Option<Self> {
+    /// The map with φ(c_i) = t_i and φ'(c_i) = 1 - depth: in turn the weights for the centres
+    /// (Σ_k ε_k (P(c_i - c_k) - 1) = depth) and a Newton step for the centres (F_i = φ(c_i) -
+    /// t_i, ∂F_i/∂c_k = δ_ik φ'(c_i) + ε_k (P(c_i - c_k) - P(c_k))), until they settle; None if
+    /// they do not, a weight is not positive, or φ' comes near zero.
+    fn placed(times: &[f64], depth: f64) -> Option<Self> {
+        use nalgebra::{DMatrix, DVector};
         let n = times.len();
-        let mut map = TimeMap::with_centres(times.to_vec(), eps);
-        for _ in 0..50 {
+        let weights = |c: &[f64]| -> Option<Vec<f64>> {
+            let a = DMatrix::from_fn(n, n, |i, k| poisson(c[i] - c[k]) - 1.0);
+            let e = a.lu().solve(&DVector::from_element(n, depth))?;
+            e.iter().all(|v| *v > 0.0).then(|| e.iter().copied().collect())
+        };
+        let mut map = TimeMap::with_centres(times.to_vec(), weights(times)?);
+        for _ in 0..60 {
             let f: Vec<f64> = (0..n).map(|i| map.at(map.centres[i]).0 - times[i]).collect();
             if f.iter().all(|v| v.abs() <= 1e-14) {
                 return map.monotone().then_some(map);
             }
-            let mut jac = nalgebra::DMatrix::<f64>::zeros(n, n);
-            for i in 0..n {
-                for k in 0..n {
-                    let (ci, ck) = (map.centres[i], map.centres[k]);
-                    jac[(i, k)] = eps * (poisson(ci - ck) - poisson(ck)) + if i == k { map.at(ci).1 } else { 0.0 };
-                }
-            }
-            let step = jac.lu().solve(&nalgebra::DVector::from_vec(f))?;
-            let moved = map.centres.iter().zip(step.iter()).map(|(c, s)| c - s.clamp(-0.5, 0.5)).collect();
+            let jac = DMatrix::from_fn(n, n, |i, k| {
+                let (ci, ck) = (map.centres[i], map.centres[k]);
+                map.eps[k] * (poisson(ci - ck) - poisson(ck)) + if i == k { map.at(ci).1 } else { 0.0 }
+            });
+            let step = jac.lu().solve(&DVector::from_vec(f))?;
+            let moved: Vec<f64> = map.centres.iter().zip(step.iter()).map(|(c, s)| c - s.clamp(-0.5, 0.5)).collect();
+            let eps = weights(&moved)?;
             map = TimeMap::with_centres(moved, eps);
         }
         None
     }
 
-    fn with_centres(centres: Vec<f64>, eps: f64) -> Self {
+    fn with_centres(centres: Vec<f64>, eps: Vec<f64>) -> Self {
         let trig = centres.iter().map(|c| c.sin_cos()).collect();
         let offsets = centres.iter().map(|c| bump(-c.sin(), c.cos()).0).collect();
         TimeMap { centres, trig, offsets, eps }
@@ -102,11 +109,11 @@ impl TimeMap {
         }
         // sin, cos of τ - c_i by angle addition from those of τ (one sin_cos per τ).
         let (st, ct) = tau.sin_cos();
-        for (&(sc, cc), &b0) in self.trig.iter().zip(&self.offsets) {
+        for ((&(sc, cc), &b0), &e) in self.trig.iter().zip(&self.offsets).zip(&self.eps) {
             let (s, c) = (st * cc - ct * sc, ct * cc + st * sc);
             let (b, p) = bump(s, c);
-            t -= self.eps * (b - b0);
-            dt -= self.eps * p;
+            t -= e * (b - b0);
+            dt -= e * p;
         }
         (t, dt)
     }
