@@ -697,6 +697,13 @@ fn stroke_eval<'py>(
     Ok(pair(py, ts.len(), |i| st.eval(ts[i])))
 }
 
+/// The fraction of a stroke's period with α below `lo` or above `hi`, exactly
+/// (`Stroke::fraction_outside`).
+#[pyfunction]
+fn stroke_outside(stroke_kind: &str, stroke_coeffs: Vec<f64>, lo: f64, hi: f64) -> PyResult<f64> {
+    Ok(stroke(stroke_kind, &stroke_coeffs)?.fraction_outside(lo, hi))
+}
+
 /// The smallest and largest α of a stroke (validates it).
 #[pyfunction]
 fn stroke_range(stroke_kind: &str, stroke_coeffs: Vec<f64>) -> PyResult<(f64, f64)> {
@@ -765,6 +772,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rft_velocity, m)?)?;
     m.add_function(wrap_pyfunction!(stroke_eval, m)?)?;
     m.add_function(wrap_pyfunction!(stroke_range, m)?)?;
+    m.add_function(wrap_pyfunction!(stroke_outside, m)?)?;
     m.add_function(wrap_pyfunction!(trig_extremes, m)?)?;
     m.add_function(wrap_pyfunction!(critical_times, m)?)?;
     m.add_function(wrap_pyfunction!(linearised_theta, m)?)?;

@@ -96,56 +96,93 @@ impl Stroke {
         }
     }
 
-    /// The times in [0, 2π) where α(t) crosses any of `levels`, in increasing order: for the
-    /// paper's sinusoid in closed form, for a Fourier stroke from the sign changes of α - level
-    /// on 128 samples, each refined by Newton's method kept inside its bracket (a level only
-    /// touched between samples is missed).
+    /// The times in [0, 2π) where α(t) crosses any of `levels`, in increasing order, exactly
+    /// (to round-off): for the paper's sinusoid in closed form; for a Fourier stroke on the
+    /// pieces between its critical times (`critical_times`), where α is monotone, so that a sign
+    /// change of α - level on a piece is its one crossing there (Newton's method kept inside
+    /// the piece), and no sign change none. Levels outside the stroke's range cost nothing.
     pub fn crossings(&self, levels: &[f64]) -> Vec<f64> {
+        let (lo, hi) = self.range();
+        let levels: Vec<f64> = levels.iter().copied().filter(|l| *l > lo && *l < hi).collect();
         let mut out = Vec::new();
-        for &level in levels {
-            match self {
-                Stroke::Sinusoid { alpha0 } => {
+        if levels.is_empty() {
+            return out;
+        }
+        match self {
+            Stroke::Sinusoid { alpha0 } => {
+                for level in levels {
                     let s = 2.0 * level / alpha0 - 1.0;
-                    if s > -1.0 && s < 1.0 {
-                        let a = s.asin();
-                        out.extend([a.rem_euclid(TAU), (std::f64::consts::PI - a).rem_euclid(TAU)]);
-                    }
+                    let a = s.asin();
+                    out.extend([a.rem_euclid(TAU), (std::f64::consts::PI - a).rem_euclid(TAU)]);
                 }
-                Stroke::Fourier { .. } => {
-                    const SAMPLES: usize = 128;
-                    let at = |j: usize| TAU * j as f64 / SAMPLES as f64;
-                    let f = |t: f64| self.eval(t).0 - level;
-                    let mut prev = f(0.0);
-                    for j in 1..=SAMPLES {
-                        let next = f(at(j));
-                        if (prev < 0.0) != (next < 0.0) {
-                            let (mut a, mut b) = (at(j - 1), at(j));
-                            let rising = next > prev;
-                            let mut t = 0.5 * (a + b);
-                            for _ in 0..60 {
-                                let (v, dv) = self.eval(t);
-                                let g = v - level;
-                                if (g > 0.0) == rising {
-                                    b = t;
-                                } else {
-                                    a = t;
-                                }
-                                let newton = t - g / dv;
-                                let step = if newton > a && newton < b { newton } else { 0.5 * (a + b) };
-                                if (step - t).abs() <= 1e-15 * TAU {
-                                    break;
-                                }
-                                t = step;
-                            }
-                            out.push(t % TAU);
+            }
+            Stroke::Fourier { a, b, .. } => {
+                // The stroke was validated with these very times: they are found again.
+                let mut knots = critical_times(a, b).unwrap_or_default();
+                knots.extend((0..16).map(|j| TAU * j as f64 / 16.0));
+                knots.iter_mut().for_each(|t| *t = t.rem_euclid(TAU));
+                knots.sort_by(f64::total_cmp);
+                knots.dedup();
+                knots.push(knots[0] + TAU);
+                for w in knots.windows(2) {
+                    for &level in &levels {
+                        if let Some(t) = self.crossing_between(w[0], w[1], level) {
+                            out.push(t.rem_euclid(TAU));
                         }
-                        prev = next;
                     }
                 }
             }
         }
         out.sort_by(f64::total_cmp);
         out
+    }
+
+    /// The time in [a, b] where α (monotone there) crosses `level`, if α - level changes sign.
+    fn crossing_between(&self, a: f64, b: f64, level: f64) -> Option<f64> {
+        let (fa, fb) = (self.eval(a).0 - level, self.eval(b).0 - level);
+        if (fa < 0.0) == (fb < 0.0) {
+            return None;
+        }
+        let rising = fb > fa;
+        let (mut lo, mut hi) = (a, b);
+        let mut t = 0.5 * (a + b);
+        for _ in 0..100 {
+            let (v, dv) = self.eval(t);
+            let g = v - level;
+            if (g > 0.0) == rising {
+                hi = t;
+            } else {
+                lo = t;
+            }
+            let newton = t - g / dv;
+            let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+            if (next - t).abs() <= 1e-15 * TAU || hi - lo <= 1e-15 * TAU {
+                return Some(next);
+            }
+            t = next;
+        }
+        Some(t)
+    }
+
+    /// The fraction of the period that α(t) spends below `lo` or above `hi`, exactly (from
+    /// the crossings of both levels, each piece between them judged at its middle).
+    pub fn fraction_outside(&self, lo: f64, hi: f64) -> f64 {
+        let out = |t: f64| {
+            let v = self.eval(t).0;
+            v < lo || v > hi
+        };
+        let ts = self.crossings(&[lo, hi]);
+        if ts.is_empty() {
+            return if out(0.0) { 1.0 } else { 0.0 };
+        }
+        let mut total = 0.0;
+        for (i, &t) in ts.iter().enumerate() {
+            let next = if i + 1 < ts.len() { ts[i + 1] } else { ts[0] + TAU };
+            if out(0.5 * (t + next)) {
+                total += next - t;
+            }
+        }
+        total / TAU
     }
 
     /// Mean hinge angle over a period.
@@ -321,6 +358,21 @@ mod tests {
         }
         // α0 = 2 crosses 0.12 and 0.61 twice each, and never 2π - 0.12.
         assert_eq!(Stroke::sinusoid(2.0).unwrap().crossings(&[0.12, 0.61, TAU - 0.12]).len(), 4);
+        // A narrow excursion between coarse samples is found: α = 1 - 0.999 cos(t) dips to
+        // 0.001 at t = 0 only, through 0.01 at t = ±0.134.
+        let dip = Stroke::fourier(1.0, vec![-0.999], vec![0.0]).unwrap();
+        let c = dip.crossings(&[0.01]);
+        assert_eq!(c.len(), 2, "{c:?}");
+        let half = (1.0f64 - 0.01) / 0.999;
+        assert!((c[0] - half.acos()).abs() < 1e-12 && (c[1] - (TAU - half.acos())).abs() < 1e-12, "{c:?}");
+        // The fraction outside [lo, hi]: the sinusoid spends 2 acos(1 - 2 lo/α0)/(2π) below lo.
+        for (alpha0, lo) in [(2.0, 0.12), (3.0, 0.61), (0.5, 0.61)] {
+            let f = Stroke::sinusoid(alpha0).unwrap().fraction_outside(lo, TAU - lo);
+            let want = if alpha0 <= lo { 1.0 } else { (1.0f64 - 2.0 * lo / alpha0).acos() / std::f64::consts::PI };
+            assert!((f - want).abs() < 1e-12, "α0 {alpha0}: {f} vs {want}");
+        }
+        assert!((dip.fraction_outside(0.01, 5.0) - 2.0 * half.acos() / TAU).abs() < 1e-12);
+        assert_eq!(Stroke::sinusoid(2.0).unwrap().fraction_outside(0.0, 3.0), 0.0);
     }
 
     #[test]

@@ -410,3 +410,25 @@ def test_hydro_core_functions_refuse_bad_aspect_ratios_cleanly(bad):
             pass
         except BaseException as e:  # noqa: BLE001 - a PanicException is a BaseException
             pytest.fail(f"{type(e).__name__}: {e}")
+
+
+def test_time_outside_the_valid_range_is_exact():
+    """`Hydrodynamics.outside`: the sinusoid's time below lo in closed form, (π + 2 asin(2 lo/α0
+    - 1))/(2π), and a Fourier stroke's brief dip below lo (a fiftieth of a radian, between the
+    samples of any coarse grid) against a dense sampling."""
+    h = Hydrodynamics(100.0, "sbt")
+    lo = h.valid_alpha[0]
+    for a0 in (0.05, 0.5, 2.0, 6.0):
+        want = 1.0 if a0 < lo else (math.pi + 2 * math.asin(2 * lo / a0 - 1)) / (2 * math.pi)
+        if a0 > h.valid_alpha[1]:  # also above 2π - lo, symmetric about t = π/2
+            want += (math.pi - 2 * math.asin(2 * h.valid_alpha[1] / a0 - 1)) / (2 * math.pi)
+        assert h.outside(twolink.Sinusoid(a0)) == pytest.approx(want, abs=1e-10)  # valid's 1e-12 slack
+    # α = c0 - A cos t dips below lo for |t| < δ: cos δ = (c0 - lo)/A.
+    c0, amp = 1.0, 1.0 - lo + 1e-4
+    dip = twolink.Fourier(c0, [-amp], [0.0])
+    delta = math.acos((c0 - lo) / amp)
+    assert delta < 0.02
+    assert h.outside(dip) == pytest.approx(2 * delta / (2 * math.pi), rel=1e-9)
+    t = np.linspace(0, 2 * np.pi, 2_000_001)
+    alpha = c0 - amp * np.cos(t)
+    assert h.outside(dip) == pytest.approx(np.mean(alpha < lo), abs=2e-6)

@@ -29,7 +29,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _core
+from ._checkpoint import write_atomic
 from ._validate import TWO_PI, real
 
 MODELS = ("sbt", "rft", "paper")
@@ -123,16 +123,7 @@ def _save_cached(model: str, aspect: float) -> None:
     path = _cache_path(model, aspect, version)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as f:
-                json.dump(d, f)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        write_atomic(path, lambda f: f.write(json.dumps(d).encode("utf-8")))
     except OSError as e:  # a read-only or full cache is no reason to fail
         warnings.warn(f"could not cache the hydrodynamics table in {path.parent}: {e}", UserWarning, stacklevel=4)
 
@@ -206,11 +197,12 @@ class Hydrodynamics:
         a = np.asarray(alpha, dtype=float)
         return (a >= lo - 1e-12) & (a <= hi + 1e-12)
 
-    def outside(self, stroke, samples: int = 2048) -> float:
-        """The fraction of the stroke's period spent outside the valid range."""
-        t = np.linspace(0.0, TWO_PI, samples, endpoint=False)
-        alpha, _ = stroke(t)
-        return float(np.mean(~self.valid(alpha)))
+    def outside(self, stroke) -> float:
+        """The fraction of the stroke's period spent outside the valid range (with `valid`'s
+        1e-12 slack), exactly: from the times α crosses the range's ends (`_core.stroke_outside`,
+        which finds every crossing between the stroke's critical points, however brief)."""
+        lo, hi = self.valid_alpha
+        return _core.stroke_outside(stroke.kind, stroke.coefficients(), lo - 1e-12, hi + 1e-12)
 
     def check(self, stroke, stacklevel: int = 3) -> tuple[bool, float]:
         """(valid, outside) of a stroke; warns (`HydrodynamicsWarning`) if it leaves the range."""
