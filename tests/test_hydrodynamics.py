@@ -426,7 +426,7 @@ def test_time_outside_the_valid_range_is_exact():
     # α = c0 - A cos t dips below lo for |t| < δ: cos δ = (c0 - lo)/A.
     c0, amp = 1.0, 1.0 - lo + 1e-4
     dip = twolink.Fourier(c0, [-amp], [0.0])
-    delta = math.acos((c0 - lo) / amp)
+    delta = math.acos((c0 - (lo - 1e-12)) / amp)  # valid's 1e-12 slack, which matters at a dip's bottom
     assert delta < 0.02
     assert h.outside(dip) == pytest.approx(2 * delta / (2 * math.pi), rel=1e-9)
     t = np.linspace(0, 2 * np.pi, 2_000_001)
