@@ -280,7 +280,7 @@ fn polynomial_roots(e: &[Complex<f64>]) -> Option<Vec<Complex<f64>>> {
     let m = e.len() - 1;
     let mut z: Vec<Complex<f64>> = (0..m).map(|j| Complex::from_polar(1.3, TAU * j as f64 / m as f64 + 0.4)).collect();
     let mut settled = false;
-    for _it in 0..500 {
+    for _ in 0..500 {
         let mut largest = 0.0f64;
         for j in 0..m {
             // p(z_j) and p'(z_j) by Horner's rule.
@@ -303,7 +303,6 @@ fn polynomial_roots(e: &[Complex<f64>]) -> Option<Vec<Complex<f64>>> {
         }
         // Steps below 1e-8 are cubically convergent ones: one more sweep reaches round-off.
         if settled {
-            if std::env::var("TX").is_ok() { eprintln!("m={m} iterations {_it}"); }
             return Some(z);
         }
         settled = largest <= 1e-8;

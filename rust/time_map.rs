@@ -166,11 +166,11 @@ fn bump(s: f64, c: f64) -> (f64, f64) {
     (2.0 * (r * s / below).atan(), 2.0 * r * (c - r) / (1.0 - 2.0 * r * c + r * r))
 }
 
-/// P(x) = (1 - r²)/(1 - 2r cos x + r²).
+/// P(x) = (1 - r²)/(1 - 2r cos x + r²), from `bump`'s P - 1.
 #[inline]
 fn poisson(x: f64) -> f64 {
-    let r = WIDTH_R;
-    (1.0 - r * r) / (1.0 - 2.0 * r * x.cos() + r * r)
+    let (s, c) = x.sin_cos();
+    1.0 + bump(s, c).1
 }
 
 #[cfg(test)]
