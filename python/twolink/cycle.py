@@ -145,9 +145,9 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _D["paper_drag_ratio"], rt
     kinematics: "closed_form" (fast) or "rft" (the general 3×3 RFT solve at every step).
     integrator: "dopri5" (Newton on the period map, Dormand-Prince 5(4) time integration),
         "collocation" (Fourier collocation of the periodic problem), or "auto" (collocation,
-        measured faster for every stroke and γ, with the closed-form kinematics; Dormand-Prince
-        with "rft" and wherever collocation does not vouch for its result, which ``message``
-        then says). A solver named explicitly never gives way.
+        measured faster for every stroke and γ, with the closed-form kinematics or a
+        ``hydrodynamics`` table; Dormand-Prince with "rft" and wherever collocation does not
+        vouch for its result, which ``message`` then says). A solver named explicitly never gives way.
     hydrodynamics: None (RFT at ``drag_ratio``) or a `twolink.Hydrodynamics` (slender-body theory
         with the links' interactions, or RFT with slender-body coefficients), which then sets
         the coefficients, the drag ratio and the towing power (leave drag_ratio and kinematics
