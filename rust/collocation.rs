@@ -728,6 +728,32 @@ mod tests {
     use super::*;
 
     #[test]
+    fn clustered_time_solves_strokes_through_a_tables_continuation() {
+        // The sinusoid crosses the slender-body series' edge (lo = 0.61 at L/R = 20) twice, and
+        // near 2π four times: collocation in the clustered time agrees with shooting, with
+        // fewer than 200 points (in plain t it needed 310-380, and often did not vouch).
+        let t = crate::hydrodynamics::table(crate::hydrodynamics::Model::Sbt, 20.0).unwrap();
+        for (alpha0, gamma) in [(3.0, 0.5), (1.2, 4.0), (6.1, 0.3)] {
+            let sw = Swimmer::with_table(gamma, t).unwrap();
+            let st = Stroke::sinusoid(alpha0).unwrap();
+            let crossings = st.crossings(&[t.lo, TAU - t.lo]).len();
+            assert_eq!(crossings, if alpha0 > TAU - t.lo { 4 } else { 2 });
+            let mut o = CycleOptions::new(1e-10, 1e-12).unwrap();
+            o.integrator = Integrator::Collocation;
+            let c = solve(&sw, &st, &o, &|| false);
+            o.integrator = Integrator::Dopri5;
+            let d = crate::shooting::solve(&sw, &st, &o, &|| false);
+            assert!(c.converged() && d.converged(), "α0 {alpha0}: {} / {}", c.message, d.message);
+            assert!(c.points < 200, "α0 {alpha0}: {} points", c.points);
+            let rel = |x: f64, y: f64| (x - y).abs() / y.abs();
+            assert!((c.theta0 - d.theta0).abs() < 1e-8, "α0 {alpha0}: θ0 {} vs {}", c.theta0, d.theta0);
+            let scale = d.dx.hypot(d.dy);
+            assert!((c.dx - d.dx).abs() < 1e-8 * scale && (c.dy - d.dy).abs() < 1e-8 * scale, "α0 {alpha0}");
+            assert!(rel(c.efficiency, d.efficiency) < 1e-7 && rel(c.work, d.work) < 1e-8, "α0 {alpha0}");
+        }
+    }
+
+    #[test]
     fn differentiation_is_spectral() {
         // d/dt exp(sin t) = cos t exp(sin t), to round-off with 32 points.
         let n = 32;
