@@ -276,12 +276,7 @@ fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle, inputs: [(&Bound<'py, PyStri
     }
     d.set_item(intern!(py, "status"), c.status as i32)?;
     d.set_item(intern!(py, "message"), &c.message)?;
-    let integrator = match c.integrator {
-        Integrator::Auto => intern!(py, "auto"),
-        Integrator::Dopri5 => intern!(py, "dopri5"),
-        Integrator::Collocation => intern!(py, "collocation"),
-    };
-    d.set_item(intern!(py, "integrator"), integrator)?;
+    d.set_item(intern!(py, "integrator"), PyString::intern(py, c.integrator.name()))?;
     match &c.last_iterate {
         Some(l) => {
             let li = PyDict::new(py);

@@ -91,8 +91,8 @@ impl TimeMap {
     }
 
     fn with_centres(centres: Vec<f64>, eps: Vec<f64>) -> Self {
-        let trig = centres.iter().map(|c| c.sin_cos()).collect();
-        let offsets = centres.iter().map(|c| bump(-c.sin(), c.cos()).0).collect();
+        let trig: Vec<(f64, f64)> = centres.iter().map(|c| c.sin_cos()).collect();
+        let offsets = trig.iter().map(|&(s, c)| bump(-s, c).0).collect();
         TimeMap { centres, trig, offsets, eps }
     }
 
