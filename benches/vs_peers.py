@@ -19,8 +19,10 @@ each one that is missing is skipped with the reason):
 
 Every peer runs Newton on θ(0) ↦ θ(2π) with the Floquet multiplier from ln μ = ∫ ∂C_θ/∂θ dt,
 stopping at |step| ≤ rtol·max(1, |θ0|) + atol, then one period for the figures. Compile time is
-excluded from the timings and reported. Times are the best of R runs; "agrees" is the largest
-difference from twolink auto over all points (θ0 absolute, ŝ, ⟨P⟩, E relative).
+excluded from the timings and reported. Times are the best of R rounds, each round timing every
+peer once (SciPy in the first only), so that all of them see the same machine: this VM's speed
+changes by up to 1.7× from minute to minute. "agrees" is the largest difference from twolink
+auto over all points (θ0 absolute, ŝ, ⟨P⟩, E relative).
 """
 
 from __future__ import annotations
@@ -373,6 +375,15 @@ def scipy_run(a, g):
     return {k: np.array([r[k] for r in rs]) for k in KEYS}
 
 
+def threads_1_2(points, reps):
+    """Best times of the map on one and on two threads, in interleaved rounds."""
+    t1 = t2 = math.inf
+    for _ in range(reps):
+        t1 = min(t1, best_of(lambda: twolink_runner("auto", threads=1)(*points), 1)[0])
+        t2 = min(t2, best_of(lambda: twolink_runner("auto", threads=2)(*points), 1)[0])
+    return t1, t2
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=5, help="runs of each timing; the best counts")
@@ -385,49 +396,37 @@ def main(argv=None) -> int:
     p25, m30 = points25(), map30()
     reps = args.reps
     if args.threads_only:
-        t1, _ = best_of(lambda: twolink_runner("auto", threads=1)(*m30), reps)
-        t2, _ = best_of(lambda: twolink_runner("auto", threads=2)(*m30), reps)
+        t1, t2 = threads_1_2(m30, reps)
         print(f"map 30×30, auto: 1 thread {t1 * 1e3:.1f} ms, 2 threads {t2 * 1e3:.1f} ms: {t1 / t2:.2f}×")
         return 0
     ref = {}
     rows = []  # (name, per point s, map s, agreement, compile s, note)
 
-    def measure(name, run, compiled=True, map_every=1, note="", replicate=1):
+    # Every peer is set up (compiled, its answers compared) first; then the timings run in
+    # rounds, each round timing every peer once, and each peer's best round counts. This VM's
+    # speed changes by up to 1.7x from one minute to the next (its host shares the core), so
+    # peers timed one after another would each see a different machine; interleaved, they
+    # see the same ones.
+    peers = []  # (name, run, compiled, map_every, note, replicate, first call s)
+
+    def setup(name, run, compiled=True, map_every=1, note="", replicate=1):
         t0 = time.perf_counter()
         run(p25[0][:1], p25[1][:1])
         first = time.perf_counter() - t0
-        t_pt, out_p = best_of(lambda: run(*p25), reps)
-        if replicate > 1:  # per point from the 25 points repeated, in one call
-            t_rep, _ = best_of(lambda: run(np.tile(p25[0], replicate), np.tile(p25[1], replicate)), reps)
-            t_pt = t_rep / replicate
-        sub = (m30[0][::map_every], m30[1][::map_every])
-        t_map, out_m = best_of(lambda: run(*sub), max(1, reps // 2) if map_every == 1 else 1)
-        t_map *= map_every
-        if not ref:
-            ref["p"], ref["m"] = out_p, out_m
-            agree = 0.0
-        else:
-            agree = max(difference(ref["p"], out_p),
-                        difference({k: v[::map_every] for k, v in ref["m"].items()}, out_m))
-        compile_s = max(0.0, first - t_pt / 25) if compiled else 0.0
-        rows.append((name, t_pt / 25, t_map, agree, compile_s, note))
-        print(f"  {name}: {t_pt / 25 * 1e3:.4f} ms per point, map {t_map * 1e3:.1f} ms, agrees to {agree:.1e}",
-              flush=True)
+        peers.append((name, run, compiled, map_every, note, replicate, first))
 
-    # twolink's per point: the 25 points ×20 in one map_points call, amortising the call's
-    # start (a thread pool, ~1 ms); 25 separate limit_cycle calls are timed below.
-    measure("twolink auto", twolink_runner("auto"), compiled=False, replicate=20)
-    measure("twolink dopri5", twolink_runner("dopri5"), compiled=False, replicate=20)
+    setup("twolink auto", twolink_runner("auto"), compiled=False, replicate=20)
+    setup("twolink dopri5", twolink_runner("dopri5"), compiled=False, replicate=20)
     try:
         run_dp, run_ls = numba_peers()
     except ImportError as e:
         run_dp, run_ls = None, f"numba missing ({e})"
     if callable(run_ls):
-        measure("numba + numbalsoda DOP853", run_ls)
+        setup("numba + numbalsoda DOP853", run_ls)
     else:
         print(f"  skipped numbalsoda: {run_ls}")
     if run_dp is not None:
-        measure("numba @njit Dormand-Prince 5(4)", run_dp)
+        setup("numba @njit Dormand-Prince 5(4)", run_dp)
     else:
         print(f"  skipped numba Dormand-Prince: {run_ls}")
     try:
@@ -435,23 +434,64 @@ def main(argv=None) -> int:
     except ImportError as e:
         print(f"  skipped JAX + diffrax: {e}")
     else:
-        measure("JAX + diffrax Dopri5 (jit + vmap)", run_jax)
+        setup("JAX + diffrax Dopri5 (jit + vmap)", run_jax)
     try:
         import scipy  # noqa: F401
     except ImportError as e:
         print(f"  skipped SciPy: {e}")
     else:
         k = args.scipy_map_every
-        measure("SciPy solve_ivp RK45", scipy_run, compiled=False, map_every=k,
-                note=f"map timed on every {k}th point, ×{k}" if k > 1 else "")
+        setup("SciPy solve_ivp RK45", scipy_run, compiled=False, map_every=k,
+              note=f"map timed on every {k}th point, ×{k}" if k > 1 else "")
+
+    def per_point(name, run, replicate):
+        # twolink's per point: the 25 points ×20 in one map_points call, amortising the
+        # call's start (a thread pool, ~1 ms); 25 separate limit_cycle calls are timed below.
+        if replicate > 1:
+            t, out = best_of(lambda: run(np.tile(p25[0], replicate), np.tile(p25[1], replicate)), 1)
+            return t / replicate / 25, {k: v[:25] for k, v in out.items()}
+        t, out = best_of(lambda: run(*p25), 1)
+        return t / 25, out
+
+    best = {}
+    outputs = {}
+    for r in range(reps):
+        for name, run, compiled, map_every, note, replicate, first in peers:
+            slow = map_every > 1  # SciPy: one round is enough (its ratios are in the thousands)
+            if slow and r > 0:
+                continue
+            t_pt, out_p = per_point(name, run, replicate)
+            sub = (m30[0][::map_every], m30[1][::map_every])
+            t_map, out_m = best_of(lambda: run(*sub), 1)
+            t_map *= map_every
+            b = best.setdefault(name, [math.inf, math.inf])
+            b[0], b[1] = min(b[0], t_pt), min(b[1], t_map)
+            outputs[name] = (out_p, out_m)
+    for name, run, compiled, map_every, note, replicate, first in peers:
+        t_pt, t_map = best[name]
+        out_p, out_m = outputs[name]
+        if not ref:
+            ref["p"], ref["m"] = out_p, out_m
+            agree = 0.0
+        else:
+            agree = max(difference(ref["p"], out_p),
+                        difference({k: v[::map_every] for k, v in ref["m"].items()}, out_m))
+        compile_s = max(0.0, first - t_pt) if compiled else 0.0
+        rows.append((name, t_pt, t_map, agree, compile_s, note))
+        print(f"  {name}: {t_pt * 1e3:.4f} ms per point, map {t_map * 1e3:.1f} ms, agrees to {agree:.1e}",
+              flush=True)
+    print(f"  (best of {reps} interleaved rounds; SciPy timed in one)")
+
     # The Python call: 25 separate twolink.limit_cycle calls, and the overhead on one cheap
     # point (α0 = 0.5, γ = 1): the call less the Rust work (map_points over 2000 copies).
     a, g = p25
-    t_calls, _ = best_of(lambda: [twolink.limit_cycle(float(x), float(y), rtol=RTOL, atol=ATOL) for x, y in zip(a, g)],
-                         reps)
     one = np.full(2000, 0.5), np.full(2000, 1.0)
-    t_work, _ = best_of(lambda: twolink_runner("auto")(*one), reps)
-    t_one, _ = best_of(lambda: [twolink.limit_cycle(0.5, 1.0, rtol=RTOL, atol=ATOL) for _ in range(2000)], reps)
+    t_calls = t_work = t_one = math.inf
+    for _ in range(reps):  # interleaved, as above
+        t_calls = min(t_calls, best_of(lambda: [twolink.limit_cycle(float(x), float(y), rtol=RTOL, atol=ATOL)
+                                                for x, y in zip(a, g)], 1)[0])
+        t_work = min(t_work, best_of(lambda: twolink_runner("auto")(*one), 1)[0])
+        t_one = min(t_one, best_of(lambda: [twolink.limit_cycle(0.5, 1.0, rtol=RTOL, atol=ATOL) for _ in range(2000)], 1)[0])
     overhead = (t_one - t_work) / 2000
     # SciPy against twolink point by point: the geometric mean of the 25 ratios.
     geo = None
@@ -466,8 +506,7 @@ def main(argv=None) -> int:
         geo = (math.exp(np.mean(np.log(ratios))), min(ratios), max(ratios))
     two = len(cpus) >= 2
     if two:
-        t1, _ = best_of(lambda: twolink_runner("auto", threads=1)(*m30), reps)
-        t2, _ = best_of(lambda: twolink_runner("auto", threads=2)(*m30), reps)
+        t1, t2 = threads_1_2(m30, reps)
     ours = rows[0]
     compiled = [r for r in rows[2:] if not r[0].startswith("SciPy") and r[3] <= 1e-6]
     print()
