@@ -529,11 +529,12 @@ const GMRES_MAX: usize = 160;
 /// perturbation damped as 1/|k| in mode k, so few iterations resolve it; each costs two FFTs.
 pub struct Gmres {
     v: Vec<Vec<f64>>,
+    /// M^{-1} v_j, kept so that the solution is Σ y_j M^{-1} v_j without another solve.
+    zs: Vec<Vec<f64>>,
     h: Vec<Vec<f64>>,
     restart: usize,
     rot: Vec<(f64, f64)>,
     g: Vec<f64>,
-    z: Vec<f64>,
     r: Vec<f64>,
 }
 
@@ -541,7 +542,7 @@ impl Gmres {
     pub fn new(n: usize) -> Self {
         let m = GMRES_RESTART.min(n);
         // The Krylov basis grows as needed (most solves take a few vectors).
-        Gmres { v: vec![vec![0.0; n]; 2], h: Vec::with_capacity(m), restart: m, rot: vec![(1.0, 0.0); m], g: vec![0.0; m + 1], z: vec![0.0; n], r: vec![0.0; n] }
+        Gmres { v: vec![vec![0.0; n]; 2], zs: vec![vec![0.0; n]; 1], h: Vec::with_capacity(m), restart: m, rot: vec![(1.0, 0.0); m], g: vec![0.0; m + 1], r: vec![0.0; n] }
     }
 
     /// x with |J x - b| ≤ tol |b| (see GMRES_ACCURACY; GMRES_TOL_LOOSE if `loose`); false where it is not reached (or c̄ ≥ 0).
@@ -568,9 +569,13 @@ impl Gmres {
             self.g.iter_mut().for_each(|g| *g = 0.0);
             self.g[0] = beta;
             let mut k = 0;
+            let mut reached = false;
             for j in 0..m {
                 // w = J M^{-1} v_j = v_j + (c̄ - d) ∘ M^{-1} v_j.
-                fft.circulant_solve(c, &self.v[j], &mut self.z);
+                if self.zs.len() < j + 1 {
+                    self.zs.push(vec![0.0; n]);
+                }
+                fft.circulant_solve(c, &self.v[j], &mut self.zs[j]);
                 if self.v.len() < j + 2 {
                     self.v.push(vec![0.0; n]);
                 }
@@ -579,7 +584,7 @@ impl Gmres {
                 }
                 let (head, tail) = self.v.split_at_mut(j + 1);
                 let w = &mut tail[0];
-                for ((w, v), (d, z)) in w.iter_mut().zip(&head[j]).zip(d.iter().zip(&self.z)) {
+                for ((w, v), (d, z)) in w.iter_mut().zip(&head[j]).zip(d.iter().zip(&self.zs[j])) {
                     *w = v + (c - d) * z;
                 }
                 let col = &mut self.h[j];
@@ -608,11 +613,12 @@ impl Gmres {
                 self.g[j] *= cs;
                 total += 1;
                 k = j + 1;
-                if self.g[j + 1].abs() <= goal || hn == 0.0 || total >= GMRES_MAX {
+                reached = self.g[j + 1].abs() <= goal;
+                if reached || hn == 0.0 || total >= GMRES_MAX {
                     break;
                 }
             }
-            // y from the triangular system, u = V y, x += M^{-1} u.
+            // y from the triangular system, x += M^{-1} V y = Σ y_j M^{-1} v_j.
             let mut y = vec![0.0; k];
             for i in (0..k).rev() {
                 let s: f64 = (i + 1..k).map(|l| self.h[l][i] * y[l]).sum();
@@ -621,13 +627,16 @@ impl Gmres {
                 }
                 y[i] = (self.g[i] - s) / self.h[i][i];
             }
-            self.r.iter_mut().for_each(|r| *r = 0.0);
-            for (yi, vi) in y.iter().zip(&self.v) {
-                self.r.iter_mut().zip(vi).for_each(|(r, v)| *r += yi * v);
+            for (yi, zi) in y.iter().zip(&self.zs) {
+                x.iter_mut().zip(zi).for_each(|(x, z)| *x += yi * z);
             }
-            fft.circulant_solve(c, &self.r, &mut self.z);
-            x.iter_mut().zip(&self.z).for_each(|(x, z)| *x += z);
-            // The true residual b - J x, which the estimate |g_k| tracks in exact arithmetic.
+            // The residual estimate |g_k| is the true residual's in exact arithmetic, and with
+            // the few well-conditioned iterations these solves take, to within rounding far
+            // below the goal: where it meets the goal the solve ends.
+            if reached {
+                return true;
+            }
+            // Otherwise the true residual b - J x restarts the iteration.
             fft.derivative(x, &mut self.r);
             for ((r, b), (d, x)) in self.r.iter_mut().zip(b).zip(d.iter().zip(x.iter())) {
                 *r = b - (*r - d * x);
