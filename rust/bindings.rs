@@ -13,7 +13,7 @@ use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyTypeError, PyValue
 use pyo3::prelude::*;
 use pyo3::intern;
 use pyo3::sync::PyOnceLock;
-use pyo3::types::{PyBool, PyDict, PyString};
+use pyo3::types::{PyBool, PyDict, PyString, PyType};
 
 use crate::cycle::{self, CycleOptions, Integrator, LimitCycle};
 use crate::error::Error;
@@ -246,7 +246,28 @@ static NO_SAMPLES: PyOnceLock<Py<PyArray1<f64>>> = PyOnceLock::new();
 /// (`inputs`: the stroke, γ, the drag ratio, the tolerances, the kinematics); the keys are
 /// interned strings, so building it costs a store per field.
 fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle, inputs: [(&Bound<'py, PyString>, Bound<'py, PyAny>); 6]) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
+    // Every call sets the same keys: from the second on, the dict starts as a copy of the
+    // first's keys (values None), so that no store grows its table.
+    let template = CYCLE_KEYS.get(py);
+    let d = match template {
+        Some(t) => t.bind(py).copy()?,
+        None => PyDict::new(py),
+    };
+    fill_cycle_dict(py, &d, c, inputs)?;
+    if template.is_none() {
+        let t = d.copy()?;
+        for k in t.keys() {
+            t.set_item(k, py.None())?;
+        }
+        let _ = CYCLE_KEYS.set(py, t.unbind());
+    }
+    Ok(d)
+}
+
+/// The keys of `cycle_dict`, with None for values.
+static CYCLE_KEYS: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
+
+fn fill_cycle_dict<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, c: &LimitCycle, inputs: [(&Bound<'py, PyString>, Bound<'py, PyAny>); 6]) -> PyResult<()> {
     for (k, v) in [
         (intern!(py, "theta0"), c.theta0),
         (intern!(py, "residual"), c.residual),
@@ -313,12 +334,30 @@ fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle, inputs: [(&Bound<'py, PyStri
         for k in keys {
             d.set_item(k, empty.bind(py))?;
         }
-        return Ok(d);
+        return Ok(());
     }
     for (k, v) in keys.into_iter().zip([&s.t, &s.alpha, &s.theta, &s.x, &s.y, &s.hinge_x, &s.hinge_y, &s.power]) {
         d.set_item(k, v.clone().into_pyarray(py))?;
     }
-    Ok(d)
+    Ok(())
+}
+
+/// An instance of the Python class `cls` whose __dict__ is `d`, made as `object.__new__(cls)`
+/// and `object.__setattr__(obj, "__dict__", d)` would (no __init__: `twolink.LimitCycle` is
+/// a frozen dataclass, whose __init__ would set its fields one by one).
+fn instance_with_dict<'py>(cls: &Bound<'py, PyType>, d: Bound<'py, PyDict>) -> PyResult<Bound<'py, PyAny>> {
+    let py = cls.py();
+    // SAFETY: PyType_GenericNew only allocates an instance of `cls` (its arguments are
+    // unused); the result is an owned reference or NULL with an exception set, and
+    // PyObject_GenericSetDict takes a new reference to `d` or fails with an exception.
+    unsafe {
+        let obj = pyo3::ffi::PyType_GenericNew(cls.as_type_ptr(), std::ptr::null_mut(), std::ptr::null_mut());
+        let obj = Bound::from_owned_ptr_or_err(py, obj)?;
+        if pyo3::ffi::PyObject_GenericSetDict(obj.as_ptr(), d.as_ptr(), std::ptr::null_mut()) != 0 {
+            return Err(PyErr::fetch(py));
+        }
+        Ok(obj)
+    }
 }
 
 /// Columns of many limit cycles as arrays (one entry per point); messages as `message_code`
@@ -363,9 +402,11 @@ fn columns<'py>(py: Python<'py>, cs: &[LimitCycle]) -> PyResult<Bound<'py, PyDic
 }
 
 /// One limit cycle of the paper's model (see `twolink.limit_cycle`), computed with the
-/// interpreter detached and Ctrl-C watched.
+/// interpreter detached and Ctrl-C watched: the dict of `cycle_dict`, or an instance of
+/// `result_type` with that dict as its __dict__. Arguments may be passed by position (the
+/// cheapest call).
 #[pyfunction]
-#[pyo3(signature = (stroke_kind, stroke_coeffs, gamma, *, drag_ratio, kinematics_name, rtol, atol, samples, theta_guess, max_periods, integrator_name="auto", stroke=None))]
+#[pyo3(signature = (stroke_kind, stroke_coeffs, gamma, drag_ratio, kinematics_name, rtol, atol, samples, theta_guess, max_periods, integrator_name="auto", stroke=None, result_type=None))]
 #[allow(clippy::too_many_arguments)]
 fn limit_cycle<'py>(
     py: Python<'py>,
@@ -381,7 +422,8 @@ fn limit_cycle<'py>(
     max_periods: &Bound<'py, PyAny>,
     integrator_name: &str,
     stroke: Option<Bound<'py, PyAny>>,
-) -> PyResult<Bound<'py, PyDict>> {
+    result_type: Option<Bound<'py, PyType>>,
+) -> PyResult<Bound<'py, PyAny>> {
     let theta_guess = theta_guess.filter(|v| !v.is_none()).map(|v| real("theta_guess", v)).transpose()?;
     let gamma = real("gamma", gamma)?;
     let drag_ratio = real("drag_ratio", drag_ratio)?;
@@ -406,7 +448,11 @@ fn limit_cycle<'py>(
             (intern!(py, "atol"), atol.into_pyobject(py)?.into_any()),
             (intern!(py, "kinematics"), kinematics_name.clone().into_any()),
         ];
-        cycle_dict(py, &c, inputs)
+        let d = cycle_dict(py, &c, inputs)?;
+        match &result_type {
+            Some(cls) => instance_with_dict(cls, d),
+            None => Ok(d.into_any()),
+        }
     })
 }
 

@@ -1,6 +1,6 @@
 """Typed stub of the compiled core `twolink._core` (rust/bindings.rs)."""
 
-from typing import Any, Callable
+from typing import Any, Callable, TypeVar, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -8,12 +8,13 @@ import numpy.typing as npt
 __version__: str
 
 _F = npt.NDArray[np.float64]
+_T = TypeVar("_T")
 
+@overload
 def limit_cycle(
     stroke_kind: str,
     stroke_coeffs: list[float],
     gamma: float,
-    *,
     drag_ratio: float,
     kinematics_name: str,
     rtol: float,
@@ -23,7 +24,24 @@ def limit_cycle(
     max_periods: int,
     integrator_name: str = "auto",
     stroke: object | None = None,
+    result_type: None = None,
 ) -> dict[str, Any]: ...
+@overload
+def limit_cycle(
+    stroke_kind: str,
+    stroke_coeffs: list[float],
+    gamma: float,
+    drag_ratio: float,
+    kinematics_name: str,
+    rtol: float,
+    atol: float,
+    samples: int,
+    theta_guess: float | None,
+    max_periods: int,
+    integrator_name: str,
+    stroke: object | None,
+    result_type: type[_T],
+) -> _T: ...
 def map_points(
     alpha0: npt.ArrayLike,  # any float64-convertible 1-D array (unaligned, strided, other byte order)
     gamma: npt.ArrayLike,

@@ -20,7 +20,7 @@ from .strokes import Sinusoid, Stroke, as_stroke
 STATUS = {0: "converged", 1: "not converged", 2: "integration failed", 3: "unstable"}
 
 
-# Not slots: `_from_core` fills the instance's __dict__ in one call (a frozen dataclass's
+# Not slots: the core fills the instance's __dict__ in one call (a frozen dataclass's
 # __init__ sets its 36 fields one by one, ~10 µs).
 @dataclass(frozen=True, eq=False)
 class LimitCycle:
@@ -208,28 +208,19 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _D["paper_drag_ratio"], rt
         kinematics, drag_ratio = hyd.kinematics, hyd.drag_ratio
         valid, outside = hyd.check(stroke)
         flags = {"hydrodynamics_valid": valid, "hydrodynamics_outside": outside}
-    # The core returns every field of the result, the inputs echoed included.
-    d = _core.limit_cycle(stroke.kind, stroke.coefficients(), gamma, drag_ratio=drag_ratio,
-                          kinematics_name=kinematics, rtol=rtol, atol=atol, samples=samples,
-                          theta_guess=theta_guess, max_periods=max_periods, integrator_name=integrator,
-                          stroke=stroke)
+    # The core builds the LimitCycle, every field of it (the inputs echoed included) in its
+    # __dict__; the arguments go by position, the cheapest call.
+    c = _core.limit_cycle(stroke.kind, stroke.coefficients(), gamma, drag_ratio, kinematics, rtol, atol,
+                          samples, theta_guess, max_periods, integrator, stroke, LimitCycle)
     if flags is not None:
-        d.update(flags)
-    return _from_core(d)
+        c.__dict__.update(flags)
+    return c
 
 
 _G_LO, _G_HI = GAMMA_RANGE["lo"], GAMMA_RANGE["hi"]
 _R_LO = DRAG_RATIO_RANGE["lo"]
 _MAX_SAMPLES = _D["max_samples"]
-_set = object.__setattr__
 _FIELDS = frozenset(f.name for f in fields(LimitCycle))
 
 # The paper's stroke by α0: a frozen value, so one instance serves every call with that α0.
 _sinusoid = lru_cache(maxsize=4096)(Sinusoid)
-
-
-def _from_core(d: dict) -> LimitCycle:
-    """A LimitCycle whose fields are the core's dict, which becomes its __dict__ (no copy)."""
-    c = object.__new__(LimitCycle)
-    _set(c, "__dict__", d)
-    return c
