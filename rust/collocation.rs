@@ -34,6 +34,7 @@ use crate::linearised;
 use crate::model::{Heading, Rates, Swimmer};
 use crate::stroke::Stroke;
 use crate::time_map::TimeMap;
+use crate::trig::sin_cos;
 
 /// First and largest number of collocation points.
 pub const N_START: usize = 32;
@@ -211,7 +212,7 @@ impl Interpolant {
         let mut v = self.coeffs[0].re;
         let mut integral = self.coeffs[0].re * t;
         // sin kt, cos kt by angle addition from sin t, cos t (one sin_cos per time).
-        let (s1, c1) = t.sin_cos();
+        let (s1, c1) = sin_cos(t);
         let (mut s, mut c) = (s1, c1);
         for (k, z) in self.coeffs.iter().enumerate().skip(1) {
             // The Nyquist mode counts once; the others stand for ±k.
@@ -505,7 +506,7 @@ impl Nodes {
     /// φ' C_θ and φ' ∂C_θ/∂θ at node j (`Swimmer::buoyant_rotation`'s, times the weight).
     #[inline]
     fn buoyant_rotation(&self, j: usize, theta: f64) -> (f64, f64) {
-        let (s, c) = (self.half_alpha[j] - theta).sin_cos();
+        let (s, c) = sin_cos(self.half_alpha[j] - theta);
         (self.gain[j] * s, -self.gain[j] * c)
     }
 }

@@ -5,6 +5,7 @@
 
 use crate::model::Swimmer;
 use crate::stroke::Stroke;
+use crate::trig::sin_cos;
 
 /// The small-stroke rotation rate per unit γ, C_θ ≈ 6γ (α/2 - θ) (Eq. 6; k(0) = 6 for every
 /// drag ratio).
@@ -26,7 +27,7 @@ pub fn theta(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> f64 {
 pub fn theta_of(kappa: f64, c0: f64, a: &[f64], b: &[f64], t: f64) -> f64 {
     let mut theta = 0.5 * c0;
     series_harmonics(kappa, a, b, |re, im, m| {
-        let (s, c) = (m * t).sin_cos();
+        let (s, c) = sin_cos(m * t);
         theta += re * c - im * s;
     });
     theta
@@ -37,7 +38,7 @@ pub fn theta_of(kappa: f64, c0: f64, a: &[f64], b: &[f64], t: f64) -> f64 {
 pub fn swing_since_start(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> f64 {
     let mut d = 0.0;
     harmonics(swimmer, stroke, |re, im, m| {
-        let (s, c) = (0.5 * m * t).sin_cos();
+        let (s, c) = sin_cos(0.5 * m * t);
         // cos mt - 1 = -2 sin²(mt/2), sin mt = 2 sin(mt/2) cos(mt/2).
         d -= 2.0 * s * (re * s + im * c);
     });
@@ -77,14 +78,14 @@ impl<'a> Swing<'a> {
     pub fn at(&self, t: f64) -> (f64, f64, f64, f64) {
         if let Some((alpha0, (re, im))) = self.sine {
             let half = 0.5 * alpha0;
-            let (s, c) = (0.5 * t).sin_cos();
+            let (s, c) = sin_cos(0.5 * t);
             let (sin, cos) = (2.0 * s * c, (c - s) * (c + s));
             return (half * (1.0 + sin), half * cos, -2.0 * s * (re * s + im * c), -(re * sin + im * cos));
         }
         let (alpha, alpha_dot) = self.stroke.eval(t);
         let (mut big, mut rate) = (0.0, 0.0);
         harmonics(self.swimmer, self.stroke, |re, im, m| {
-            let (s, c) = (0.5 * m * t).sin_cos();
+            let (s, c) = sin_cos(0.5 * m * t);
             let (sin, cos) = (2.0 * s * c, (c - s) * (c + s));
             big -= 2.0 * s * (re * s + im * c);
             rate -= m * (re * sin + im * cos);

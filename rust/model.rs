@@ -13,6 +13,7 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 
 use crate::error::Error;
 use crate::hydrodynamics::CoefficientTable;
+use crate::trig::sin_cos;
 
 /// The paper's drag ratio η∥/η⊥.
 pub const PAPER_DRAG_RATIO: f64 = 0.5;
@@ -28,7 +29,7 @@ pub const DRAG_RATIO_MIN: f64 = 1e-3;
 /// e(φ) = (-sin φ, cos φ): the unit vector at angle φ from the vertical.
 #[inline]
 pub(crate) fn e(phi: f64) -> Vector2<f64> {
-    let (s, c) = phi.sin_cos();
+    let (s, c) = sin_cos(phi);
     Vector2::new(-s, c)
 }
 
@@ -56,7 +57,7 @@ pub struct Coefficients {
 /// a = s / (4p), r = c / (2q), r' = s (2c²(1 - ε) - q) / (4q²), k = 6q / (4q - 3c²).
 #[inline]
 pub fn closed_form(alpha: f64, ratio: f64) -> Coefficients {
-    let (s, c) = (0.5 * alpha).sin_cos();
+    let (s, c) = sin_cos(0.5 * alpha);
     closed_form_at(s, c, ratio)
 }
 
@@ -142,7 +143,7 @@ pub fn rft_coefficients(alpha: f64, ratio: f64) -> Coefficients {
 /// velocity `v` in the body frame (side, axis) and the body's rotation rate.
 #[inline]
 pub fn power(alpha: f64, alpha_dot: f64, v: Vector2<f64>, theta_dot: f64, ratio: f64) -> (f64, f64) {
-    let (s, c) = (0.5 * alpha).sin_cos();
+    let (s, c) = sin_cos(0.5 * alpha);
     power_at(s, c, alpha_dot, v, theta_dot, ratio)
 }
 
@@ -219,7 +220,7 @@ pub struct Rates {
 #[inline]
 fn turned(start: Heading, u: f64) -> ((f64, f64), Vector2<f64>) {
     let (s0, c0) = (start.sin, start.cos);
-    let (sh, ch) = (0.5 * u).sin_cos();
+    let (sh, ch) = sin_cos(0.5 * u);
     let (su, cu) = (2.0 * sh * ch, 1.0 - 2.0 * sh * sh);
     let (sm, cm) = (s0 * ch + c0 * sh, c0 * ch - s0 * sh);
     ((s0 * cu + c0 * su, c0 * cu - s0 * su), Vector2::new(cm, sm) * (-2.0 * sh))
@@ -236,7 +237,7 @@ pub struct Heading {
 
 impl Heading {
     pub fn new(theta: f64) -> Self {
-        let (sin, cos) = theta.sin_cos();
+        let (sin, cos) = sin_cos(theta);
         Heading { theta, sin, cos }
     }
 }
@@ -307,7 +308,7 @@ impl Swimmer {
     #[inline]
     pub fn buoyant_rotation(&self, alpha: f64, theta: f64) -> (f64, f64) {
         let k = self.rotation_gain(alpha);
-        let (s, c) = (0.5 * alpha - theta).sin_cos();
+        let (s, c) = sin_cos(0.5 * alpha - theta);
         let g = self.gamma * k;
         (g * s, -g * c)
     }
@@ -333,7 +334,7 @@ impl Swimmer {
         let axis = Vector2::new(-sth, cth); // e(θ)
         let side = Vector2::new(cth, sth); // across the medial line
         // sin and cos of α/2 serve the coefficients, the power and α/2 - θ.
-        let (sa, ca) = (0.5 * alpha).sin_cos();
+        let (sa, ca) = sin_cos(0.5 * alpha);
         let co = match self.kinematics {
             Kinematics::ClosedForm => closed_form_at(sa, ca, self.drag_ratio),
             _ => self.coefficients(alpha),
@@ -369,7 +370,7 @@ impl Swimmer {
         let ((sth, cth), swing) = turned(start, u);
         let axis = Vector2::new(-sth, cth);
         let side = Vector2::new(cth, sth);
-        let (sp, cp) = (0.5 * alpha - (start.theta + u)).sin_cos();
+        let (sp, cp) = sin_cos(0.5 * alpha - (start.theta + u));
         let g = self.gamma * k;
         let td = g * sp;
         let torque = self.gamma * sp;

@@ -5,6 +5,7 @@ use std::f64::consts::TAU;
 use nalgebra::Complex;
 
 use crate::error::Error;
+use crate::trig::sin_cos;
 
 /// Most harmonics a Fourier stroke may have.
 pub const MAX_HARMONICS: usize = 64;
@@ -89,7 +90,7 @@ impl Stroke {
     pub fn eval(&self, t: f64) -> (f64, f64) {
         match self {
             Stroke::Sinusoid { alpha0 } => {
-                let (s, c) = t.sin_cos();
+                let (s, c) = sin_cos(t);
                 (0.5 * alpha0 * (1.0 + s), 0.5 * alpha0 * c)
             }
             Stroke::Fourier { c0, a, b, .. } => series(*c0, a, b, t),
@@ -224,7 +225,7 @@ pub struct Extremes {
 /// addition gives sin and cos of (k+1)t from kt.
 #[inline]
 fn series(c0: f64, a: &[f64], b: &[f64], t: f64) -> (f64, f64) {
-    let (s1, c1) = t.sin_cos();
+    let (s1, c1) = sin_cos(t);
     let (mut s, mut c) = (s1, c1);
     let (mut q, mut dq) = (c0, 0.0);
     for (k, (ak, bk)) in a.iter().zip(b).enumerate() {

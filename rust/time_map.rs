@@ -16,6 +16,8 @@
 
 use std::f64::consts::TAU;
 
+use crate::trig::sin_cos;
+
 /// The Poisson kernel's r: the width of each cluster is about 1 - r in τ. With `DEPTH` and
 /// collocation's first clustered grid, chosen over r in [0.5, 0.85], depths in [0.7, 0.97] and
 /// first grids of 64-192 points by the evaluations of maps of the sinusoid under slender-body
@@ -108,7 +110,7 @@ impl TimeMap {
             return (t, dt);
         }
         // sin, cos of τ - c_i by angle addition from those of τ (one sin_cos per τ).
-        let (st, ct) = tau.sin_cos();
+        let (st, ct) = sin_cos(tau);
         for ((&(sc, cc), &b0), &e) in self.trig.iter().zip(&self.offsets).zip(&self.eps) {
             let (s, c) = (st * cc - ct * sc, ct * cc + st * sc);
             let (b, p) = bump(s, c);
@@ -169,7 +171,7 @@ fn bump(s: f64, c: f64) -> (f64, f64) {
 /// P(x) = (1 - r²)/(1 - 2r cos x + r²), from `bump`'s P - 1.
 #[inline]
 fn poisson(x: f64) -> f64 {
-    let (s, c) = x.sin_cos();
+    let (s, c) = sin_cos(x);
     1.0 + bump(s, c).1
 }
 
