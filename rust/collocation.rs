@@ -39,6 +39,16 @@ use crate::trig::sin_cos;
 /// First and largest number of collocation points.
 pub const N_START: usize = 32;
 pub const N_MAX: usize = 512;
+
+/// The first grid of a large stroke (α's range over 4 rad): a predictor for the grid it ends
+/// on, cheapest at about half that grid's points, which grow with the digits asked for: 16 + 4
+/// per digit of rtol, to a multiple of 8 (40 at rtol 1e-6, 48 at 1e-8, 56 at 1e-10, 64 at
+/// 1e-12). From a scan of the evaluations over the 30 × 30 map of benches/vs_peers.py at rtol
+/// 1e-6 to 1e-12 (first grids of 32 to 80); a fixed 64 took 7 % more at 1e-8.
+fn first_grid_of_large_stroke(rtol: f64) -> usize {
+    let digits = -rtol.log10();
+    (((16.0 + 4.0 * digits) / 8.0).round() as usize * 8).max(N_START)
+}
 /// The first grid of a clustered time (`time_map`): where most such cycles end up (of 64, 96,
 /// 112, 128, 144, 160 and 192 points, 96 took the fewest evaluations over the sinusoid maps of
 /// benches/hydro_speed.py with the map's `WIDTH_R` and `DEPTH`).
@@ -290,8 +300,8 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     let atol = opts.integration.atol;
     let mut work = Work::default();
     let (lo, hi) = stroke.range();
-    // Large strokes need finer grids: start them where most end up.
-    let mut n = if hi - lo > 4.0 { 2 * N_START } else { N_START };
+    // Large strokes need finer grids.
+    let mut n = if hi - lo > 4.0 { first_grid_of_large_stroke(rtol) } else { N_START };
     // Points clustered where the stroke crosses a table's series edge (`time_map`).
     let map = TimeMap::clustered(&swimmer.series_edge().map(|lo| stroke.crossings(&[lo, TAU - lo])).unwrap_or_default());
     if !map.is_identity() {
