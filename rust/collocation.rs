@@ -413,6 +413,8 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             // Jump straight to the grid the spectra's geometric decay asks for.
             let needed = unresolved.iter().map(|c| points_needed(&c.amp, n, c.tol)).max().unwrap_or(2 * n);
             let finer = needed.clamp(n + n / 4, 2 * n).div_ceil(8) * 8;
+            // The last try is N_MAX itself, whichever grid the refinement started from.
+            let finer = if finer > N_MAX && n < N_MAX { N_MAX } else { finer };
             if finer > N_MAX {
                 let m = format!(
                     "not resolved with {n} points: the spectrum of {} ends at {:.1e}, above its tolerance {:.1e}",

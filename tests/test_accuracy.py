@@ -182,6 +182,20 @@ def test_fallbacks_are_reported_and_a_named_integrator_never_gives_way():
     assert f.integrator == "collocation" and not f.converged and "not resolved" in f.message
 
 
+def test_collocation_gives_up_only_after_its_largest_grid():
+    """A first grid of 48 grew 48, 96, ..., 448 and stopped there (the next, 560, was over
+    the 512 allowed): 11 of the accuracy scan's 2000 problems said "not resolved with 448
+    points" without trying 512, which resolves them."""
+    f = twolink.limit_cycle(6.28, 0.0231, drag_ratio=0.003, integrator="collocation")
+    assert "not resolved with 512 points" in f.message
+    p = dict(stroke=5.084897819228991, gamma=0.00800775787351422, drag_ratio=0.022953808721343675,
+             rtol=7.95629336963871e-10, atol=7.95629336963871e-12)
+    c = twolink.limit_cycle(p["stroke"], p["gamma"], drag_ratio=p["drag_ratio"], rtol=p["rtol"],
+                            atol=p["atol"], integrator="collocation", samples=9)
+    assert c.converged, c.message
+    assert_contract(c, p)
+
+
 def test_not_converged_figures_are_nan_with_the_last_iterate_kept():
     """limit_cycle(2.0, 1e5, integrator='dopri5') had status 2 and efficiency 0.0134 (true
     8.5e-14); γ = 1e5 is now out of range, and a cycle that fails says so in NaN."""
