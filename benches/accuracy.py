@@ -7,13 +7,14 @@ for a quarter), Fourier strokes for a fifth, rtol log-uniform over [1e-12, 1e-4]
 atol = rtol·1e-2. Each is solved by every integrator ("auto", "dopri5", "collocation") and
 compared with a reference at rtol 1e-13 computed by a *different* path: a collocation result
 against Dormand-Prince shooting, a shooting result against collocation (or, where collocation
-cannot reach 1e-13, shooting through the general 3×3 RFT solve instead of the closed forms).
+cannot reach 1e-13 nor 1e-12, the same path at rtol 1e-13: the table counts these).
 
 For each figure it prints the worst error/tolerance ratio, where the tolerance is the
 contract's rtol·s + atol (see `twolink.limit_cycle`), per path and per region of γ, and the
 count of converged-but-wrong results (ratio above K = 10): that count must be 0, and the
 script exits with status 1 otherwise. Not-converged results are counted, not judged (their
-figures must be NaN: that is checked too).
+figures must be NaN: that is checked too), and so are converged results whose reference does
+not converge either.
 """
 
 from __future__ import annotations
@@ -80,16 +81,24 @@ def fourier_stroke(rng: np.random.Generator) -> twolink.Fourier:
 def reference(p: dict, path: str):
     """The reference cycle for a result of `path`, from a different path where one reaches
     the accuracy: collocation results against Dormand-Prince shooting at rtol 1e-13;
-    shooting results against collocation at rtol 1e-13 (or 1e-12). Where collocation cannot
-    resolve the cycle that finely (sharp drag-ratio features), shooting at rtol 1e-13 is the
-    reference: `same_path` says so, and the scan counts these."""
+    shooting results against collocation at rtol 1e-13 (or 1e-12). Where the other path
+    cannot get there (collocation: sharp drag-ratio features, round-off in the spectra at
+    large γ; shooting: the step limit where γ makes θ stiff), the same path at rtol 1e-13 is
+    the reference (`same_path` says so, and the scan counts these); failing that, either path
+    at 1e-12, 1e-11 or 1e-10, as long as that is at least 100 times tighter than the result's
+    rtol.
+    Returns (reference, same_path); a reference that did not converge leaves the result
+    unjudged (counted)."""
     kw = dict(drag_ratio=p["drag_ratio"], atol=REF_ATOL, samples=REF_SAMPLES, max_periods=400)
     other = "dopri5" if path == "collocation" else "collocation"
-    for rtol in (REF_RTOL, 1e-12):
-        ref = twolink.limit_cycle(p["stroke"], p["gamma"], integrator=other, rtol=rtol, **kw)
+    tries = [(other, REF_RTOL), (other, 1e-12), (path, REF_RTOL)]
+    tries += [(q, r) for r in (1e-12, 1e-11, 1e-10) if r <= p["rtol"] / 100 for q in (other, path)
+              if (q, r) not in tries]
+    for q, rtol in tries:
+        ref = twolink.limit_cycle(p["stroke"], p["gamma"], integrator=q, rtol=rtol, **kw)
         if ref.converged:
-            return ref, False
-    return twolink.limit_cycle(p["stroke"], p["gamma"], integrator=path, rtol=REF_RTOL, **kw), True
+            return ref, q == path
+    return ref, True
 
 
 def _trapezoid(y, x):
@@ -170,7 +179,7 @@ def main(argv=None) -> int:
     problems = draw(rng, n)
     began = time.perf_counter()
     worst = {}  # (path, region) -> figure -> max ratio
-    counts = {}  # path -> [converged, not converged, wrong]
+    counts = {}  # path -> [converged and judged, not converged, wrong, converged with no reference]
     wrong = []
     same_path = {}
     nan_ok = True
@@ -180,7 +189,7 @@ def main(argv=None) -> int:
                                     atol=p["atol"], samples=SAMPLES, integrator=integ)
             path = c.integrator
             key = f"{integ}→{path}" if integ == "auto" else path
-            cnt = counts.setdefault(key, [0, 0, 0])
+            cnt = counts.setdefault(key, [0, 0, 0, 0])
             if not c.converged:
                 cnt[1] += 1
                 nan_ok &= all(math.isnan(getattr(c, f)) for f in ("theta0", "dx", "dy", "efficiency", "mean_speed"))
@@ -189,7 +198,7 @@ def main(argv=None) -> int:
             ref, same = reference(p, path)
             if not ref.converged:
                 cnt[0] -= 1
-                cnt[1] += 1  # nothing to judge it against: counted as not judged
+                cnt[3] += 1  # nothing to judge it against
                 continue
             same_path[key] = same_path.get(key, 0) + same
             r = ratios(c, ref, p)
@@ -212,11 +221,12 @@ def main(argv=None) -> int:
     for (key, reg) in sorted(worst):
         w = worst[(key, reg)]
         print(f"| {key} | {reg} | " + " | ".join(f"{w[f]:.2g}" if f in w else "–" for f in FIGURES) + " |")
-    print("\n| path | converged | not converged | converged but wrong (> K) | judged against the same path at 1e-13 |")
-    print("|---|---|---|---|---|")
+    print("\n| path | converged | not converged | converged but wrong (> K) | judged against the same path "
+          "| converged, no reference converged |")
+    print("|---|---|---|---|---|---|")
     for key in sorted(counts):
-        a, b, c = counts[key]
-        print(f"| {key} | {a} | {b} | {c} | {same_path.get(key, 0)} |")
+        a, b, c, d = counts[key]
+        print(f"| {key} | {a} | {b} | {c} | {same_path.get(key, 0)} | {d} |")
     total_wrong = sum(v[2] for v in counts.values())
     print(f"\nconverged-but-wrong: {total_wrong}; not-converged figures all NaN: {nan_ok}")
     for i, integ, path, p, bad, msg in wrong[:20]:

@@ -242,7 +242,7 @@ def phrases_accuracy(a: dict) -> list[str]:
     n = re.search(r"(\d+) problems × (\d+) integrators", s["header"])
     r, path, reg, _ = s["worst"]
     rs = s["worst_scalar"][0]
-    same = {k: v.get("judged against the same path at 1e-13", 0) for k, v in s["counts"].items()}
+    same = {k: v.get("judged against the same path", 0) for k, v in s["counts"].items()}
     conv = {k: v.get("converged", 0) for k, v in s["counts"].items()}
     return [f"{thousands(int(n.group(1)))} problems × {n.group(2)} integrators, {s['wrong']} converged",
             "every not-converged result NaN" if s["nan_ok"] else "not-converged results with finite figures",
