@@ -19,10 +19,13 @@ each one that is missing is skipped with the reason):
 
 Every peer runs Newton on θ(0) ↦ θ(2π) with the Floquet multiplier from ln μ = ∫ ∂C_θ/∂θ dt,
 stopping at |step| ≤ rtol·max(1, |θ0|) + atol, then one period for the figures. Compile time is
-excluded from the timings and reported. Times are the best of R rounds, each round timing every
-peer once (SciPy in the first only), so that all of them see the same machine: this VM's speed
-changes by up to 1.7× from minute to minute. "agrees" is the largest difference from twolink
-auto over all points (θ0 absolute, ŝ, ⟨P⟩, E relative).
+excluded from the timings and reported. The timings run in R rounds, each timing every peer
+once (SciPy in the first only) with twolink auto timed again after each: this VM's speed
+changes by up to 1.7× within seconds (its host shares the core: CPU time varies as much as
+wall time), so a ratio of two best-of-R times depends on which peer was lucky. Times are the
+best of the R rounds; each ratio is the median over the rounds of the peer's time over
+twolink auto's just before and just after it (with the range of the map's). "agrees" is the
+largest difference from twolink auto over all points (θ0 absolute, ŝ, ⟨P⟩, E relative).
 """
 
 from __future__ import annotations
@@ -375,13 +378,27 @@ def scipy_run(a, g):
     return {k: np.array([r[k] for r in rs]) for k in KEYS}
 
 
+def default_map():
+    """The default `twolink map`'s grid (120 × 120)."""
+    from twolink.cli import DEFAULT_ALPHA0, DEFAULT_GAMMA, grid
+    a, g = np.meshgrid(grid(DEFAULT_ALPHA0, allow_log=False), grid(DEFAULT_GAMMA), indexing="ij")
+    return a.ravel(), g.ravel()
+
+
 def threads_1_2(points, reps):
-    """Best times of the map on one and on two threads, in interleaved rounds."""
+    """The map on one and on two threads in interleaved rounds: the best times, and the
+    median over the rounds of one thread's time over two threads' (timed one after the
+    other, so that both see the same machine)."""
     t1 = t2 = math.inf
+    ratios, busy = [], []
     for _ in range(reps):
-        t1 = min(t1, best_of(lambda: twolink_runner("auto", threads=1)(*points), 1)[0])
-        t2 = min(t2, best_of(lambda: twolink_runner("auto", threads=2)(*points), 1)[0])
-    return t1, t2
+        a = best_of(lambda: twolink_runner("auto", threads=1)(*points), 1)[0]
+        cpu = time.process_time()
+        b = best_of(lambda: twolink_runner("auto", threads=2)(*points), 1)[0]
+        busy.append((time.process_time() - cpu) / (2 * b))
+        t1, t2 = min(t1, a), min(t2, b)
+        ratios.append(a / b)
+    return t1, t2, float(np.median(ratios)), float(np.median(busy))
 
 
 def main(argv=None) -> int:
@@ -396,8 +413,11 @@ def main(argv=None) -> int:
     p25, m30 = points25(), map30()
     reps = args.reps
     if args.threads_only:
-        t1, t2 = threads_1_2(m30, reps)
-        print(f"map 30×30, auto: 1 thread {t1 * 1e3:.1f} ms, 2 threads {t2 * 1e3:.1f} ms: {t1 / t2:.2f}×")
+        for label, pts in (("30×30", m30), ("120×120 (the default map)", default_map())):
+            t1, t2, q, busy = threads_1_2(pts, reps)
+            print(f"map {label}, auto: 1 thread {t1 * 1e3:.1f} ms, 2 threads {t2 * 1e3:.1f} ms (best of {reps}); "
+                  f"2 threads {q:.2f}× faster (median of the rounds' ratios), both cores {100 * busy:.0f}% busy "
+                  "(CPU time / 2 × wall)")
         return 0
     ref = {}
     rows = []  # (name, per point s, map s, agreement, compile s, note)
@@ -455,18 +475,31 @@ def main(argv=None) -> int:
 
     best = {}
     outputs = {}
+    paired = {}  # name -> [(per point ratio, map ratio)], one per round
+    auto_name, auto_run, *_, auto_rep, _ = peers[0]
+
+    def timed(name, run, map_every, replicate):
+        t_pt, out_p = per_point(name, run, replicate)
+        sub = (m30[0][::map_every], m30[1][::map_every])
+        t_map, out_m = best_of(lambda: run(*sub), 1)
+        t_map *= map_every
+        b = best.setdefault(name, [math.inf, math.inf])
+        b[0], b[1] = min(b[0], t_pt), min(b[1], t_map)
+        outputs[name] = (out_p, out_m)
+        return t_pt, t_map
+
     for r in range(reps):
-        for name, run, compiled, map_every, note, replicate, first in peers:
+        before = timed(auto_name, auto_run, 1, auto_rep)
+        for name, run, compiled, map_every, note, replicate, first in peers[1:]:
             slow = map_every > 1  # SciPy: one round is enough (its ratios are in the thousands)
             if slow and r > 0:
                 continue
-            t_pt, out_p = per_point(name, run, replicate)
-            sub = (m30[0][::map_every], m30[1][::map_every])
-            t_map, out_m = best_of(lambda: run(*sub), 1)
-            t_map *= map_every
-            b = best.setdefault(name, [math.inf, math.inf])
-            b[0], b[1] = min(b[0], t_pt), min(b[1], t_map)
-            outputs[name] = (out_p, out_m)
+            t_pt, t_map = timed(name, run, map_every, replicate)
+            after = timed(auto_name, auto_run, 1, auto_rep)
+            # The peer against twolink auto timed just before and just after it.
+            paired.setdefault(name, []).append((t_pt / math.sqrt(before[0] * after[0]),
+                                                t_map / math.sqrt(before[1] * after[1])))
+            before = after
     for name, run, compiled, map_every, note, replicate, first in peers:
         t_pt, t_map = best[name]
         out_p, out_m = outputs[name]
@@ -481,18 +514,23 @@ def main(argv=None) -> int:
         print(f"  {name}: {t_pt * 1e3:.4f} ms per point, map {t_map * 1e3:.1f} ms, agrees to {agree:.1e}",
               flush=True)
     print(f"  (best of {reps} interleaved rounds; SciPy timed in one)")
+    ratio = {name: (float(np.median([q[0] for q in v])), float(np.median([q[1] for q in v])),
+                    min(q[1] for q in v), max(q[1] for q in v)) for name, v in paired.items()}
 
     # The Python call: 25 separate twolink.limit_cycle calls, and the overhead on one cheap
     # point (α0 = 0.5, γ = 1): the call less the Rust work (map_points over 2000 copies).
     a, g = p25
     one = np.full(2000, 0.5), np.full(2000, 1.0)
     t_calls = t_work = t_one = math.inf
-    for _ in range(reps):  # interleaved, as above
+    overheads = []
+    for _ in range(max(reps, 9)):  # interleaved, as above; the median of the rounds' differences
         t_calls = min(t_calls, best_of(lambda: [twolink.limit_cycle(float(x), float(y), rtol=RTOL, atol=ATOL)
                                                 for x, y in zip(a, g)], 1)[0])
-        t_work = min(t_work, best_of(lambda: twolink_runner("auto")(*one), 1)[0])
-        t_one = min(t_one, best_of(lambda: [twolink.limit_cycle(0.5, 1.0, rtol=RTOL, atol=ATOL) for _ in range(2000)], 1)[0])
-    overhead = (t_one - t_work) / 2000
+        w = best_of(lambda: twolink_runner("auto")(*one), 1)[0]
+        o = best_of(lambda: [twolink.limit_cycle(0.5, 1.0, rtol=RTOL, atol=ATOL) for _ in range(2000)], 1)[0]
+        t_work, t_one = min(t_work, w), min(t_one, o)
+        overheads.append((o - w) / 2000)
+    overhead = float(np.median(overheads))
     # SciPy against twolink point by point: the geometric mean of the 25 ratios.
     geo = None
     if any(r[0].startswith("SciPy") for r in rows):
@@ -506,34 +544,45 @@ def main(argv=None) -> int:
         geo = (math.exp(np.mean(np.log(ratios))), min(ratios), max(ratios))
     two = len(cpus) >= 2
     if two:
-        t1, t2 = threads_1_2(m30, reps)
+        t1, t2, q2, _ = threads_1_2(m30, reps)
     ours = rows[0]
     compiled = [r for r in rows[2:] if not r[0].startswith("SciPy") and r[3] <= 1e-6]
     print()
-    print("| peer (one thread) | per point | map 30×30 | twolink auto is faster by (point / map) | agrees with twolink | compile |")
-    print("|---|---|---|---|---|---|")
+    print("| peer (one thread) | per point | map 30×30 | twolink auto is faster by (point / map) "
+          "| map ratio's range | agrees with twolink | compile |")
+    print("|---|---|---|---|---|---|---|")
     for name, pt, mp, agree, comp, note in rows:
-        ratio = "—" if name == "twolink auto" else f"{pt / ours[1]:.1f}× / {mp / ours[2]:.1f}×"
-        agree_s = "—" if name == "twolink auto" else f"{agree:.0e}"
+        if name == "twolink auto":
+            ratio_s = range_s = agree_s = "—"
+        else:
+            q = ratio[name]
+            ratio_s = f"{q[0]:.1f}× / {q[1]:.1f}×"
+            range_s = f"{q[2]:.1f}–{q[3]:.1f}×" if len(paired[name]) > 1 else "one round"
+            agree_s = f"{agree:.0e}"
         comp_s = f"{comp:.1f} s" if comp > 0 else ""
         extra = f" ({note})" if note else ""
-        print(f"| {name}{extra} | {pt * 1e3:.3f} ms | {mp * 1e3:.0f} ms | {ratio} | {agree_s} | {comp_s} |")
+        print(f"| {name}{extra} | {pt * 1e3:.3f} ms | {mp * 1e3:.0f} ms | {ratio_s} | {range_s} | {agree_s} | {comp_s} |")
+    print(f"(times: the best of {reps} rounds; ratios: the median over the rounds of the peer's time over "
+          "twolink auto's timed just before and just after it)")
     if compiled:
-        f = min(compiled, key=lambda r: r[1])
-        fm = min(compiled, key=lambda r: r[2])
-        print(f"\nfastest agreeing compiled peer: per point {f[0]} ({f[1] / ours[1]:.1f}×), "
-              f"map {fm[0]} ({fm[2] / ours[2]:.1f}×)")
+        f = min(compiled, key=lambda r: ratio[r[0]][0])
+        fm = min(compiled, key=lambda r: ratio[r[0]][1])
+        print(f"\nfastest agreeing compiled peer: per point {f[0]} ({ratio[f[0]][0]:.1f}×), "
+              f"map {fm[0]} ({ratio[fm[0]][1]:.1f}×)")
     dp = [r for r in rows if r[0].startswith("numba @njit")]
     if dp:
-        print(f"twolink dopri5 / numba Dormand-Prince: per point {rows[1][1] / dp[0][1]:.2f}, map {rows[1][2] / dp[0][2]:.2f}")
+        d, o = ratio[dp[0][0]], ratio[rows[1][0]]
+        print(f"twolink dopri5 / numba Dormand-Prince (paired medians): per point {o[0] / d[0]:.2f}, "
+              f"map {o[1] / d[1]:.2f}")
     if geo:
         print(f"SciPy RK45 / twolink.limit_cycle point by point: geometric mean {geo[0]:.0f}× "
               f"(from {geo[1]:.0f}× to {geo[2]:.0f}×)")
     print(f"twolink auto by 25 limit_cycle calls: {t_calls / 25 * 1e3:.4f} ms per point")
-    print(f"limit_cycle overhead (the call less the Rust work, α0 = 0.5, γ = 1): {overhead * 1e6:.2f} µs "
+    print(f"limit_cycle overhead (the call less the Rust work, α0 = 0.5, γ = 1; median of the rounds): "
+          f"{overhead * 1e6:.2f} µs (rounds {min(overheads) * 1e6:.1f} to {max(overheads) * 1e6:.1f}) "
           f"of {t_one / 2000 * 1e6:.2f} µs")
     if two:
-        print(f"map with 2 threads: {t2 * 1e3:.1f} ms, {t1 / t2:.2f}× one thread ({t1 * 1e3:.1f} ms)")
+        print(f"map with 2 threads: {t2 * 1e3:.1f} ms, {q2:.2f}× one thread ({t1 * 1e3:.1f} ms; median of the rounds' ratios)")
     else:
         print("map with 2 threads: skipped (one CPU allowed; run without taskset for it)")
     return 0
