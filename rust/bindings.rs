@@ -170,18 +170,20 @@ pub(crate) fn run_watched<R: Send>(
     mut poll: impl FnMut(Python<'_>) -> PyResult<()>,
 ) -> PyResult<R> {
     std::thread::scope(|scope| {
-        let handle = scope.spawn(work);
+        // The worker says it is done on a channel (or drops it, if it panics), so the
+        // calling thread wakes at once rather than at its next look.
+        let (done, finish) = std::sync::mpsc::channel::<()>();
+        let finish = Mutex::new(finish); // to be waited on from a detached closure
+        let handle = scope.spawn(move || {
+            let out = work();
+            let _ = done.send(());
+            out
+        });
         let mut failure: Option<PyErr> = None;
         loop {
             let finished = py.detach(|| {
-                let end = std::time::Instant::now() + POLL;
-                while std::time::Instant::now() < end {
-                    if handle.is_finished() {
-                        return true;
-                    }
-                    std::thread::sleep(Duration::from_millis(2));
-                }
-                handle.is_finished()
+                let finish = finish.lock().unwrap_or_else(|e| e.into_inner());
+                !matches!(finish.recv_timeout(POLL), Err(std::sync::mpsc::RecvTimeoutError::Timeout))
             });
             if failure.is_none() {
                 if let Err(e) = py.check_signals().and_then(|_| poll(py)) {

@@ -3,6 +3,7 @@
 //! same code whatever the thread count, so results are bit-for-bit reproducible.
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 
@@ -108,22 +109,53 @@ where
     Ok(results.into_iter().flatten().flatten().collect())
 }
 
-/// Runs `f` on a rayon pool of exactly `threads` threads (`None`: every core). The pool is
-/// built for the call, never rayon's global one, so a process forked after a sweep (e.g. a
-/// `ProcessPoolExecutor` worker) does not inherit a pool whose threads it lacks.
+/// Runs `f` on a rayon pool of exactly `threads` threads (`None`: every core). Never rayon's
+/// global pool: this process's pools are kept by thread count (`pool`), so that their threads,
+/// and the solvers' buffers and FFT plans those threads keep, serve the next call too (a new
+/// pool cost a short map ~0.3 ms), and a process forked after a sweep (e.g. a
+/// `ProcessPoolExecutor` worker) builds its own instead of using one whose threads it lacks.
 pub fn with_threads<R: Send>(threads: Option<usize>, f: impl FnOnce() -> R + Send) -> Result<R, Error> {
     let threads = threads.or_else(|| std::thread::available_parallelism().ok().map(|n| n.get())).or(Some(1));
     match threads {
         None => Ok(f()),
         Some(0) => Err(Error::invalid("threads", "None or an integer >= 1", 0)),
-        Some(n) => {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .build()
-                .map_err(|e| Error::invalid("threads", "a number of threads the system can start", e))?;
-            Ok(pool.install(f))
+        Some(n) => Ok(pool(n)?.install(f)),
+    }
+}
+
+/// The pools kept: (process id, threads, pool), the most recently used last.
+static POOLS: Mutex<Vec<(u32, usize, Arc<rayon::ThreadPool>)>> = Mutex::new(Vec::new());
+/// How many thread counts keep a pool.
+const POOLS_KEPT: usize = 4;
+
+/// This process's pool of `n` threads, built on first use. Pools inherited through a fork
+/// are leaked, never used nor dropped (their threads did not survive the fork, and the locks
+/// they held may never be released).
+fn pool(n: usize) -> Result<Arc<rayon::ThreadPool>, Error> {
+    let pid = std::process::id();
+    let mut pools = POOLS.lock().unwrap_or_else(|e| e.into_inner());
+    if pools.iter().any(|p| p.0 != pid) {
+        for inherited in pools.drain(..) {
+            std::mem::forget(inherited);
         }
     }
+    if let Some(i) = pools.iter().position(|p| p.1 == n) {
+        let kept = pools.remove(i);
+        let pool = kept.2.clone();
+        pools.push(kept);
+        return Ok(pool);
+    }
+    let pool = Arc::new(
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| Error::invalid("threads", "a number of threads the system can start", e))?,
+    );
+    if pools.len() == POOLS_KEPT {
+        pools.remove(0);
+    }
+    pools.push((pid, n, pool.clone()));
+    Ok(pool)
 }
 
 #[cfg(test)]
@@ -147,6 +179,18 @@ mod tests {
         for (c, &(a0, g)) in one.iter().zip(&pts) {
             assert_eq!(*c, point(&s, a0, g).unwrap());
         }
+    }
+
+    #[test]
+    fn pools_are_kept_by_thread_count() {
+        let (a, b) = (pool(3).unwrap(), pool(3).unwrap());
+        assert!(Arc::ptr_eq(&a, &b));
+        assert_eq!(a.current_num_threads(), 3);
+        for n in 1..=POOLS_KEPT + 2 {
+            assert_eq!(with_threads(Some(n), rayon::current_num_threads).unwrap(), n);
+        }
+        assert!(POOLS.lock().unwrap().len() <= POOLS_KEPT);
+        assert!(with_threads(Some(0), || ()).is_err());
     }
 
     #[test]

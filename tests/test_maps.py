@@ -384,13 +384,14 @@ def test_thread_pool_executor(small, tmp_path):
 
 @pytest.mark.parametrize("method", ["spawn", "fork"])
 def test_process_pool_executor(small, method):
-    # "fork" after the parent has swept (the `small` fixture): the Rust thread pool is built per
-    # call, so the children do not inherit a pool without threads.
+    # "fork" after the parent has swept (the `small` fixture): the Rust thread pools are kept
+    # per process, so a child builds its own instead of using the parent's, whose threads it lacks.
     ctx = multiprocessing.get_context(method)
     with cf.ProcessPoolExecutor(2, mp_context=ctx) as ex:
-        fut = ex.submit(_core.map_points, np.array([2.0]), np.array([0.3]), "sinusoid", [],
-                        drag_ratio=0.5, kinematics_name="closed_form", rtol=1e-8, atol=1e-10, max_periods=60)
-        assert fut.result(timeout=60)["status"][0] == 0
+        for threads in (None, 1, 2):
+            fut = ex.submit(_core.map_points, np.array([2.0]), np.array([0.3]), "sinusoid", [], drag_ratio=0.5,
+                            kinematics_name="closed_form", rtol=1e-8, atol=1e-10, max_periods=60, threads=threads)
+            assert fut.result(timeout=60)["status"][0] == 0
         assert_same(twolink.efficiency_map(A0, G, progress=False, executor=ex, tile=8), small)
 
 
