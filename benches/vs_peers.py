@@ -466,7 +466,7 @@ def main(argv=None) -> int:
 
     def per_point(name, run, replicate):
         # twolink's per point: the 25 points ×20 in one map_points call, amortising the
-        # call's start (a thread pool, ~1 ms); 25 separate limit_cycle calls are timed below.
+        # call's start (its watcher thread and pool, ~0.1 ms); 25 separate limit_cycle calls are timed below.
         if replicate > 1:
             t, out = best_of(lambda: run(np.tile(p25[0], replicate), np.tile(p25[1], replicate)), 1)
             return t / replicate / 25, {k: v[:25] for k, v in out.items()}
