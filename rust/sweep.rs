@@ -130,10 +130,22 @@ const POOLS_KEPT: usize = 4;
 
 /// This process's pool of `n` threads, built on first use. Pools inherited through a fork
 /// are leaked, never used nor dropped (their threads did not survive the fork, and the locks
-/// they held may never be released).
+/// they held may never be released). Where the list is locked (another thread is at it, or a
+/// fork caught it locked, which would be forever) the call gets a pool of its own.
 fn pool(n: usize) -> Result<Arc<rayon::ThreadPool>, Error> {
+    let build = || {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map(Arc::new)
+            .map_err(|e| Error::invalid("threads", "a number of threads the system can start", e))
+    };
     let pid = std::process::id();
-    let mut pools = POOLS.lock().unwrap_or_else(|e| e.into_inner());
+    let mut pools = match POOLS.try_lock() {
+        Ok(p) => p,
+        Err(std::sync::TryLockError::Poisoned(e)) => e.into_inner(),
+        Err(std::sync::TryLockError::WouldBlock) => return build(),
+    };
     if pools.iter().any(|p| p.0 != pid) {
         for inherited in pools.drain(..) {
             std::mem::forget(inherited);
@@ -145,12 +157,7 @@ fn pool(n: usize) -> Result<Arc<rayon::ThreadPool>, Error> {
         pools.push(kept);
         return Ok(pool);
     }
-    let pool = Arc::new(
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| Error::invalid("threads", "a number of threads the system can start", e))?,
-    );
+    let pool = build()?;
     if pools.len() == POOLS_KEPT {
         pools.remove(0);
     }
