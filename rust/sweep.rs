@@ -112,7 +112,7 @@ where
 /// Runs `f` on a rayon pool of exactly `threads` threads (`None`: every core). Never rayon's
 /// global pool: this process's pools are kept by thread count (`pool`), so that their threads,
 /// and the solvers' buffers and FFT plans those threads keep, serve the next call too (a new
-/// pool cost a short map ~0.3 ms), and a process forked after a sweep (e.g. a
+/// pool cost a one-point map 25-40 µs of its 100-170), and a process forked after a sweep (e.g. a
 /// `ProcessPoolExecutor` worker) builds its own instead of using one whose threads it lacks.
 pub fn with_threads<R: Send>(threads: Option<usize>, f: impl FnOnce() -> R + Send) -> Result<R, Error> {
     let threads = threads.or_else(|| std::thread::available_parallelism().ok().map(|n| n.get())).or(Some(1));
