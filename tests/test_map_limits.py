@@ -48,10 +48,21 @@ def test_threads_sharing_a_checkpoint(small, tmp_path, name):
     assert_same(twolink.efficiency_map(A0, G, progress=False, checkpoint=ck), small)
 
 
+# The writers wait for each other (a file each in a sibling directory) before they open the
+# checkpoint: started one after another, a writer that starts late may find the whole map done
+# by the others (the map takes ~0.2 s, a Python start with numpy ~0.3 s) and have nothing to
+# write, and the test would not be testing writers that share the directory at the same time.
 PROCESS_SCRIPT = textwrap.dedent("""
-    import hashlib, sys
+    import hashlib, os, sys, time
+    from pathlib import Path
     import numpy as np
     import twolink
+    ready = Path(sys.argv[1] + "-ready")
+    ready.mkdir(exist_ok=True)
+    (ready / str(os.getpid())).touch()
+    deadline = time.monotonic() + 60
+    while len(list(ready.iterdir())) < int(sys.argv[2]) and time.monotonic() < deadline:
+        time.sleep(0.001)
     m = twolink.efficiency_map(np.linspace(0.5, 6.0, 16), np.geomspace(0.1, 10.0, 16), rtol=1e-10,
                                integrator="dopri5", threads=1, progress=False, checkpoint=sys.argv[1])
     print(hashlib.sha256(m.efficiency.tobytes() + m.theta0.tobytes() + m.status.tobytes()).hexdigest())
@@ -63,7 +74,7 @@ def test_processes_sharing_a_checkpoint_directory(tmp_path):
     script.write_text(PROCESS_SCRIPT)
     ck = tmp_path / "shared"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [PACKAGE_DIR, os.environ.get("PYTHONPATH")])))
-    procs = [subprocess.Popen([sys.executable, str(script), str(ck)], env=env, stdout=subprocess.PIPE,
+    procs = [subprocess.Popen([sys.executable, str(script), str(ck), "3"], env=env, stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True) for _ in range(3)]
     try:
         outs = [p.communicate(timeout=120) for p in procs]
@@ -78,7 +89,7 @@ def test_processes_sharing_a_checkpoint_directory(tmp_path):
     want = hashlib.sha256(m.efficiency.tobytes() + m.theta0.tobytes() + m.status.tobytes()).hexdigest()
     assert [out.strip() for out, _ in outs] == [want] * 3
     assert maps.checkpoint_status(ck) == (256, 256)
-    assert len(list(ck.glob("part-*.npz"))) >= 3  # each writer its own parts
+    assert len({part.name.split("-")[1] for part in ck.glob("part-*.npz")}) == 3  # each writer its own parts
 
 
 def test_other_writers_temporary_files_are_left_alone(tmp_path):
