@@ -22,6 +22,7 @@
 //!   trapezoidal rule, spectrally accurate for periodic integrands.
 
 use std::cell::RefCell;
+use std::rc::Rc;
 use std::f64::consts::TAU;
 use std::sync::Arc;
 
@@ -31,7 +32,7 @@ use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 
 use crate::cycle::{normalise_theta, sample_times, CycleOptions, Integrator, LimitCycle, Samples, Status, Totals, Work};
 use crate::linearised;
-use crate::model::{Heading, Rates, Swimmer};
+use crate::model::{AlphaTerms, Heading, Kinematics, Rates, Swimmer};
 use crate::stroke::Stroke;
 use crate::time_map::TimeMap;
 use crate::trig::sin_cos;
@@ -320,7 +321,8 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     loop {
         work.points = n;
         let mut ws = Workspace::take(n);
-        // What depends on the stroke alone, once per grid: α, α̇ and γ k(α) at the nodes.
+        // What depends on the stroke alone, once per grid (once per thread and stroke where
+        // that does not involve γ): α, α̇ and γ k(α) at the nodes.
         let nodes = Nodes::new(swimmer, stroke, &map, n);
         // Newton's method, each step solved by GMRES preconditioned with the circulant
         // D - c̄ I (dense LU where that does not converge). Newton's residual is exact, so the
@@ -395,19 +397,20 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         if !converged {
             return fail(work, Status::NotConverged, format!("Newton's method did not converge with {n} points"), &theta);
         }
-        let strokes = &nodes.strokes;
+        let strokes = nodes.strokes();
         let theta0 = theta[0];
         let start = Heading::new(theta0);
-        let rates: Vec<Rates> = (0..n).map(|j| swimmer.rates_about(strokes[j].0, strokes[j].1, start, theta[j] - theta0)).collect();
+        let terms = &nodes.stroke.terms;
+        let rates: Vec<Rates> = (0..n).map(|j| swimmer.rates_with(&terms[j], strokes[j].0, strokes[j].1, start, theta[j] - theta0)).collect();
         work.stats.nfev += n;
 
-        let totals = period_totals(&rates, &nodes.weights, theta0);
+        let totals = period_totals(&rates, nodes.weights(), theta0);
         // Every integrand resolved to its figure's tolerance (the trapezoidal rule's error is
         // about 2π times the first modes beyond the grid, below the top eighth's largest).
         let swing = spread(&theta);
         let theta_amp = ws.fft.amplitudes(&theta.iter().map(|v| v - theta0).collect::<Vec<_>>());
         let mut checks = vec![Check { name: "θ", amp: theta_amp, tol: (rtol * swing + atol * swing.min(1.0)).min(opts.theta_tolerance(theta0)) }];
-        checks.extend(integrand_checks(&mut ws.fft, &rates, &nodes.weights, &totals, opts));
+        checks.extend(integrand_checks(&mut ws.fft, &rates, nodes.weights(), &totals, opts));
         let unresolved: Vec<&Check> = checks.iter().filter(|c| !(tail(&c.amp, n) <= c.tol)).collect();
         if let Some(worst) = unresolved.iter().max_by(|a, b| (tail(&a.amp, n) / a.tol).total_cmp(&(tail(&b.amp, n) / b.tol))) {
             // Jump straight to the grid the spectra's geometric decay asks for.
@@ -439,7 +442,7 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             theta.iter_mut().for_each(|v| *v += turned);
         }
         let totals = Totals { theta0: theta[0], residual: newton_error.max(tail(&checks[0].amp, n)), ..totals };
-        let samples = sample(swimmer, stroke, &map, &nodes.weights, &theta, &rates, &totals, opts.samples, cancel);
+        let samples = sample(swimmer, stroke, &map, nodes.weights(), &theta, &rates, &totals, opts.samples, cancel);
         let c = LimitCycle::from_totals(swimmer, totals, samples, Integrator::Collocation, work);
         if totals.log_mu >= 0.0 {
             let m = format!("the periodic solution found is not stable (ln μ = {:e} >= 0)", totals.log_mu);
@@ -495,31 +498,107 @@ impl Workspace {
     }
 }
 
-/// The nodes τ_j = 2π j/N, their times t_j = φ(τ_j) and weights φ'(τ_j) (`TimeMap`; t = τ and
-/// weight one without a map), α, α̇ and the gain φ' γ k(α) of φ' C_θ = φ' γ k(α) sin(α/2 - θ)
-/// at them: all of the collocated right-hand side that does not depend on θ, shared by every
-/// Newton iteration on the grid.
+/// The nodes τ_j = 2π j/N, their weights φ'(τ_j) (`TimeMap`; t_j = τ_j and weight one
+/// without a map), α, α̇ and the gain φ' γ k(α) of φ' C_θ = φ' γ k(α) sin(α/2 - θ) at them:
+/// all of the collocated right-hand side that does not depend on θ, shared by every Newton
+/// iteration on the grid. What does not depend on γ either (`StrokeNodes`) is shared by every
+/// γ the thread solves the stroke at (a map's row).
 struct Nodes {
-    weights: Vec<f64>,
-    strokes: Vec<(f64, f64)>,
-    half_alpha: Vec<f64>,
+    stroke: Rc<StrokeNodes>,
     gain: Vec<f64>,
 }
 
 impl Nodes {
     fn new(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, n: usize) -> Self {
-        let (times, weights): (Vec<f64>, Vec<f64>) = (0..n).map(|j| map.at(TAU * j as f64 / n as f64)).unzip();
-        let strokes: Vec<(f64, f64)> = times.iter().map(|&t| stroke.eval(t)).collect();
-        let half_alpha = strokes.iter().map(|s| 0.5 * s.0).collect();
-        let gain = strokes.iter().zip(&weights).map(|(s, w)| w * swimmer.gamma * swimmer.rotation_gain(s.0)).collect();
-        Nodes { weights, strokes, half_alpha, gain }
+        let at = StrokeNodes::kept(swimmer, stroke, map, n);
+        // (φ' γ) k(α), in the order the products were always taken.
+        let gain = at.weights.iter().zip(&at.gain_k).map(|(w, k)| w * swimmer.gamma * k).collect();
+        Nodes { stroke: at, gain }
+    }
+
+    fn weights(&self) -> &[f64] {
+        &self.stroke.weights
+    }
+
+    fn strokes(&self) -> &[(f64, f64)] {
+        &self.stroke.strokes
     }
 
     /// φ' C_θ and φ' ∂C_θ/∂θ at node j (`Swimmer::buoyant_rotation`'s, times the weight).
     #[inline]
     fn buoyant_rotation(&self, j: usize, theta: f64) -> (f64, f64) {
-        let (s, c) = sin_cos(self.half_alpha[j] - theta);
+        let (s, c) = sin_cos(self.stroke.half_alpha[j] - theta);
         (self.gain[j] * s, -self.gain[j] * c)
+    }
+}
+
+/// A grid's weights, (α, α̇), α/2, k(α) and the rates' terms of α (`Swimmer::alpha_terms`) at
+/// its nodes: what depends on the stroke, the grid (N and the time map) and the swimmer's
+/// coefficients, not on γ or θ.
+struct StrokeNodes {
+    /// The stroke, N, the time map and the coefficients (drag ratio, kinematics), as bits.
+    key: Vec<u64>,
+    weights: Vec<f64>,
+    strokes: Vec<(f64, f64)>,
+    half_alpha: Vec<f64>,
+    gain_k: Vec<f64>,
+    terms: Vec<AlphaTerms>,
+}
+
+thread_local! {
+    /// The last `STROKE_NODES_KEPT` grids' `StrokeNodes` this thread computed. An entry holds
+    /// exactly what computing it again gives (the key has every input, to the bit), so results
+    /// do not depend on which thread solves a point or what it solved before.
+    static STROKE_NODES: RefCell<Vec<Rc<StrokeNodes>>> = const { RefCell::new(Vec::new()) };
+}
+
+/// Grids kept per thread: a stroke's refinements (32 → 40 → 48 → ... over a row's γ) fit.
+const STROKE_NODES_KEPT: usize = 8;
+
+impl StrokeNodes {
+    fn key(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, n: usize) -> Vec<u64> {
+        let mut key = vec![n as u64, swimmer.drag_ratio.to_bits()];
+        match swimmer.kinematics {
+            Kinematics::ClosedForm => key.push(0),
+            Kinematics::RftSolve => key.push(1),
+            // Tables live for the process (`&'static`): one address, one table.
+            Kinematics::Table(t) => key.extend([2, t as *const _ as usize as u64]),
+        }
+        match stroke {
+            Stroke::Sinusoid { alpha0 } => key.extend([0, alpha0.to_bits()]),
+            Stroke::Fourier { c0, a, b, .. } => {
+                key.extend([1, a.len() as u64, c0.to_bits()]);
+                key.extend(a.iter().chain(b).map(|v| v.to_bits()));
+            }
+        }
+        map.push_key(&mut key);
+        key
+    }
+
+    /// The kept entry for this grid, or a new one (then kept, the oldest dropped).
+    fn kept(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, n: usize) -> Rc<Self> {
+        let key = Self::key(swimmer, stroke, map, n);
+        STROKE_NODES.with(|kept| {
+            let mut kept = kept.borrow_mut();
+            if let Some(at) = kept.iter().find(|e| e.key == key) {
+                return at.clone();
+            }
+            let at = Rc::new(Self::compute(swimmer, stroke, map, n, key));
+            if kept.len() == STROKE_NODES_KEPT {
+                kept.remove(0);
+            }
+            kept.push(at.clone());
+            at
+        })
+    }
+
+    fn compute(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, n: usize, key: Vec<u64>) -> Self {
+        let (times, weights): (Vec<f64>, Vec<f64>) = (0..n).map(|j| map.at(TAU * j as f64 / n as f64)).unzip();
+        let strokes: Vec<(f64, f64)> = times.iter().map(|&t| stroke.eval(t)).collect();
+        let half_alpha = strokes.iter().map(|s| 0.5 * s.0).collect();
+        let gain_k = strokes.iter().map(|s| swimmer.rotation_gain(s.0)).collect();
+        let terms = strokes.iter().map(|s| swimmer.alpha_terms(s.0)).collect();
+        StrokeNodes { key, weights, strokes, half_alpha, gain_k, terms }
     }
 }
 
@@ -773,6 +852,44 @@ mod tests {
             assert!((c.dx - d.dx).abs() < 1e-8 * scale && (c.dy - d.dy).abs() < 1e-8 * scale, "α0 {alpha0}");
             assert!(rel(c.efficiency, d.efficiency) < 1e-7 && rel(c.work, d.work) < 1e-8, "α0 {alpha0}");
         }
+    }
+
+    #[test]
+    fn kept_stroke_nodes_change_nothing() {
+        // A point solved on a thread that has solved others (its grids kept, and other
+        // strokes', drag ratios' and tables' grids beside them) is the point solved on a fresh
+        // thread, to the bit; the kept entries are what computing them again gives.
+        let t = crate::hydrodynamics::table(crate::hydrodynamics::Model::Sbt, 20.0).unwrap();
+        let swimmers = [Swimmer::new(0.7, 0.5).unwrap(), Swimmer::new(0.7, 0.3).unwrap(), Swimmer::with_table(0.7, t).unwrap()];
+        let strokes = [Stroke::sinusoid(2.0).unwrap(), Stroke::sinusoid(5.5).unwrap(), Stroke::fourier(2.0, vec![0.8], vec![0.0]).unwrap()];
+        let o = CycleOptions::new(1e-9, 1e-11).unwrap();
+        let cold = |sw: Swimmer, st: Stroke| std::thread::spawn(move || solve(&sw, &st, &o, &|| false)).join().unwrap();
+        let mut warm = Vec::new();
+        for gamma in [0.3, 3.0] {
+            for sw in &swimmers {
+                for st in &strokes {
+                    let sw = Swimmer { gamma, ..*sw };
+                    warm.push((sw, st.clone(), solve(&sw, st, &o, &|| false)));
+                }
+            }
+        }
+        for (sw, st, c) in warm {
+            assert!(c.converged(), "{st:?}: {}", c.message);
+            let fresh = cold(sw, st.clone());
+            assert_eq!(format!("{c:?}"), format!("{fresh:?}"), "{st:?} at γ {}", sw.gamma);
+        }
+        // Keys tell apart what the nodes depend on.
+        let m = TimeMap::identity();
+        let k = |sw: &Swimmer, st: &Stroke, n| StrokeNodes::key(sw, st, &m, n);
+        assert_ne!(k(&swimmers[0], &strokes[0], 32), k(&swimmers[1], &strokes[0], 32));
+        assert_ne!(k(&swimmers[0], &strokes[0], 32), k(&swimmers[2], &strokes[0], 32));
+        assert_ne!(k(&swimmers[0], &strokes[0], 32), k(&swimmers[0], &strokes[0], 40));
+        assert_ne!(k(&swimmers[0], &strokes[0], 32), k(&swimmers[0], &strokes[1], 32));
+        assert_ne!(k(&swimmers[0], &strokes[2], 32), k(&swimmers[0], &Stroke::fourier(2.0, vec![0.0], vec![0.8]).unwrap(), 32));
+        let clustered = TimeMap::clustered(&[1.0, 4.0]);
+        assert!(!clustered.is_identity());
+        assert_ne!(k(&swimmers[0], &strokes[0], 32), StrokeNodes::key(&swimmers[0], &strokes[0], &clustered, 32));
+        assert_eq!(k(&Swimmer { gamma: 9.0, ..swimmers[0] }, &strokes[0], 32), k(&swimmers[0], &strokes[0], 32));
     }
 
     #[test]

@@ -226,6 +226,14 @@ fn turned(start: Heading, u: f64) -> ((f64, f64), Vector2<f64>) {
     ((s0 * cu + c0 * su, c0 * cu - s0 * su), Vector2::new(cm, sm) * (-2.0 * sh))
 }
 
+/// The terms of the rates that depend on α alone (`Swimmer::alpha_terms`): sin and cos of α/2
+/// with the coefficients, or a table's values (a, r, r', k, D).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AlphaTerms {
+    Rft { sa: f64, ca: f64, co: Coefficients },
+    Table([f64; 5]),
+}
+
 /// An orientation θ0 with its sine and cosine, found once for all the rates about it
 /// (`Swimmer::rates_about`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -326,19 +334,38 @@ impl Swimmer {
     /// γ or α0, where the net displacement is a small remainder of the stroke's motion).
     #[inline]
     pub fn rates_about(&self, alpha: f64, alpha_dot: f64, start: Heading, u: f64) -> Rates {
-        if let Kinematics::Table(t) = self.kinematics {
-            return self.table_rates_about(t, alpha, alpha_dot, start, u);
+        self.rates_with(&self.alpha_terms(alpha), alpha, alpha_dot, start, u)
+    }
+
+    /// What the rates need of α alone (`rates_with`): kept per node by the collocation grids
+    /// that serve many θ and γ.
+    #[inline]
+    pub fn alpha_terms(&self, alpha: f64) -> AlphaTerms {
+        match self.kinematics {
+            Kinematics::Table(t) => AlphaTerms::Table(t.evaluate(alpha)),
+            _ => {
+                // sin and cos of α/2 serve the coefficients, the power and α/2 - θ.
+                let (sa, ca) = sin_cos(0.5 * alpha);
+                let co = match self.kinematics {
+                    Kinematics::ClosedForm => closed_form_at(sa, ca, self.drag_ratio),
+                    _ => self.coefficients(alpha),
+                };
+                AlphaTerms::Rft { sa, ca, co }
+            }
         }
+    }
+
+    /// `rates_about` with the terms of α (`alpha_terms`) given.
+    #[inline]
+    pub fn rates_with(&self, terms: &AlphaTerms, alpha: f64, alpha_dot: f64, start: Heading, u: f64) -> Rates {
+        let (sa, ca, co) = match *terms {
+            AlphaTerms::Table(values) => return self.table_rates_about(values, alpha, alpha_dot, start, u),
+            AlphaTerms::Rft { sa, ca, co } => (sa, ca, co),
+        };
         let theta = start.theta + u;
         let ((sth, cth), swing) = turned(start, u);
         let axis = Vector2::new(-sth, cth); // e(θ)
         let side = Vector2::new(cth, sth); // across the medial line
-        // sin and cos of α/2 serve the coefficients, the power and α/2 - θ.
-        let (sa, ca) = sin_cos(0.5 * alpha);
-        let co = match self.kinematics {
-            Kinematics::ClosedForm => closed_form_at(sa, ca, self.drag_ratio),
-            _ => self.coefficients(alpha),
-        };
         let (sp, cp) = (sa * cth - ca * sth, ca * cth + sa * sth);
         let g = self.gamma * co.k;
         let (theta_dot, v_body, hinge, hinge_net) = match self.kinematics {
@@ -348,7 +375,7 @@ impl Swimmer {
                 let turn = side * v_body[0];
                 (td, v_body, turn + axis * v_body[1], turn + swing * v_body[1])
             }
-            Kinematics::Table(_) => unreachable!("handled above"),
+            Kinematics::Table(_) => unreachable!("tables have AlphaTerms::Table"),
             Kinematics::RftSolve => {
                 let v = rft_velocity(alpha, theta, alpha_dot, self.gamma, self.drag_ratio);
                 let h = Vector2::new(v[0], v[1]);
@@ -365,8 +392,7 @@ impl Swimmer {
     /// buoyant torque G = γ sin(α/2 - θ); the hinge puts in τ α̇ with τ = D α̇ + G/2 (minus the
     /// drag arm's drag moment about the hinge: Q_α = (M_d - M_b)/2 and M_d + M_b = -G).
     #[inline]
-    fn table_rates_about(&self, t: &CoefficientTable, alpha: f64, alpha_dot: f64, start: Heading, u: f64) -> Rates {
-        let [a, r, dr, k, d] = t.evaluate(alpha);
+    fn table_rates_about(&self, [a, r, dr, k, d]: [f64; 5], alpha: f64, alpha_dot: f64, start: Heading, u: f64) -> Rates {
         let ((sth, cth), swing) = turned(start, u);
         let axis = Vector2::new(-sth, cth);
         let side = Vector2::new(cth, sth);

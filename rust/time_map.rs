@@ -98,6 +98,13 @@ impl TimeMap {
         TimeMap { centres, trig, offsets, eps }
     }
 
+    /// Appends what the map is, as bits (its centres and weights; the rest follows from them),
+    /// to a cache key.
+    pub fn push_key(&self, key: &mut Vec<u64>) {
+        key.push(self.centres.len() as u64);
+        key.extend(self.centres.iter().chain(&self.eps).map(|v| v.to_bits()));
+    }
+
     pub fn is_identity(&self) -> bool {
         self.centres.is_empty()
     }
