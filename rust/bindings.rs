@@ -240,16 +240,18 @@ fn cycle_options(rtol: f64, atol: f64, max_periods: i64, method: &str) -> PyResu
     Ok(o.with_max_periods(mp)?)
 }
 
-/// Empty, read-only sample arrays for results without samples (one shared array).
+/// Empty, read-only sample arrays for a complete dict without samples (one shared array).
 static NO_SAMPLES: PyOnceLock<Py<PyArray1<f64>>> = PyOnceLock::new();
 
 /// Everything `twolink.LimitCycle` holds, in one dict: the figures, the counters, the status,
-/// the samples (shared empty arrays when none were asked for), and the inputs it echoes
-/// (`inputs`: the stroke, γ, the drag ratio, the tolerances, the kinematics); the keys are
-/// interned strings, so building it costs a store per field.
-fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle, inputs: [(&Bound<'py, PyString>, Bound<'py, PyAny>); 6]) -> PyResult<Bound<'py, PyDict>> {
-    // Every call sets the same keys: from the second on, the dict starts as a copy of the
-    // first's keys (values None), so that no store grows its table.
+/// the inputs it echoes (`inputs`: the stroke, γ, the drag ratio, the tolerances, the
+/// kinematics), the last iterate and the samples; the keys are interned strings, so building it
+/// costs a store per field. With `complete` false (the dict becomes a LimitCycle's __dict__)
+/// the fields at their class-level defaults (`twolink.cycle._AT_DEFAULT`: no samples, no last
+/// iterate, RFT's validity) are left out, to be read from the class.
+fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle, inputs: [(&Bound<'py, PyString>, Bound<'py, PyAny>); 6], complete: bool) -> PyResult<Bound<'py, PyDict>> {
+    // The keys every call sets: from the second call on, the dict starts as a copy of the
+    // first's (values None), so that no store grows its table.
     let template = CYCLE_KEYS.get(py);
     let d = match template {
         Some(t) => t.bind(py).copy()?,
@@ -263,12 +265,14 @@ fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle, inputs: [(&Bound<'py, PyStri
         }
         let _ = CYCLE_KEYS.set(py, t.unbind());
     }
+    fill_cycle_extras(py, &d, c, complete)?;
     Ok(d)
 }
 
-/// The keys of `cycle_dict`, with None for values.
+/// The keys `fill_cycle_dict` sets, with None for values.
 static CYCLE_KEYS: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
 
+/// The fields every result sets.
 fn fill_cycle_dict<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, c: &LimitCycle, inputs: [(&Bound<'py, PyString>, Bound<'py, PyAny>); 6]) -> PyResult<()> {
     for (k, v) in [
         (intern!(py, "theta0"), c.theta0),
@@ -300,6 +304,15 @@ fn fill_cycle_dict<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, c: &LimitCycle,
     d.set_item(intern!(py, "status"), c.status as i32)?;
     d.set_item(intern!(py, "message"), &c.message)?;
     d.set_item(intern!(py, "integrator"), PyString::intern(py, c.integrator.name()))?;
+    for (k, v) in inputs {
+        d.set_item(k, v)?;
+    }
+    Ok(())
+}
+
+/// The last iterate, the samples and RFT's hydrodynamic validity: only where they differ from
+/// the class-level defaults, unless `complete`.
+fn fill_cycle_extras<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, c: &LimitCycle, complete: bool) -> PyResult<()> {
     match &c.last_iterate {
         Some(l) => {
             let li = PyDict::new(py);
@@ -308,14 +321,14 @@ fn fill_cycle_dict<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, c: &LimitCycle,
             }
             d.set_item(intern!(py, "last_iterate"), li)?;
         }
-        None => d.set_item(intern!(py, "last_iterate"), py.None())?,
+        None if complete => d.set_item(intern!(py, "last_iterate"), py.None())?,
+        None => {}
     }
-    for (k, v) in inputs {
-        d.set_item(k, v)?;
+    if complete {
+        // RFT holds for every stroke; `twolink.limit_cycle` replaces these under slender-body theory.
+        d.set_item(intern!(py, "hydrodynamics_valid"), true)?;
+        d.set_item(intern!(py, "hydrodynamics_outside"), 0.0)?;
     }
-    // RFT holds for every stroke; `twolink.limit_cycle` replaces these under slender-body theory.
-    d.set_item(intern!(py, "hydrodynamics_valid"), true)?;
-    d.set_item(intern!(py, "hydrodynamics_outside"), 0.0)?;
     let s = &c.samples;
     let keys = [
         intern!(py, "t"),
@@ -328,13 +341,15 @@ fn fill_cycle_dict<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, c: &LimitCycle,
         intern!(py, "power"),
     ];
     if s.t.is_empty() {
-        let empty = NO_SAMPLES.get_or_try_init(py, || -> PyResult<_> {
-            let a = PyArray1::<f64>::zeros(py, 0, false);
-            a.call_method1("setflags", (false,))?;
-            Ok(a.unbind())
-        })?;
-        for k in keys {
-            d.set_item(k, empty.bind(py))?;
+        if complete {
+            let empty = NO_SAMPLES.get_or_try_init(py, || -> PyResult<_> {
+                let a = PyArray1::<f64>::zeros(py, 0, false);
+                a.call_method1("setflags", (false,))?;
+                Ok(a.unbind())
+            })?;
+            for k in keys {
+                d.set_item(k, empty.bind(py))?;
+            }
         }
         return Ok(());
     }
@@ -404,9 +419,9 @@ fn columns<'py>(py: Python<'py>, cs: &[LimitCycle]) -> PyResult<Bound<'py, PyDic
 }
 
 /// One limit cycle of the paper's model (see `twolink.limit_cycle`), computed with the
-/// interpreter detached and Ctrl-C watched: the dict of `cycle_dict`, or an instance of
-/// `result_type` with that dict as its __dict__. Arguments may be passed by position (the
-/// cheapest call).
+/// interpreter detached and Ctrl-C watched: the complete dict of `cycle_dict`, or an instance
+/// of `result_type` with that dict, less the fields at the class's defaults, as its __dict__.
+/// Arguments may be passed by position (the cheapest call).
 #[pyfunction]
 #[pyo3(signature = (stroke_kind, stroke_coeffs, gamma, drag_ratio, kinematics_name, rtol, atol, samples, theta_guess, max_periods, integrator_name="auto", stroke=None, result_type=None))]
 #[allow(clippy::too_many_arguments)]
@@ -450,7 +465,7 @@ fn limit_cycle<'py>(
             (intern!(py, "atol"), atol.into_pyobject(py)?.into_any()),
             (intern!(py, "kinematics"), kinematics_name.clone().into_any()),
         ];
-        let d = cycle_dict(py, &c, inputs)?;
+        let d = cycle_dict(py, &c, inputs, result_type.is_none())?;
         match &result_type {
             Some(cls) => instance_with_dict(cls, d),
             None => Ok(d.into_any()),

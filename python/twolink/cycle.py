@@ -21,7 +21,8 @@ STATUS = {0: "converged", 1: "not converged", 2: "integration failed", 3: "unsta
 
 
 # Not slots: the core fills the instance's __dict__ in one call (a frozen dataclass's
-# __init__ sets its 36 fields one by one, ~10 µs).
+# __init__ sets its 36 fields one by one, ~10 µs), and leaves out the fields that have their
+# class-level defaults (`_AT_DEFAULT`, set below the class).
 @dataclass(frozen=True, eq=False)
 class LimitCycle:
     """The stable periodic solution of θ̇ = C_θ(α(t), θ) and one period on it.
@@ -124,13 +125,29 @@ class LimitCycle:
                 + (f", message={self.message!r}" if self.message else "") + ")")
 
 
+# What the core leaves out of a LimitCycle's __dict__ when it has its default here, the class
+# attribute: the samples when none were asked for (one shared, read-only empty array), the
+# last iterate when there is none (None), and RFT's hydrodynamic validity (the dataclass's
+# defaults). Every field reads the same either way; a stored instance keeps what it has.
+_NO_SAMPLES = np.zeros(0)
+_NO_SAMPLES.setflags(write=False)
+_AT_DEFAULT = {"last_iterate": None, **dict.fromkeys(("t", "alpha", "theta", "x", "y", "hinge_x", "hinge_y", "power"),
+                                                     _NO_SAMPLES),
+               "hydrodynamics_valid": True, "hydrodynamics_outside": 0.0}
+for _name, _value in _AT_DEFAULT.items():
+    setattr(LimitCycle, _name, _value)
+
+
 _D = _core.DEFAULTS
+# The keywords' defaults, named so that the fast test below knows them by identity.
+_DRAG_RATIO, _SAMPLES, _MAX_PERIODS = _D["paper_drag_ratio"], 0, _D["max_periods"]
+_KINEMATICS, _INTEGRATOR = KINEMATICS[0], INTEGRATORS[0]
 
 
-def limit_cycle(alpha0, gamma, *, drag_ratio: float = _D["paper_drag_ratio"], rtol: float = _D["rtol"],
-                atol: float = _D["atol"], samples: int = 0, theta_guess: float | None = None,
-                max_periods: int = _D["max_periods"], kinematics: str = "closed_form",
-                integrator: str = "auto", hydrodynamics=None) -> LimitCycle:
+def limit_cycle(alpha0, gamma, *, drag_ratio: float = _DRAG_RATIO, rtol: float = _D["rtol"],
+                atol: float = _D["atol"], samples: int = _SAMPLES, theta_guess: float | None = None,
+                max_periods: int = _MAX_PERIODS, kinematics: str = _KINEMATICS,
+                integrator: str = _INTEGRATOR, hydrodynamics=None) -> LimitCycle:
     """The limit cycle of the swimmer for the stroke ``alpha0`` at buoyancy ratio ``gamma``.
 
     alpha0: the paper's stroke amplitude, α(t) = α0/2 (1 + sin t), in [1e-4, 2π); or any
@@ -181,14 +198,18 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _D["paper_drag_ratio"], rt
         ...
         ValueError: alpha0 must be ...
     """
-    if not (type(gamma) is float and _G_LO <= gamma <= _G_HI and type(drag_ratio) is float
-            and _R_LO <= drag_ratio <= 1.0 and type(rtol) is float and RTOL_MIN <= rtol <= RTOL_MAX
-            and type(atol) is float and ATOL_MIN <= atol <= ATOL_MAX and type(samples) is int
-            and 0 <= samples <= _MAX_SAMPLES and type(max_periods) is int and 2 <= max_periods <= 100_000
-            and type(kinematics) is str and kinematics in KINEMATICS and type(integrator) is str
-            and integrator in INTEGRATORS and (theta_guess is None or type(theta_guess) is float)):
+    if not (type(gamma) is float and _G_LO <= gamma <= _G_HI
+            and type(rtol) is float and RTOL_MIN <= rtol <= RTOL_MAX
+            and type(atol) is float and ATOL_MIN <= atol <= ATOL_MAX
+            and (drag_ratio is _DRAG_RATIO or type(drag_ratio) is float and _R_LO <= drag_ratio <= 1.0)
+            and (samples is _SAMPLES or type(samples) is int and 0 <= samples <= _MAX_SAMPLES)
+            and (max_periods is _MAX_PERIODS or type(max_periods) is int and 2 <= max_periods <= 100_000)
+            and (kinematics is _KINEMATICS or type(kinematics) is str and kinematics in KINEMATICS)
+            and (integrator is _INTEGRATOR or type(integrator) is str and integrator in INTEGRATORS)
+            and (theta_guess is None or type(theta_guess) is float)):
         # Anything but plain values in range takes the full checks, which name the argument
-        # and its range (the fast test above only ever lets valid values through).
+        # and its range (the fast test above only ever lets valid values through; a keyword
+        # left at its default, the very object, passes by identity).
         gamma = _check_gamma(gamma)
         drag_ratio = _check_ratio(drag_ratio)
         rtol, atol = tolerances(rtol, atol)
