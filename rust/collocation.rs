@@ -311,7 +311,8 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     // Start from the linearised cycle (Eq. 7), shifted to a given θ(0).
     let lin = |t: f64| linearised::theta(swimmer, stroke, t);
     let shift = opts.theta_guess.map(|g| g - lin(0.0)).unwrap_or(0.0);
-    let mut theta: Vec<f64> = (0..n).map(|j| lin(map.at(TAU * j as f64 / n as f64).0) + shift).collect();
+    let first = StrokeNodes::kept(swimmer, stroke, &map, n);
+    let mut theta: Vec<f64> = first.times.iter().map(|&t| lin(t) + shift).collect();
     let fail = |work: Work, status: Status, message: String, theta: &[f64]| {
         LimitCycle::failed(swimmer, stroke, opts.samples, Integrator::Collocation, work, status, message, theta[0])
     };
@@ -532,12 +533,13 @@ impl Nodes {
     }
 }
 
-/// A grid's weights, (α, α̇), α/2, k(α) and the rates' terms of α (`Swimmer::alpha_terms`) at
+/// A grid's times and weights, (α, α̇), α/2, k(α) and the rates' terms of α (`Swimmer::alpha_terms`) at
 /// its nodes: what depends on the stroke, the grid (N and the time map) and the swimmer's
 /// coefficients, not on γ or θ.
 struct StrokeNodes {
     /// The stroke, N, the time map and the coefficients (drag ratio, kinematics), as bits.
     key: Vec<u64>,
+    times: Vec<f64>,
     weights: Vec<f64>,
     strokes: Vec<(f64, f64)>,
     half_alpha: Vec<f64>,
@@ -598,7 +600,7 @@ impl StrokeNodes {
         let half_alpha = strokes.iter().map(|s| 0.5 * s.0).collect();
         let gain_k = strokes.iter().map(|s| swimmer.rotation_gain(s.0)).collect();
         let terms = strokes.iter().map(|s| swimmer.alpha_terms(s.0)).collect();
-        StrokeNodes { key, weights, strokes, half_alpha, gain_k, terms }
+        StrokeNodes { key, times, weights, strokes, half_alpha, gain_k, terms }
     }
 }
 

@@ -14,6 +14,7 @@
 //! few c_i, a linear solve for the ε_i). Collocation then solves dθ/dτ = φ'(τ) C_θ(α(φ(τ)), θ),
 //! and every period integral ∫ f dt is ∫ f φ' dτ.
 
+use std::cell::RefCell;
 use std::f64::consts::TAU;
 
 use crate::trig::sin_cos;
@@ -38,6 +39,14 @@ pub struct TimeMap {
     eps: Vec<f64>,
 }
 
+thread_local! {
+    /// `TimeMap::clustered`'s last maps, by the times' bits.
+    static KEPT_MAPS: RefCell<Vec<(Vec<u64>, TimeMap)>> = const { RefCell::new(Vec::new()) };
+}
+
+/// Clustered maps kept per thread.
+const KEPT: usize = 4;
+
 impl TimeMap {
     /// t = τ.
     pub fn identity() -> Self {
@@ -48,10 +57,29 @@ impl TimeMap {
     /// weights ε_i solve that, every bump's tail included); a shallower depth, halved, while
     /// that cannot be met with φ' > 0 everywhere; the identity for none, for more than
     /// `MAX_CENTRES` or where no depth can be met.
+    ///
+    /// The maps of the last `KEPT` sets of times are kept per thread (a map's row asks for one
+    /// set at every γ): a kept map is the one computing it again gives, to the bit.
     pub fn clustered(times: &[f64]) -> Self {
         if times.is_empty() || times.len() > MAX_CENTRES {
             return Self::identity();
         }
+        let key: Vec<u64> = times.iter().map(|t| t.to_bits()).collect();
+        if let Some(map) = KEPT_MAPS.with(|k| k.borrow().iter().find(|(k, _)| *k == key).map(|(_, m)| m.clone())) {
+            return map;
+        }
+        let map = Self::clustered_anew(times);
+        KEPT_MAPS.with(|k| {
+            let mut k = k.borrow_mut();
+            if k.len() == KEPT {
+                k.remove(0);
+            }
+            k.push((key, map.clone()));
+        });
+        map
+    }
+
+    fn clustered_anew(times: &[f64]) -> Self {
         let mut depth = DEPTH;
         for _ in 0..4 {
             if let Some(map) = Self::placed(times, depth) {
@@ -185,6 +213,19 @@ fn poisson(x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn kept_maps_are_the_maps() {
+        // More sets than are kept, asked for twice over: every answer is the map computed
+        // anew, and different times give different maps.
+        let sets = [vec![1.0], vec![3.3, 5.9], vec![0.2, 1.9, 4.0, 6.1], vec![2.0, 2.5], vec![4.4], vec![0.7, 3.1]];
+        for _ in 0..2 {
+            for times in &sets {
+                assert_eq!(TimeMap::clustered(times), TimeMap::clustered_anew(times));
+            }
+        }
+        assert_ne!(TimeMap::clustered(&sets[0]), TimeMap::clustered(&[1.0 + 1e-12]));
+    }
 
     #[test]
     fn the_map_is_a_periodic_increasing_change_of_time_with_its_derivative() {
