@@ -68,7 +68,7 @@ def main(argv=None):
                     a0, g, progress=False, threads=1, hydrodynamics=h, integrator=integ))
                 pts = np.array([c.points for c in (twolink.limit_cycle(x, y, hydrodynamics=h, integrator=integ)
                                                    for x in a0[::4] for y in g[::4])])
-                print(f"| {model} | {aspect:g} | {integ} | {1e3 * dt / m.nfev.size:.2f} | {m.converged.mean():.0%} | "
+                print(f"| {model} | {aspect:g} | {integ} | {1e3 * dt / m.nfev.size:.3f} | {m.converged.mean():.0%} | "
                       f"{pts.mean():.0f} | {m.nfev.mean():.0f} |", flush=True)
 
     rng = np.random.default_rng(2010)
