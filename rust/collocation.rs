@@ -13,7 +13,8 @@
 //!   of a grid are real FFTs (`realfft`), O(N log N); Newton's steps are solved by GMRES
 //!   preconditioned with the circulant D - c̄ I (a few FFTs per iteration), the dense
 //!   O(N³) LU kept only for where GMRES does not converge. What depends on the stroke alone
-//!   (α, α̇, γ k(α) at the nodes) is computed once per grid.
+//!   (α, α̇, k(α) and the rates' terms of α at the nodes, `StrokeNodes`) is computed once per
+//!   grid and kept per thread, so that the γ of a map's row share it; γ k(α) once per grid.
 //! - Resolution: N grows, to where the geometric decay of the spectra predicts, until the top
 //!   eighth of the spectrum of θ and of every integrand summed (the net rates of Eq. 3 and 5,
 //!   the powers, ∂C_θ/∂θ, and the plain rates when samples are asked for) falls below that
