@@ -229,7 +229,7 @@ fn turned(start: Heading, u: f64) -> ((f64, f64), Vector2<f64>) {
 /// The terms of the rates that depend on α alone (`Swimmer::alpha_terms`): sin and cos of α/2
 /// with the coefficients, or a table's values (a, r, r', k, D).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum AlphaTerms {
+pub(crate) enum AlphaTerms {
     Rft { sa: f64, ca: f64, co: Coefficients },
     Table([f64; 5]),
 }
@@ -340,7 +340,7 @@ impl Swimmer {
     /// What the rates need of α alone (`rates_with`): kept per node by the collocation grids
     /// that serve many θ and γ.
     #[inline]
-    pub fn alpha_terms(&self, alpha: f64) -> AlphaTerms {
+    pub(crate) fn alpha_terms(&self, alpha: f64) -> AlphaTerms {
         match self.kinematics {
             Kinematics::Table(t) => AlphaTerms::Table(t.evaluate(alpha)),
             _ => {
@@ -355,9 +355,9 @@ impl Swimmer {
         }
     }
 
-    /// `rates_about` with the terms of α (`alpha_terms`) given.
+    /// `rates_about` with the terms of α given (this swimmer's `alpha_terms(alpha)`).
     #[inline]
-    pub fn rates_with(&self, terms: &AlphaTerms, alpha: f64, alpha_dot: f64, start: Heading, u: f64) -> Rates {
+    pub(crate) fn rates_with(&self, terms: &AlphaTerms, alpha: f64, alpha_dot: f64, start: Heading, u: f64) -> Rates {
         let (sa, ca, co) = match *terms {
             AlphaTerms::Table(values) => return self.table_rates_about(values, alpha, alpha_dot, start, u),
             AlphaTerms::Rft { sa, ca, co } => (sa, ca, co),

@@ -128,7 +128,7 @@ impl TimeMap {
 
     /// Appends what the map is, as bits (its centres and weights; the rest follows from them),
     /// to a cache key.
-    pub fn push_key(&self, key: &mut Vec<u64>) {
+    pub(crate) fn push_key(&self, key: &mut Vec<u64>) {
         key.push(self.centres.len() as u64);
         key.extend(self.centres.iter().chain(&self.eps).map(|v| v.to_bits()));
     }
