@@ -269,6 +269,21 @@ fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle, inputs: [(&Bound<'py, PyStri
     Ok(d)
 }
 
+/// The integrators' names as interned strings, made once (interning one per call cost ~1.5k
+/// instructions).
+fn integrator_name(py: Python<'_>, integrator: Integrator) -> Bound<'_, PyString> {
+    const ORDER: [Integrator; 3] = [Integrator::Auto, Integrator::Dopri5, Integrator::Collocation];
+    static NAMES: PyOnceLock<[Py<PyString>; 3]> = PyOnceLock::new();
+    let names = NAMES.get_or_init(py, || ORDER.map(|i| PyString::intern(py, i.name()).unbind()));
+    // Exhaustive, in ORDER's order: a new integrator does not compile until it is placed in both.
+    let index = match integrator {
+        Integrator::Auto => 0,
+        Integrator::Dopri5 => 1,
+        Integrator::Collocation => 2,
+    };
+    names[index].bind(py).clone()
+}
+
 /// The keys `fill_cycle_dict` sets, with None for values.
 static CYCLE_KEYS: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
 
@@ -303,7 +318,7 @@ fn fill_cycle_dict<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, c: &LimitCycle,
     }
     d.set_item(intern!(py, "status"), c.status as i32)?;
     d.set_item(intern!(py, "message"), &c.message)?;
-    d.set_item(intern!(py, "integrator"), PyString::intern(py, c.integrator.name()))?;
+    d.set_item(intern!(py, "integrator"), integrator_name(py, c.integrator))?;
     for (k, v) in inputs {
         d.set_item(k, v)?;
     }
