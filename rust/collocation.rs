@@ -32,6 +32,7 @@ use realfft::num_complex::Complex;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 
 use crate::cycle::{normalise_theta, sample_times, CycleOptions, Integrator, LimitCycle, Samples, Status, Totals, Work};
+use crate::kept::{kept, Kept};
 use crate::linearised;
 use crate::model::{AlphaTerms, Heading, Kinematics, Rates, Swimmer};
 use crate::stroke::Stroke;
@@ -514,7 +515,7 @@ impl Nodes {
     fn new(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, n: usize) -> Self {
         let at = StrokeNodes::kept(swimmer, stroke, map, n);
         // (φ' γ) k(α), in the order the products were always taken.
-        let gain = at.weights.iter().zip(&at.gain_k).map(|(w, k)| w * swimmer.gamma * k).collect();
+        let gain = at.weights.iter().zip(&at.terms).map(|(w, t)| w * swimmer.gamma * t.k()).collect();
         Nodes { stroke: at, gain }
     }
 
@@ -534,31 +535,28 @@ impl Nodes {
     }
 }
 
-/// A grid's times and weights, (α, α̇), α/2, k(α) and the rates' terms of α (`Swimmer::alpha_terms`) at
-/// its nodes: what depends on the stroke, the grid (N and the time map) and the swimmer's
-/// coefficients, not on γ or θ.
+/// A grid's times and weights, (α, α̇), α/2 and the rates' terms of α (`Swimmer::alpha_terms`,
+/// k(α) among them) at its nodes: what depends on the stroke, the grid (N and the time map)
+/// and the swimmer's coefficients, not on γ or θ.
 struct StrokeNodes {
-    /// The stroke, N, the time map and the coefficients (drag ratio, kinematics), as bits.
-    key: Vec<u64>,
     times: Vec<f64>,
     weights: Vec<f64>,
     strokes: Vec<(f64, f64)>,
     half_alpha: Vec<f64>,
-    gain_k: Vec<f64>,
     terms: Vec<AlphaTerms>,
 }
 
 thread_local! {
-    /// The last `STROKE_NODES_KEPT` grids' `StrokeNodes` this thread computed. An entry holds
-    /// exactly what computing it again gives (the key has every input, to the bit), so results
-    /// do not depend on which thread solves a point or what it solved before.
-    static STROKE_NODES: RefCell<Vec<Rc<StrokeNodes>>> = const { RefCell::new(Vec::new()) };
+    /// The last `STROKE_NODES_KEPT` grids' `StrokeNodes` this thread computed, by
+    /// `StrokeNodes::key`.
+    static STROKE_NODES: Kept<Vec<u64>, Rc<StrokeNodes>> = const { RefCell::new(Vec::new()) };
 }
 
 /// Grids kept per thread: a stroke's refinements (32 → 40 → 48 → ... over a row's γ) fit.
 const STROKE_NODES_KEPT: usize = 8;
 
 impl StrokeNodes {
+    /// The stroke, N, the time map and the coefficients (drag ratio, kinematics), as bits.
     fn key(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, n: usize) -> Vec<u64> {
         let mut key = vec![n as u64, swimmer.drag_ratio.to_bits()];
         match swimmer.kinematics {
@@ -578,30 +576,17 @@ impl StrokeNodes {
         key
     }
 
-    /// The kept entry for this grid, or a new one (then kept, the oldest dropped).
+    /// The kept entry for this grid, or a new one (`kept`).
     fn kept(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, n: usize) -> Rc<Self> {
-        let key = Self::key(swimmer, stroke, map, n);
-        STROKE_NODES.with(|kept| {
-            let mut kept = kept.borrow_mut();
-            if let Some(at) = kept.iter().find(|e| e.key == key) {
-                return at.clone();
-            }
-            let at = Rc::new(Self::compute(swimmer, stroke, map, n, key));
-            if kept.len() == STROKE_NODES_KEPT {
-                kept.remove(0);
-            }
-            kept.push(at.clone());
-            at
-        })
+        kept(&STROKE_NODES, STROKE_NODES_KEPT, Self::key(swimmer, stroke, map, n), || Rc::new(Self::compute(swimmer, stroke, map, n)))
     }
 
-    fn compute(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, n: usize, key: Vec<u64>) -> Self {
+    fn compute(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, n: usize) -> Self {
         let (times, weights): (Vec<f64>, Vec<f64>) = (0..n).map(|j| map.at(TAU * j as f64 / n as f64)).unzip();
         let strokes: Vec<(f64, f64)> = times.iter().map(|&t| stroke.eval(t)).collect();
         let half_alpha = strokes.iter().map(|s| 0.5 * s.0).collect();
-        let gain_k = strokes.iter().map(|s| swimmer.rotation_gain(s.0)).collect();
         let terms = strokes.iter().map(|s| swimmer.alpha_terms(s.0)).collect();
-        StrokeNodes { key, times, weights, strokes, half_alpha, gain_k, terms }
+        StrokeNodes { times, weights, strokes, half_alpha, terms }
     }
 }
 

@@ -1,7 +1,7 @@
 //! twolink: the buoyant two-link swimmer at low Reynolds number (Burton, Hatton, Choset &
 //! Hosoi, Phys. Fluids 22, 091703, 2010); the model is written down in docs/model.md.
 //!
-//! Modules, from the bottom up: `error`, `trig` (sin and cos); the model (`model`, `stroke`, `fields`, `linearised`,
+//! Modules, from the bottom up: `error`, `trig` (sin and cos), `kept` (per-thread caches); the model (`model`, `stroke`, `fields`, `linearised`,
 //! and `hydrodynamics`, the slender-body resistance of the two links with their interactions);
 //! the integrator (`tableau`, `controller`, `stepper`); the limit cycle (`cycle`: options,
 //! results and the accuracy contract; the solvers `shooting` and `collocation`; the dispatcher
@@ -9,6 +9,7 @@
 //! `python` feature that maturin turns on (`hydro_bindings` for the hydrodynamics).
 
 pub mod error;
+mod kept;
 pub mod trig;
 
 pub mod fields;

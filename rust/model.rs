@@ -234,6 +234,18 @@ pub(crate) enum AlphaTerms {
     Table([f64; 5]),
 }
 
+impl AlphaTerms {
+    /// k(α), what `Swimmer::rotation_gain` gives (to the bit: the same closed form or RFT
+    /// solve, and a table's k alone is its evaluate's k, `hydrodynamics` tests).
+    #[inline]
+    pub(crate) fn k(&self) -> f64 {
+        match self {
+            AlphaTerms::Rft { co, .. } => co.k,
+            AlphaTerms::Table(values) => values[3],
+        }
+    }
+}
+
 /// An orientation θ0 with its sine and cosine, found once for all the rates about it
 /// (`Swimmer::rates_about`).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -17,6 +17,7 @@
 use std::cell::RefCell;
 use std::f64::consts::TAU;
 
+use crate::kept::{kept, Kept};
 use crate::trig::sin_cos;
 
 /// The Poisson kernel's r: the width of each cluster is about 1 - r in τ. With `DEPTH` and
@@ -41,7 +42,7 @@ pub struct TimeMap {
 
 thread_local! {
     /// `TimeMap::clustered`'s last maps, by the times' bits.
-    static KEPT_MAPS: RefCell<Vec<(Vec<u64>, TimeMap)>> = const { RefCell::new(Vec::new()) };
+    static KEPT_MAPS: Kept<Vec<u64>, TimeMap> = const { RefCell::new(Vec::new()) };
 }
 
 /// Clustered maps kept per thread.
@@ -65,18 +66,7 @@ impl TimeMap {
             return Self::identity();
         }
         let key: Vec<u64> = times.iter().map(|t| t.to_bits()).collect();
-        if let Some(map) = KEPT_MAPS.with(|k| k.borrow().iter().find(|(k, _)| *k == key).map(|(_, m)| m.clone())) {
-            return map;
-        }
-        let map = Self::clustered_anew(times);
-        KEPT_MAPS.with(|k| {
-            let mut k = k.borrow_mut();
-            if k.len() == KEPT {
-                k.remove(0);
-            }
-            k.push((key, map.clone()));
-        });
-        map
+        kept(&KEPT_MAPS, KEPT, key, || Self::clustered_anew(times))
     }
 
     fn clustered_anew(times: &[f64]) -> Self {
