@@ -403,7 +403,7 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         let strokes = nodes.strokes();
         let theta0 = theta[0];
         let start = Heading::new(theta0);
-        let terms = &nodes.stroke.terms;
+        let terms = nodes.terms();
         let rates: Vec<Rates> = (0..n).map(|j| swimmer.rates_with(&terms[j], strokes[j].0, strokes[j].1, start, theta[j] - theta0)).collect();
         work.stats.nfev += n;
 
@@ -525,6 +525,10 @@ impl Nodes {
 
     fn strokes(&self) -> &[(f64, f64)] {
         &self.stroke.strokes
+    }
+
+    fn terms(&self) -> &[AlphaTerms] {
+        &self.stroke.terms
     }
 
     /// φ' C_θ and φ' ∂C_θ/∂θ at node j (`Swimmer::buoyant_rotation`'s, times the weight).
