@@ -40,7 +40,7 @@ def test_a_failed_write_leaves_the_old_file(tmp_path, name, monkeypatch):
         raise RuntimeError("disk full")
 
     monkeypatch.setattr(fig, "savefig", broken)  # every format but a cropped PNG
-    monkeypatch.setattr("matplotlib.image.imsave", broken)  # the cropped PNG
+    monkeypatch.setattr("PIL.Image.Image.save", lambda image, target, *a, **k: broken(target))  # the cropped PNG
     with pytest.raises(RuntimeError, match="disk full"):
         save(fig, path, dpi=50)
     assert path.read_bytes() == b"old"

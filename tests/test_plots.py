@@ -219,7 +219,8 @@ def test_save_crops_a_png_as_matplotlib_tight_does(tmp_path):
     save(_labelled_figure(), ours, dpi=100)
     _labelled_figure().savefig(tight, dpi=100, bbox_inches="tight")
     a, b = np.asarray(Image.open(ours)), np.asarray(Image.open(tight))
-    assert a.shape[2] == b.shape[2] == 4
+    assert a.shape[2] == 3 and b.shape[2] == 4 and (b[:, :, 3] == 255).all()  # opaque: written as RGB
+    b = b[:, :, :3]
     assert abs(a.shape[0] - b.shape[0]) <= 4 and abs(a.shape[1] - b.shape[1]) <= 4
     drawn = np.any(a != a[0, 0], axis=2)
     rows, cols = np.flatnonzero(drawn.any(axis=1)), np.flatnonzero(drawn.any(axis=0))
@@ -233,6 +234,30 @@ def test_save_crops_a_png_as_matplotlib_tight_does(tmp_path):
     theirs = b[tight_rows[0]:tight_rows[0] + n, :, :3].mean(axis=(1, 2))
     assert np.corrcoef(mine, theirs)[0, 1] > 0.95
     assert Image.open(ours).info["dpi"] == pytest.approx((100, 100), abs=0.1)
+
+
+def test_save_keeps_the_alpha_of_a_transparent_figure(tmp_path):
+    """Only an opaque picture loses its alpha channel: a transparent background stays one, pixel
+    for pixel what matplotlib renders, with matplotlib's metadata."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from twolink.plot._render import save
+
+    fig = _labelled_figure()
+    fig.patch.set_alpha(0.0)
+    save(fig, tmp_path / "f.png", dpi=50)
+    image = Image.open(tmp_path / "f.png")
+    assert image.mode == "RGBA" and image.info["Software"].startswith("Matplotlib")
+    a = np.asarray(image)
+    assert a[0, 0, 3] == 0 and a[:, :, 3].max() == 255
+    fig.set_dpi(50)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    whole = np.asarray(canvas.buffer_rgba())
+    drawn = np.flatnonzero((whole[:, :, 3] > 0).any(axis=1)), np.flatnonzero((whole[:, :, 3] > 0).any(axis=0))
+    pad = round(0.1 * 50)
+    inner = a[pad:-pad, pad:-pad]
+    assert np.array_equal(inner, whole[drawn[0][0]:drawn[0][-1] + 1, drawn[1][0]:drawn[1][-1] + 1])
 
 
 def test_save_leaves_what_reaches_the_edge_and_other_formats_to_matplotlib(tmp_path):

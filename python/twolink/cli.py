@@ -8,6 +8,7 @@ work starts, and every failure is one line on stderr and exit status 2 (130 on C
 from __future__ import annotations
 
 import argparse
+import gc
 import math
 import os
 import re
@@ -557,3 +558,13 @@ def main(argv=None) -> int:
         kind = "" if isinstance(e, (ValueError, TypeError)) else f"{type(e).__name__}: "
         print(f"twolink {args.command}: error: {kind}{' '.join(str(e).split())}", file=sys.stderr)
         return 2
+
+
+def console() -> None:
+    """The `twolink` command (and ``python -m twolink``): `main`, then the exit."""
+    status = main()
+    # Everything is written and closed by now. The interpreter's last collections would walk
+    # every object matplotlib's import made (0.1 s of a `twolink map`) to free memory the exit
+    # frees anyway: frozen objects are left out of them.
+    gc.freeze()
+    sys.exit(status)

@@ -15,6 +15,9 @@ from .._checkpoint import write_atomic
 
 #: The margin around what is drawn, in inches (matplotlib's default savefig.pad_inches).
 PAD_INCHES = 0.1
+#: zlib's level for a cropped PNG: on Fig. 4 at 150 dpi, level 3 compresses in two thirds of
+#: the time of Pillow's default 6, to a file 8 % larger (RGB: still smaller than matplotlib's RGBA).
+PNG_COMPRESS_LEVEL = 3
 
 
 def save(fig, path, *, dpi: float = 150) -> Path:
@@ -28,7 +31,6 @@ def save(fig, path, *, dpi: float = 150) -> Path:
         return write_atomic(path, lambda f: fig.savefig(f, format=fmt, dpi=dpi, bbox_inches="tight"))
     import numpy as np
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.image import imsave
 
     canvas, figure_dpi = fig.canvas, fig.dpi
     try:
@@ -47,14 +49,28 @@ def save(fig, path, *, dpi: float = 150) -> Path:
             out = np.empty((bottom - top + 2 * pad, right - left + 2 * pad), np.uint32)
             out[...] = pixels[0, 0]
             out[pad:-pad or None, pad:-pad or None] = pixels[top:bottom, left:right]
-            image = out.view(np.uint8).reshape(*out.shape, 4)
-            write_atomic(path, lambda f: imsave(f, image, format="png", origin="upper", dpi=dpi))
+            write_atomic(path, lambda f: _write_png(f, out.view(np.uint8).reshape(*out.shape, 4), dpi))
     finally:
         fig.set_canvas(canvas)
         fig.set_dpi(figure_dpi)
     if not inside:
         write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=dpi, bbox_inches="tight"))
     return path
+
+
+def _write_png(f, rgba, dpi: float) -> None:
+    """An RGBA image to a PNG file object through Pillow (matplotlib's own PNG writer), with
+    matplotlib's metadata; as RGB when it is opaque (a quarter fewer bytes to compress), at
+    zlib level `PNG_COMPRESS_LEVEL`."""
+    import matplotlib
+    import numpy as np
+    from PIL import Image, PngImagePlugin
+
+    info = PngImagePlugin.PngInfo()
+    info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/")
+    opaque = bool((rgba[:, :, 3] == 255).all())
+    image = Image.fromarray(np.ascontiguousarray(rgba[:, :, :3]) if opaque else rgba)  # mode from the shape
+    image.save(f, format="png", pnginfo=info, dpi=(dpi, dpi), compress_level=PNG_COMPRESS_LEVEL)
 
 
 def warm_up() -> None:

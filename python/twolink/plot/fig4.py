@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib import patheffects
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import LogLocator, MaxNLocator
 
 from .. import linearized
 
@@ -44,6 +44,7 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
     a_edges = np.clip(_edges(a, log=False), 0.0, 2 * np.pi)
     mesh = ax.pcolormesh(_edges(g, log=True), a_edges, s, cmap=cmap, shading="flat")
     ax.set_xscale("log")
+    ax.xaxis.set_minor_locator(_LogTicksInView(10.0, subs="auto"))  # the scale's own, trimmed
     if a.size >= 2 and g.size >= 2 and e.count() >= 4 and np.ptp(e.compressed()) > 0:
         cs = ax.contour(g, a, e, levels=levels if levels is not None else MaxNLocator(8).tick_values(0, e.max()),
                         colors="white", linewidths=0.8)
@@ -100,6 +101,18 @@ def _side_panel(ax, a, e, s, gamma):
     tw.plot(s, a, "C0-", lw=1.2, label="ŝ")
     tw.set_xlabel("ŝ", color="C0")
     ax.text(0.97, 0.02, f"at γ = {gamma:.3g}", transform=ax.transAxes, fontsize=8, ha="right", va="bottom")
+
+
+class _LogTicksInView(LogLocator):
+    """A log axis's minor ticks, only those in view. matplotlib builds a Tick (two lines, two
+    texts) for every location its locator returns, drawn or not, and the log scale's own
+    locator returns the decades around the view too: on the default map's γ axis (shared by
+    the top panel) 64 minor ticks for 32 drawn, 30 ms of a first render."""
+
+    def __call__(self):
+        locs = np.asarray(super().__call__())
+        lo, hi = sorted(self.axis.get_view_interval())
+        return locs[(locs >= lo * (1 - 1e-9)) & (locs <= hi * (1 + 1e-9))]
 
 
 def _edges(x: np.ndarray, *, log: bool) -> np.ndarray:
