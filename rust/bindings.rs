@@ -488,6 +488,42 @@ fn limit_cycle<'py>(
     })
 }
 
+/// `with LentCores(n):` lends n cores of this process to the block's work: sweeps running
+/// meanwhile (on any thread) compute on at most max(1, workers − n) cores (`sweep::LentCores`).
+#[pyclass(module = "twolink._core")]
+struct LentCores {
+    cores: usize,
+    lent: Mutex<Option<crate::sweep::LentCores>>,
+}
+
+#[pymethods]
+impl LentCores {
+    #[new]
+    fn new(cores: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(LentCores { cores: count("cores", cores, 1, 65536)?, lent: Mutex::new(None) })
+    }
+
+    fn __enter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
+        let mut lent = slf.lent.lock().unwrap_or_else(|e| e.into_inner());
+        if lent.is_none() {
+            *lent = Some(crate::sweep::LentCores::new(slf.cores));
+        }
+        drop(lent);
+        slf
+    }
+
+    fn __exit__(&self, _kind: &Bound<'_, PyAny>, _value: &Bound<'_, PyAny>, _tb: &Bound<'_, PyAny>) -> bool {
+        self.lent.lock().unwrap_or_else(|e| e.into_inner()).take();
+        false
+    }
+
+    /// How many cores this process has lent now.
+    #[staticmethod]
+    fn now() -> usize {
+        crate::sweep::lent_cores()
+    }
+}
+
 /// Limit cycles at the points (alpha0[i], gamma[i]) in parallel; the tile function of
 /// `efficiency_map` (module level, plain arrays: picklable for any executor). `on_chunk(start,
 /// columns)` is called from this thread as chunks finish, `on_progress(done)` every poll.
@@ -836,6 +872,7 @@ fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(limit_cycle, m)?)?;
     m.add_function(wrap_pyfunction!(map_points, m)?)?;
+    m.add_class::<LentCores>()?;
     m.add_function(wrap_pyfunction!(trajectory, m)?)?;
     m.add_function(wrap_pyfunction!(connection, m)?)?;
     m.add_function(wrap_pyfunction!(curl, m)?)?;

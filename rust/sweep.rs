@@ -2,7 +2,7 @@
 //! efficiency map of the paper's Fig. 4. Points are independent and each is computed by the
 //! same code whatever the thread count, so results are bit-for-bit reproducible.
 
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
@@ -68,6 +68,78 @@ pub struct Progress {
     pub cancel: AtomicBool,
 }
 
+/// Cores this process has lent to other work for a while (`LentCores`): while n are lent, a
+/// sweep on k workers computes at most max(1, k − n) chunks at once, and the rest of its
+/// workers wait, so that work (e.g. a figure being prepared on the interpreter's thread) has a
+/// core to itself. Which worker computes a point never changes the point's bits.
+static LENT_CORES: AtomicUsize = AtomicUsize::new(0);
+/// The process that lent them: a child forked meanwhile lends none (its lenders did not
+/// survive the fork to give them back).
+static LENDER: AtomicU32 = AtomicU32::new(0);
+
+/// `n` cores lent to other work of this process while the value lives (see `LENT_CORES`).
+#[derive(Debug)]
+pub struct LentCores {
+    cores: usize,
+    pid: u32,
+}
+
+impl LentCores {
+    pub fn new(cores: usize) -> Self {
+        let pid = std::process::id();
+        LENDER.store(pid, Ordering::Release);
+        LENT_CORES.fetch_add(cores, Ordering::AcqRel);
+        LentCores { cores, pid }
+    }
+}
+
+impl Drop for LentCores {
+    fn drop(&mut self) {
+        if self.pid == std::process::id() {
+            LENT_CORES.fetch_sub(self.cores, Ordering::AcqRel);
+        }
+    }
+}
+
+/// How many cores this process has lent now.
+pub fn lent_cores() -> usize {
+    match LENT_CORES.load(Ordering::Acquire) {
+        0 => 0,
+        n if LENDER.load(Ordering::Acquire) == std::process::id() => n,
+        _ => 0,
+    }
+}
+
+/// How often a worker held back by lent cores looks again (a chunk takes about 0.5 ms).
+const LENT_POLL: std::time::Duration = std::time::Duration::from_millis(2);
+
+/// A place among a sweep's chunks computed at once, given back when dropped.
+struct Admitted<'a>(&'a AtomicUsize);
+
+impl Drop for Admitted<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::AcqRel);
+    }
+}
+
+/// Waits until fewer than max(1, workers − lent cores) chunks are being computed, then takes a
+/// place; None if the sweep is cancelled meanwhile.
+fn admitted<'a>(running: &'a AtomicUsize, workers: usize, progress: &Progress) -> Option<Admitted<'a>> {
+    loop {
+        let cap = workers.saturating_sub(lent_cores()).max(1);
+        let now = running.load(Ordering::Acquire);
+        if now < cap && running.compare_exchange_weak(now, now + 1, Ordering::AcqRel, Ordering::Relaxed).is_ok() {
+            return Some(Admitted(running));
+        }
+        if progress.cancel.load(Ordering::Relaxed) {
+            return None;
+        }
+        if now >= cap {
+            std::thread::sleep(LENT_POLL);
+        }
+    }
+}
+
 /// Computes the points (α0_i, γ_i) in chunks of `chunk` on the current rayon pool; calls
 /// `on_chunk(start, results)` from the worker as each chunk finishes. Stops early (returning
 /// `Error::Interrupted`) once `progress.cancel` is set; chunks handed out so far are kept.
@@ -87,10 +159,12 @@ where
         settings.family.member(a0)?;
     }
     let chunk = chunk.max(1);
+    let (running, workers) = (AtomicUsize::new(0), rayon::current_num_threads());
     let results: Vec<Option<Vec<LimitCycle>>> = points
         .par_chunks(chunk)
         .enumerate()
         .map(|(ci, pts)| {
+            let _place = admitted(&running, workers, progress)?;
             let mut out = Vec::with_capacity(pts.len());
             for &(a0, g) in pts {
                 if progress.cancel.load(Ordering::Relaxed) {
@@ -186,6 +260,40 @@ mod tests {
         for (c, &(a0, g)) in one.iter().zip(&pts) {
             assert_eq!(*c, point(&s, a0, g).unwrap());
         }
+    }
+
+    #[test]
+    fn lent_cores_hold_workers_back_and_change_nothing() {
+        use std::sync::atomic::Ordering::SeqCst;
+        let s = SweepSettings {
+            family: StrokeFamily::Sinusoid,
+            drag_ratio: 0.5,
+            kinematics: Kinematics::ClosedForm,
+            cycle: CycleOptions::default(),
+        };
+        let pts: Vec<(f64, f64)> = (0..12).map(|i| (0.3 + 0.4 * i as f64, 0.2 * 1.3f64.powi(i))).collect();
+        // The most chunks at once, each held 2 ms after it is computed.
+        let at_once = |pts: &[(f64, f64)]| {
+            let (now, most) = (AtomicUsize::new(0), AtomicUsize::new(0));
+            let out = with_threads(Some(3), || {
+                sweep(&s, pts, 1, &Progress::default(), |_, _| {
+                    most.fetch_max(now.fetch_add(1, SeqCst) + 1, SeqCst);
+                    std::thread::sleep(std::time::Duration::from_millis(2));
+                    now.fetch_sub(1, SeqCst);
+                })
+            });
+            (out.unwrap().unwrap(), most.load(SeqCst))
+        };
+        let (free, most_free) = at_once(&pts);
+        assert!(most_free >= 2, "{most_free}");
+        for lend in [2, 7] {
+            let lent = LentCores::new(lend); // 3 workers less 2 (or 7): one chunk at a time
+            let (held, most) = at_once(&pts);
+            drop(lent);
+            assert_eq!(most, 1);
+            assert_eq!(held, free);
+        }
+        assert_eq!(lent_cores(), 0);
     }
 
     #[test]

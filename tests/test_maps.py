@@ -122,6 +122,29 @@ def test_threads_and_chunks_do_not_change_results(small):
     assert_same(one, small)
 
 
+def test_lent_cores_change_no_result(small):
+    """A sweep while cores are lent (`twolink map` lends one to its figure's warm-up) computes
+    on fewer at once and gives the same bits; the loan ends with its block, even by an error."""
+    assert _core.LentCores.now() == 0
+    with _core.LentCores(1):
+        with _core.LentCores(2):
+            assert _core.LentCores.now() == 3
+        assert _core.LentCores.now() == 1
+        lent = twolink.efficiency_map(A0, G, threads=2, tile=7, progress=False)
+    assert _core.LentCores.now() == 0
+    assert_same(lent, small)
+    with pytest.raises(RuntimeError, match="inside"), _core.LentCores(64):
+        assert _core.LentCores.now() == 64
+        raise RuntimeError("inside")
+    assert _core.LentCores.now() == 0
+
+
+@pytest.mark.parametrize("cores, exc", [(0, ValueError), (-1, ValueError), (1.5, TypeError), ("1", TypeError)])
+def test_lent_cores_are_counted(cores, exc):
+    with pytest.raises(exc, match="cores"):
+        _core.LentCores(cores)
+
+
 def test_other_settings_are_passed_on():
     m = twolink.efficiency_map([2.0], [0.5], drag_ratio=0.7, rtol=1e-6, atol=1e-9, progress=False)
     c = twolink.limit_cycle(2.0, 0.5, drag_ratio=0.7, rtol=1e-6, atol=1e-9)

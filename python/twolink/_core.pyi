@@ -59,6 +59,16 @@ def map_points(
     on_progress: Callable[[int], object] | None = None,
     integrator_name: str = "auto",
 ) -> dict[str, Any]: ...  # float64 figures, int64 periods/nfev, int8 status/integrator, int32 message_code, messages
+class LentCores:
+    """``with LentCores(n):`` lends n of this process's cores to the block's work: sweeps
+    running meanwhile compute on at most max(1, workers - n) of theirs."""
+
+    def __init__(self, cores: int) -> None: ...
+    def __enter__(self) -> LentCores: ...
+    def __exit__(self, kind: object, value: object, traceback: object) -> bool: ...
+    @staticmethod
+    def now() -> int: ...  # how many cores this process has lent now
+
 def trajectory(
     stroke_kind: str,
     stroke_coeffs: list[float],

@@ -282,16 +282,25 @@ def _directory(path: Path, option: str) -> Path:
 _FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
+def _warm_up_figure() -> None:
+    """`plot._render.warm_up` on a core lent by the sweeps meanwhile: the sweep of the default
+    map is shorter than matplotlib's import, so a worker that took the core would only delay
+    the figure (0.08 s of the default `twolink map`, against one more worker for the sweep)."""
+    from . import _core
+    from .plot._render import warm_up
+
+    with _core.LentCores(1):
+        warm_up()
+
+
 def cmd_map(args) -> int:
     """`twolink map`: the efficiency map (Fig. 4), its figure, its data and a summary."""
     writable(args.out, "--out", _FIGURE_SUFFIXES)
     writable(args.data, "--data", (".npz",))
     hyd = _hydrodynamics(args)
     # matplotlib's import and first use take longer than the default sweep: start them now, on
-    # another thread, while the sweep runs with the interpreter detached.
-    from .plot._render import warm_up
-
-    warming = threading.Thread(target=warm_up, name="twolink-figure-warm-up")
+    # another thread with a core of its own, while the sweep runs with the interpreter detached.
+    warming = threading.Thread(target=_warm_up_figure, name="twolink-figure-warm-up")
     warming.start()
     from .maps import efficiency_map
 

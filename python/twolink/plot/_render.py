@@ -9,6 +9,7 @@ its sweep runs (the sweep works with the interpreter detached).
 
 from __future__ import annotations
 
+import gc
 from pathlib import Path
 
 from .._checkpoint import write_atomic
@@ -63,20 +64,23 @@ def _write_png(f, rgba, dpi: float) -> None:
     matplotlib's metadata; as RGB when it is opaque (a quarter fewer bytes to compress), at
     zlib level `PNG_COMPRESS_LEVEL`."""
     import matplotlib
-    import numpy as np
     from PIL import Image, PngImagePlugin
 
     info = PngImagePlugin.PngInfo()
     info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/")
-    opaque = bool((rgba[:, :, 3] == 255).all())
-    image = Image.fromarray(np.ascontiguousarray(rgba[:, :, :3]) if opaque else rgba)  # mode from the shape
+    image = Image.fromarray(rgba)  # RGBA, from the shape
+    if rgba[:, :, 3].min() == 255:
+        image = image.convert("RGB")
     image.save(f, format="png", pnginfo=info, dpi=(dpi, dpi), compress_level=PNG_COMPRESS_LEVEL)
 
 
 def warm_up() -> None:
     """Import matplotlib's figure, Agg canvas and Fig. 4, and build the mathtext parser (the
     log axes' labels, 10^k) and its fonts. Failures are left for the figure's own import to
-    report."""
+    report. The collector is off meanwhile: the import makes some 50,000 objects to keep and
+    no garbage, and collecting would only walk them (30 ms of the warm-up's 0.47 s here)."""
+    collecting = gc.isenabled()
+    gc.disable()
     try:
         from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: F401
         from matplotlib.mathtext import MathTextParser
@@ -86,3 +90,6 @@ def warm_up() -> None:
         MathTextParser("agg").parse(r"$\mathdefault{10^{-1}}$", 150)
     except Exception:  # noqa: BLE001 (reported when the figure is drawn)
         pass
+    finally:
+        if collecting:
+            gc.enable()
