@@ -91,24 +91,8 @@ struct OdeRun<const N: usize> {
 /// step; dense output at dx = 2π records only both ends but builds the dense coefficients at
 /// every step and interpolates the end state. Both cost the same to within 1-3 %.
 fn ode_period<const N: usize, S: System<N>>(sys: S, y0: SVector<f64, N>, h: f64, out: OutputType) -> OdeRun<N> {
-    let mut stepper = Dopri5::from_param(
-        Ode(sys),
-        0.0,
-        TAU,
-        TAU,
-        y0,
-        RTOL,
-        ATOL,
-        0.9,
-        0.04,
-        0.2,
-        10.0,
-        TAU,
-        h,
-        100_000,
-        1000,
-        out,
-    );
+    let mut stepper =
+        Dopri5::from_param(Ode(sys), 0.0, TAU, TAU, y0, RTOL, ATOL, 0.9, 0.04, 0.2, 10.0, TAU, h, 100_000, 1000, out);
     let stats = stepper.integrate().ok();
     let (x, y) = stepper.results().get();
     let first_step = if x.len() >= 2 { x[1] - x[0] } else { f64::NAN };
@@ -123,8 +107,13 @@ struct OdeSolvers;
 
 impl PeriodIntegrator for OdeSolvers {
     fn period<const N: usize, S: System<N>>(&self, sys: &S, o: &Options) -> Solution<N> {
-        let run = ode_period(Borrowed(sys), SVector::<f64, N>::zeros(), o.first_step.unwrap_or(0.0), OutputType::Sparse);
-        let stats = run.stats.map_or(Stats::default(), |s| Stats { nfev: s.num_eval as usize, accepted: s.accepted_steps as usize, rejected: s.rejected_steps as usize });
+        let run =
+            ode_period(Borrowed(sys), SVector::<f64, N>::zeros(), o.first_step.unwrap_or(0.0), OutputType::Sparse);
+        let stats = run.stats.map_or(Stats::default(), |s| Stats {
+            nfev: s.num_eval as usize,
+            accepted: s.accepted_steps as usize,
+            rejected: s.rejected_steps as usize,
+        });
         let failure = if run.stats.is_none() { Some(Failure::TooManySteps { t: f64::NAN }) } else { None };
         Solution { y: run.y, t: TAU, stats, first_step: run.first_step, failure }
     }
@@ -194,12 +183,23 @@ fn report_work() {
         });
         let ode1 = ode_period(period_map(&sw, &st, c.theta0), SVector::<f64, 2>::zeros(), 0.0, OutputType::Sparse);
         let ode1_stats = ode1.stats.expect("ode_solvers period");
-        let theta_only = integrate(&Theta { swimmer: &sw, stroke: &st }, 0.0, SVector::<f64, 1>::new(c.theta0), TAU, &options(), |_| {});
-        let full = integrate(&full_period(&sw, &st, c.theta0), 0.0, SVector::<f64, 8>::zeros(), TAU, &options(), |_| {});
+        let theta_only = integrate(
+            &Theta { swimmer: &sw, stroke: &st },
+            0.0,
+            SVector::<f64, 1>::new(c.theta0),
+            TAU,
+            &options(),
+            |_| {},
+        );
+        let full =
+            integrate(&full_period(&sw, &st, c.theta0), 0.0, SVector::<f64, 8>::zeros(), TAU, &options(), |_| {});
 
         eprintln!("\n== (α0, γ) = ({ALPHA0}, {gamma}), rtol {RTOL:e}, atol {ATOL:e} ==");
         eprintln!("one period of θ and ln μ (from θ0 on the cycle, automatic first step):");
-        eprintln!("  twolink      nfev {:5}  accepted {:4}  rejected {:3}", sol.stats.nfev, sol.stats.accepted, sol.stats.rejected);
+        eprintln!(
+            "  twolink      nfev {:5}  accepted {:4}  rejected {:3}",
+            sol.stats.nfev, sol.stats.accepted, sol.stats.rejected
+        );
         eprintln!(
             "  ode_solvers  nfev {:5}  accepted {:4}  rejected {:3}  (|Δθ(2π)| between them {:.1e})",
             ode1_stats.num_eval,
@@ -216,7 +216,10 @@ fn report_work() {
             );
         }
         if o.periods != c.periods {
-            eprintln!("  WARNING: ode_limit_cycle took {} periods, limit_cycle {}: the bench no longer mirrors limit_cycle", o.periods, c.periods);
+            eprintln!(
+                "  WARNING: ode_limit_cycle took {} periods, limit_cycle {}: the bench no longer mirrors limit_cycle",
+                o.periods, c.periods
+            );
         }
         if auto.integrator != Integrator::Dopri5 {
             eprintln!(
@@ -294,7 +297,9 @@ fn cycle(c: &mut Criterion) {
     for gamma in GAMMAS {
         let (sw, st) = problem(gamma);
         let o = dopri5_options();
-        g.bench_with_input(BenchmarkId::new("twolink", gamma), &o, |b, o| b.iter(|| limit_cycle(&sw, black_box(&st), o)));
+        g.bench_with_input(BenchmarkId::new("twolink", gamma), &o, |b, o| {
+            b.iter(|| limit_cycle(&sw, black_box(&st), o))
+        });
         g.bench_with_input(BenchmarkId::new("ode_solvers", gamma), &o, |b, o| {
             b.iter(|| ode_limit_cycle(&sw, black_box(&st), o))
         });
@@ -311,9 +316,7 @@ fn cycle(c: &mut Criterion) {
 fn map_points() -> Vec<(f64, f64)> {
     let n = 32;
     let alpha0 = (0..n).map(|i| 0.1 + (6.0 - 0.1) * i as f64 / (n - 1) as f64);
-    alpha0
-        .flat_map(|a| (0..n).map(move |j| (a, 0.1 * 100f64.powf(j as f64 / (n - 1) as f64))))
-        .collect()
+    alpha0.flat_map(|a| (0..n).map(move |j| (a, 0.1 * 100f64.powf(j as f64 / (n - 1) as f64)))).collect()
 }
 
 fn map(c: &mut Criterion) {
@@ -378,7 +381,9 @@ fn collocation_kernels(c: &mut Criterion) {
         let y: Vec<f64> = t.iter().map(|t| t.sin().exp()).collect();
         let mut fft = Spectral::new(n);
         let mut out = vec![0.0; n];
-        g.bench_with_input(BenchmarkId::new("fft_derivative", n), &n, |b, _| b.iter(|| fft.derivative(black_box(&y), &mut out)));
+        g.bench_with_input(BenchmarkId::new("fft_derivative", n), &n, |b, _| {
+            b.iter(|| fft.derivative(black_box(&y), &mut out))
+        });
         // ∂C_θ/∂θ = -γ k(α) cos(α/2 - θ) along a large stroke at γ = 1 and γ = 10.
         for gamma in [1.0, 10.0] {
             let d: Vec<f64> = t.iter().map(|t| -gamma * (3.75 + 2.25 * (3.0 * (1.0 + t.sin())).cos())).collect();
@@ -387,7 +392,9 @@ fn collocation_kernels(c: &mut Criterion) {
             g.bench_with_input(BenchmarkId::new(format!("gmres_step_gamma_{gamma}"), n), &n, |b, _| {
                 b.iter(|| krylov.solve(&mut fft, black_box(&d), black_box(&y), &mut x, false))
             });
-            g.bench_with_input(BenchmarkId::new(format!("dense_lu_step_gamma_{gamma}"), n), &n, |b, &n| b.iter(|| dense_step(n, black_box(&d), black_box(&y))));
+            g.bench_with_input(BenchmarkId::new(format!("dense_lu_step_gamma_{gamma}"), n), &n, |b, &n| {
+                b.iter(|| dense_step(n, black_box(&d), black_box(&y)))
+            });
         }
     }
     let mut o = cycle_options();
@@ -395,7 +402,9 @@ fn collocation_kernels(c: &mut Criterion) {
     for (alpha0, gamma) in [(0.5, 0.3), (3.0, 1.0), (6.0, 1.0), (6.0, 10.0)] {
         let sw = Swimmer::new(gamma, 0.5).unwrap();
         let st = Stroke::sinusoid(alpha0).unwrap();
-        g.bench_function(format!("cycle_alpha0_{alpha0}_gamma_{gamma}"), |b| b.iter(|| limit_cycle(&sw, black_box(&st), &o)));
+        g.bench_function(format!("cycle_alpha0_{alpha0}_gamma_{gamma}"), |b| {
+            b.iter(|| limit_cycle(&sw, black_box(&st), &o))
+        });
     }
     g.finish();
 }

@@ -49,5 +49,9 @@ fn main() {
     let (t, nfev, bad, it, pts) = run(&p25, &o, reps);
     println!("{}: 25 points {:.1} us per point, {nfev} evaluations, {it} Newton iterations, {pts} final points, {bad} not converged", integrator.name(), t / 25.0 * 1e6);
     let (t, nfev, bad, it, pts) = run(&map, &o, reps.div_ceil(2));
-    println!("{}: map 30x30 {:.1} ms, {nfev} evaluations, {it} Newton iterations, {pts} final points, {bad} not converged", integrator.name(), t * 1e3);
+    println!(
+        "{}: map 30x30 {:.1} ms, {nfev} evaluations, {it} Newton iterations, {pts} final points, {bad} not converged",
+        integrator.name(),
+        t * 1e3
+    );
 }

@@ -10,8 +10,8 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyTypeError, PyValueError};
-use pyo3::prelude::*;
 use pyo3::intern;
+use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBool, PyDict, PyString, PyType};
 
@@ -46,7 +46,9 @@ fn guarded<R>(name: &str, f: impl FnOnce() -> PyResult<R>) -> PyResult<R> {
                 .map(|s| s.to_string())
                 .or_else(|| panic.downcast_ref::<String>().cloned())
                 .unwrap_or_default();
-            Err(PyRuntimeError::new_err(format!("twolink._core.{name} failed internally ({why}); please report this as a bug")))
+            Err(PyRuntimeError::new_err(format!(
+                "twolink._core.{name} failed internally ({why}); please report this as a bug"
+            )))
         }
     }
 }
@@ -59,22 +61,31 @@ pub(crate) fn float_vec(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>
         Some(v) => v,
         None => {
             let np = obj.py().import("numpy")?;
-            let array = np.getattr("asarray")?.call1((obj,)).map_err(|e| PyTypeError::new_err(format!("{name} must be a 1-D array of real numbers ({e})")))?;
+            let array = np
+                .getattr("asarray")?
+                .call1((obj,))
+                .map_err(|e| PyTypeError::new_err(format!("{name} must be a 1-D array of real numbers ({e})")))?;
             // Real numbers only: numpy would drop an imaginary part, read True as 1.
             let kind: String = array.getattr("dtype")?.getattr("kind")?.extract()?;
             if !matches!(kind.as_str(), "f" | "i" | "u") {
-                return Err(PyTypeError::new_err(format!("{name} must be a 1-D array of real numbers, got dtype kind {kind:?}")));
+                return Err(PyTypeError::new_err(format!(
+                    "{name} must be a 1-D array of real numbers, got dtype kind {kind:?}"
+                )));
             }
             let converted = np.getattr("require")?.call1((array, np.getattr("float64")?, "CA"))?;
             let a: PyReadonlyArray1<'_, f64> = converted.extract().map_err(|_| {
                 let ndim = converted.getattr("ndim").map(|d| d.to_string()).unwrap_or_default();
                 PyValueError::new_err(format!("{name} must be a 1-D array of real numbers, got {ndim}-D"))
             })?;
-            a.as_slice().map_err(|_| PyValueError::new_err(format!("{name} could not be read as a contiguous float64 array")))?.to_vec()
+            a.as_slice()
+                .map_err(|_| PyValueError::new_err(format!("{name} could not be read as a contiguous float64 array")))?
+                .to_vec()
         }
     };
     if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        return Err(Error::invalid("array", format!("{name} of finite numbers"), format!("{} at index {i}", v[i])).into());
+        return Err(
+            Error::invalid("array", format!("{name} of finite numbers"), format!("{} at index {i}", v[i])).into()
+        );
     }
     Ok(v)
 }
@@ -117,7 +128,9 @@ fn count(name: &'static str, obj: &Bound<'_, PyAny>, lo: i64, hi: i64) -> PyResu
 fn same_length(names: &[&str], lens: &[usize]) -> PyResult<()> {
     if lens.windows(2).any(|w| w[0] != w[1]) {
         let parts: Vec<String> = names.iter().zip(lens).map(|(n, l)| format!("{n} {l}")).collect();
-        return Err(Error::invalid("arrays", format!("{} of the same length", names.join(", ")), parts.join(", ")).into());
+        return Err(
+            Error::invalid("arrays", format!("{} of the same length", names.join(", ")), parts.join(", ")).into()
+        );
     }
     Ok(())
 }
@@ -136,7 +149,11 @@ struct SignalWatch {
 
 impl SignalWatch {
     fn new() -> Self {
-        SignalWatch { started: Instant::now(), next_check_ms: AtomicU64::new(POLL.as_millis() as u64), raised: Mutex::new(None) }
+        SignalWatch {
+            started: Instant::now(),
+            next_check_ms: AtomicU64::new(POLL.as_millis() as u64),
+            raised: Mutex::new(None),
+        }
     }
 
     fn cancelled(&self) -> bool {
@@ -195,7 +212,11 @@ pub(crate) fn run_watched<R: Send>(
                 break;
             }
         }
-        let out = py.detach(|| handle.join()).map_err(|_| PyRuntimeError::new_err("twolink._core: a worker thread failed internally (a Rust panic); please report this as a bug"))?;
+        let out = py.detach(|| handle.join()).map_err(|_| {
+            PyRuntimeError::new_err(
+                "twolink._core: a worker thread failed internally (a Rust panic); please report this as a bug",
+            )
+        })?;
         match failure {
             Some(e) => Err(e),
             None => Ok(out),
@@ -218,7 +239,12 @@ fn stroke(kind: &str, coeffs: &[f64]) -> PyResult<Stroke> {
             let k = coeffs.len() / 2;
             Ok(Stroke::fourier(coeffs[0], coeffs[1..1 + k].to_vec(), coeffs[1 + k..].to_vec())?)
         }
-        _ => Err(Error::invalid("stroke", "('sinusoid', [alpha0]) or ('fourier', [c0, a1..aK, b1..bK])", format!("({kind:?}, {} coefficients)", coeffs.len())).into()),
+        _ => Err(Error::invalid(
+            "stroke",
+            "('sinusoid', [alpha0]) or ('fourier', [c0, a1..aK, b1..bK])",
+            format!("({kind:?}, {} coefficients)", coeffs.len()),
+        )
+        .into()),
     }
 }
 
@@ -229,14 +255,18 @@ fn family(kind: &str, coeffs: &[f64]) -> PyResult<StrokeFamily> {
             let k = coeffs.len() / 2;
             Ok(StrokeFamily::fourier_shape(coeffs[0], coeffs[1..1 + k].to_vec(), coeffs[1 + k..].to_vec())?)
         }
-        _ => Err(Error::invalid("stroke family", "'sinusoid' or ('fourier', [c0, a.., b..])", format!("{kind:?}")).into()),
+        _ => {
+            Err(Error::invalid("stroke family", "'sinusoid' or ('fourier', [c0, a.., b..])", format!("{kind:?}"))
+                .into())
+        }
     }
 }
 
 fn cycle_options(rtol: f64, atol: f64, max_periods: i64, method: &str) -> PyResult<CycleOptions> {
     let mut o = CycleOptions::new(rtol, atol)?;
     o.integrator = Integrator::from_name(method)?;
-    let mp = usize::try_from(max_periods).map_err(|_| Error::invalid("max_periods", "an integer in [2, 100000]", max_periods))?;
+    let mp = usize::try_from(max_periods)
+        .map_err(|_| Error::invalid("max_periods", "an integer in [2, 100000]", max_periods))?;
     Ok(o.with_max_periods(mp)?)
 }
 
@@ -249,7 +279,12 @@ static NO_SAMPLES: PyOnceLock<Py<PyArray1<f64>>> = PyOnceLock::new();
 /// costs a store per field. With `complete` false (the dict becomes a LimitCycle's __dict__)
 /// the fields at their class-level defaults (`twolink.cycle._AT_DEFAULT`: no samples, no last
 /// iterate, RFT's validity) are left out, to be read from the class.
-fn cycle_dict<'py>(py: Python<'py>, c: &LimitCycle, inputs: [(&Bound<'py, PyString>, Bound<'py, PyAny>); 6], complete: bool) -> PyResult<Bound<'py, PyDict>> {
+fn cycle_dict<'py>(
+    py: Python<'py>,
+    c: &LimitCycle,
+    inputs: [(&Bound<'py, PyString>, Bound<'py, PyAny>); 6],
+    complete: bool,
+) -> PyResult<Bound<'py, PyDict>> {
     // The keys every call sets: from the second call on, the dict starts as a copy of the
     // first's (values None), so that no store grows its table.
     let template = CYCLE_KEYS.get(py);
@@ -288,7 +323,12 @@ fn integrator_name(py: Python<'_>, integrator: Integrator) -> Bound<'_, PyString
 static CYCLE_KEYS: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
 
 /// The fields every result sets.
-fn fill_cycle_dict<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, c: &LimitCycle, inputs: [(&Bound<'py, PyString>, Bound<'py, PyAny>); 6]) -> PyResult<()> {
+fn fill_cycle_dict<'py>(
+    py: Python<'py>,
+    d: &Bound<'py, PyDict>,
+    c: &LimitCycle,
+    inputs: [(&Bound<'py, PyString>, Bound<'py, PyAny>); 6],
+) -> PyResult<()> {
     for (k, v) in [
         (intern!(py, "theta0"), c.theta0),
         (intern!(py, "residual"), c.residual),
@@ -429,7 +469,10 @@ fn columns<'py>(py: Python<'py>, cs: &[LimitCycle]) -> PyResult<Bound<'py, PyDic
     d.set_item("message_code", codes.into_pyarray(py))?;
     d.set_item("messages", table)?;
     // The integrator that gave each result: 0 = dopri5, 1 = collocation.
-    d.set_item("integrator", cs.iter().map(|c| i8::from(c.integrator == Integrator::Collocation)).collect::<Vec<_>>().into_pyarray(py))?;
+    d.set_item(
+        "integrator",
+        cs.iter().map(|c| i8::from(c.integrator == Integrator::Collocation)).collect::<Vec<_>>().into_pyarray(py),
+    )?;
     Ok(d)
 }
 
@@ -467,8 +510,10 @@ fn limit_cycle<'py>(
     guarded("limit_cycle", || {
         let st = self::stroke(stroke_kind, &stroke_coeffs)?;
         let sw = Swimmer::new(gamma, drag_ratio)?.with_kinematics(kinematics(kinematics_str)?);
-        let n = usize::try_from(samples).map_err(|_| Error::invalid("samples", format!("an integer in [0, {}]", cycle::MAX_SAMPLES), samples))?;
-        let o = cycle_options(rtol, atol, max_periods, integrator_name)?.with_samples(n)?.with_theta_guess(theta_guess)?;
+        let n = usize::try_from(samples)
+            .map_err(|_| Error::invalid("samples", format!("an integer in [0, {}]", cycle::MAX_SAMPLES), samples))?;
+        let o =
+            cycle_options(rtol, atol, max_periods, integrator_name)?.with_samples(n)?.with_theta_guess(theta_guess)?;
         let watch = SignalWatch::new();
         let c = py.detach(|| limit_cycle_cancellable(&sw, &st, &o, &|| watch.cancelled()));
         let c = watch.into_result(c)??;
@@ -633,43 +678,66 @@ fn trajectory<'py>(
         let sw = Swimmer::new(gamma, drag_ratio)?.with_kinematics(kinematics(kinematics_name)?);
         let o: Options = CycleOptions::new(rtol, atol)?.with_theta_guess(Some(theta0))?.integration;
         let ts = float_vec("times", times)?;
-        if ts.windows(2).any(|w| w[1] < w[0]) || ts.iter().any(|t| !(t.is_finite() && *t >= 0.0 && *t <= std::f64::consts::TAU)) {
+        if ts.windows(2).any(|w| w[1] < w[0])
+            || ts.iter().any(|t| !(t.is_finite() && *t >= 0.0 && *t <= std::f64::consts::TAU))
+        {
             return Err(Error::invalid("times", "sorted and within [0, 2π]", "other values").into());
         }
         let watch = SignalWatch::new();
         let rows = py.detach(|| {
-                let sys = FullPeriod(shooting::Frame::new(&sw, &st, theta0, 1.0, false));
-                let y0 = nalgebra::SVector::<f64, 12>::zeros();
-                let mut out: Vec<[f64; 12]> = Vec::with_capacity(ts.len());
-                let mut next = 0;
-                while next < ts.len() && ts[next] == 0.0 {
-                    out.push(y0.into());
-                    next += 1;
-                }
-                let mut stops: Vec<f64> = ts.iter().copied().filter(|&t| t > 0.0).chain([std::f64::consts::TAU]).collect();
-                stops.dedup(); // a repeated time is one stop (a step of length 0 has no dense output)
-                let sol = integrate_through_cancellable(&sys, 0.0, y0, &stops, &o, shooting::SAMPLE_BATCH, &|| watch.cancelled(), |step| {
+            let sys = FullPeriod(shooting::Frame::new(&sw, &st, theta0, 1.0, false));
+            let y0 = nalgebra::SVector::<f64, 12>::zeros();
+            let mut out: Vec<[f64; 12]> = Vec::with_capacity(ts.len());
+            let mut next = 0;
+            while next < ts.len() && ts[next] == 0.0 {
+                out.push(y0.into());
+                next += 1;
+            }
+            let mut stops: Vec<f64> = ts.iter().copied().filter(|&t| t > 0.0).chain([std::f64::consts::TAU]).collect();
+            stops.dedup(); // a repeated time is one stop (a step of length 0 has no dense output)
+            let sol = integrate_through_cancellable(
+                &sys,
+                0.0,
+                y0,
+                &stops,
+                &o,
+                shooting::SAMPLE_BATCH,
+                &|| watch.cancelled(),
+                |step| {
                     while next < ts.len() && ts[next] <= step.t {
                         out.push(step.dense(ts[next]).into());
                         next += 1;
                     }
-                });
-                (out, sol.failure)
-            });
+                },
+            );
+            (out, sol.failure)
+        });
         let rows = watch.into_result(rows)?;
         if let Some(f) = rows.1 {
             return Err(PyRuntimeError::new_err(format!("trajectory: integration failed: {f}")));
         }
         let d = PyDict::new(py);
         d.set_item("theta", rows.0.iter().map(|r| theta0 + r[ix::U]).collect::<Vec<f64>>().into_pyarray(py))?;
-        for (name, i) in [("x", ix::X), ("y", ix::Y), ("hinge_x", ix::HX), ("hinge_y", ix::HY), ("work", ix::WORK), ("hinge_work", ix::HINGE_WORK), ("floquet_exponent", ix::LOG_MU)] {
+        for (name, i) in [
+            ("x", ix::X),
+            ("y", ix::Y),
+            ("hinge_x", ix::HX),
+            ("hinge_y", ix::HY),
+            ("work", ix::WORK),
+            ("hinge_work", ix::HINGE_WORK),
+            ("floquet_exponent", ix::LOG_MU),
+        ] {
             d.set_item(name, rows.0.iter().map(|r| r[i]).collect::<Vec<f64>>().into_pyarray(py))?;
         }
         Ok(d)
     })
 }
 
-fn pair<'py>(py: Python<'py>, n: usize, f: impl Fn(usize) -> (f64, f64)) -> (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>) {
+fn pair<'py>(
+    py: Python<'py>,
+    n: usize,
+    f: impl Fn(usize) -> (f64, f64),
+) -> (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>) {
     let (mut x, mut y) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for i in 0..n {
         let (a, b) = f(i);
@@ -735,7 +803,12 @@ fn buoyant_rotation<'py>(
 
 /// The shape coefficients a, r, r', b, k at an array of α.
 #[pyfunction]
-fn coefficients<'py>(py: Python<'py>, alpha: &Bound<'py, PyAny>, drag_ratio: &Bound<'py, PyAny>, kinematics_name: &str) -> PyResult<Bound<'py, PyDict>> {
+fn coefficients<'py>(
+    py: Python<'py>,
+    alpha: &Bound<'py, PyAny>,
+    drag_ratio: &Bound<'py, PyAny>,
+    kinematics_name: &str,
+) -> PyResult<Bound<'py, PyDict>> {
     let drag_ratio = real("drag_ratio", drag_ratio)?;
     crate::model::check_drag_ratio(drag_ratio)?;
     let sw = Swimmer::new(1.0, drag_ratio)?.with_kinematics(kinematics(kinematics_name)?);
@@ -768,7 +841,9 @@ fn velocities<'py>(
     same_length(&["alpha", "theta", "alpha_dot"], &[a.len(), t.len(), ad.len()])?;
     let rs: Vec<_> = (0..a.len()).map(|i| sw.rates(a[i], ad[i], t[i])).collect();
     let d = PyDict::new(py);
-    let put = |name: &str, f: fn(&crate::model::Rates) -> f64| d.set_item(name, rs.iter().map(f).collect::<Vec<_>>().into_pyarray(py));
+    let put = |name: &str, f: fn(&crate::model::Rates) -> f64| {
+        d.set_item(name, rs.iter().map(f).collect::<Vec<_>>().into_pyarray(py))
+    };
     put("theta_dot", |r| r.theta_dot)?;
     put("x_dot", |r| r.hinge[0])?;
     put("y_dot", |r| r.hinge[1])?;
@@ -781,7 +856,13 @@ fn velocities<'py>(
 
 /// (ẋ, ẏ, θ̇) from the general 3×3 RFT solve (Eq. 1-2) at one point.
 #[pyfunction]
-fn rft_velocity(alpha: &Bound<'_, PyAny>, theta: &Bound<'_, PyAny>, alpha_dot: &Bound<'_, PyAny>, gamma: &Bound<'_, PyAny>, drag_ratio: &Bound<'_, PyAny>) -> PyResult<(f64, f64, f64)> {
+fn rft_velocity(
+    alpha: &Bound<'_, PyAny>,
+    theta: &Bound<'_, PyAny>,
+    alpha_dot: &Bound<'_, PyAny>,
+    gamma: &Bound<'_, PyAny>,
+    drag_ratio: &Bound<'_, PyAny>,
+) -> PyResult<(f64, f64, f64)> {
     let alpha = real("alpha", alpha)?;
     let theta = real("theta", theta)?;
     let alpha_dot = real("alpha_dot", alpha_dot)?;
@@ -800,7 +881,6 @@ fn stroke_eval<'py>(
     stroke_coeffs: Vec<f64>,
     t: &Bound<'py, PyAny>,
 ) -> PyResult<(Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>)> {
-
     let st = stroke(stroke_kind, &stroke_coeffs)?;
     let ts = float_vec("t", t)?;
     Ok(pair(py, ts.len(), |i| st.eval(ts[i])))
@@ -816,7 +896,6 @@ fn stroke_outside(stroke_kind: &str, stroke_coeffs: Vec<f64>, lo: f64, hi: f64) 
 /// The smallest and largest α of a stroke (validates it).
 #[pyfunction]
 fn stroke_range(stroke_kind: &str, stroke_coeffs: Vec<f64>) -> PyResult<(f64, f64)> {
-
     Ok(stroke(stroke_kind, &stroke_coeffs)?.range())
 }
 
@@ -832,7 +911,11 @@ fn trig_extremes(c0: &Bound<'_, PyAny>, a: &Bound<'_, PyAny>, b: &Bound<'_, PyAn
 
 /// The times of every critical point of Σ (a_k cos kt + b_k sin kt) (`stroke::critical_times`).
 #[pyfunction]
-fn critical_times<'py>(py: Python<'py>, a: &Bound<'py, PyAny>, b: &Bound<'py, PyAny>) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+fn critical_times<'py>(
+    py: Python<'py>,
+    a: &Bound<'py, PyAny>,
+    b: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
     let (a, b) = (float_vec("a", a)?, float_vec("b", b)?);
     same_length(&["a", "b"], &[a.len(), b.len()])?;
     Ok(crate::stroke::critical_times(&a, &b)?.into_pyarray(py))
@@ -841,11 +924,19 @@ fn critical_times<'py>(py: Python<'py>, a: &Bound<'py, PyAny>, b: &Bound<'py, Py
 /// θ(t) of the linearised cycle (Eq. 7) for the paper's sinusoid, at flat arrays of equal
 /// length (t, α0, γ) (`linearised::theta_of`).
 #[pyfunction]
-fn linearised_theta<'py>(py: Python<'py>, t: &Bound<'py, PyAny>, alpha0: &Bound<'py, PyAny>, gamma: &Bound<'py, PyAny>) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+fn linearised_theta<'py>(
+    py: Python<'py>,
+    t: &Bound<'py, PyAny>,
+    alpha0: &Bound<'py, PyAny>,
+    gamma: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
     let (t, a0, g) = (float_vec("t", t)?, float_vec("alpha0", alpha0)?, float_vec("gamma", gamma)?);
     same_length(&["t", "alpha0", "gamma"], &[t.len(), a0.len(), g.len()])?;
     let kappa = crate::linearised::KAPPA_PER_GAMMA;
-    Ok((0..t.len()).map(|i| crate::linearised::theta_of(kappa * g[i], 0.5 * a0[i], &[0.0], &[0.5 * a0[i]], t[i])).collect::<Vec<_>>().into_pyarray(py))
+    Ok((0..t.len())
+        .map(|i| crate::linearised::theta_of(kappa * g[i], 0.5 * a0[i], &[0.0], &[0.5 * a0[i]], t[i]))
+        .collect::<Vec<_>>()
+        .into_pyarray(py))
 }
 
 /// Every default and bound of the core, read by the Python package (one source of truth).

@@ -23,15 +23,17 @@
 //!   trapezoidal rule, spectrally accurate for periodic integrands.
 
 use std::cell::RefCell;
-use std::rc::Rc;
 use std::f64::consts::TAU;
+use std::rc::Rc;
 use std::sync::Arc;
 
 use nalgebra::{DMatrix, DVector};
 use realfft::num_complex::Complex;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 
-use crate::cycle::{normalise_theta, sample_times, CycleOptions, Integrator, LimitCycle, Samples, Status, Totals, Work};
+use crate::cycle::{
+    normalise_theta, sample_times, CycleOptions, Integrator, LimitCycle, Samples, Status, Totals, Work,
+};
 use crate::kept::{kept, Kept};
 use crate::linearised;
 use crate::model::{AlphaTerms, Heading, Kinematics, Rates, Swimmer};
@@ -267,14 +269,22 @@ fn period_totals(rates: &[Rates], weights: &[f64], theta0: f64) -> Totals {
 
 /// The spectrum of every integrand summed over the period (and of the plain rates when
 /// samples are asked for) with its figure's tolerance in the accuracy contract.
-fn integrand_checks(fft: &mut Spectral, rates: &[Rates], weights: &[f64], totals: &Totals, opts: &CycleOptions) -> Vec<Check> {
+fn integrand_checks(
+    fft: &mut Spectral,
+    rates: &[Rates],
+    weights: &[f64],
+    totals: &Totals,
+    opts: &CycleOptions,
+) -> Vec<Check> {
     let (rtol, atol) = (opts.integration.rtol, opts.integration.atol);
     let h = TAU / rates.len() as f64;
     let l1 = |f: &dyn Fn(&Rates) -> f64| rates.iter().zip(weights).map(|(r, w)| w * f(r).abs()).sum::<f64>() * h;
     let d_centre = l1(&|r| r.centre_net.norm());
     let d_hinge = l1(&|r| r.hinge_net.norm());
     // The integrands in τ: f φ'.
-    let mut col = |f: &dyn Fn(&Rates) -> f64| fft.amplitudes(&rates.iter().zip(weights).map(|(r, w)| w * f(r)).collect::<Vec<_>>());
+    let mut col = |f: &dyn Fn(&Rates) -> f64| {
+        fft.amplitudes(&rates.iter().zip(weights).map(|(r, w)| w * f(r)).collect::<Vec<_>>())
+    };
     let quad = |scale: f64| (rtol * scale + atol) / TAU;
     let mut checks = vec![
         Check { name: "ẋ'", amp: col(&|r| r.centre_net[0]), tol: quad(d_centre) },
@@ -306,7 +316,8 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     // Large strokes need finer grids.
     let mut n = if hi - lo > 4.0 { first_grid_of_large_stroke(rtol) } else { N_START };
     // Points clustered where the stroke crosses a table's series edge (`time_map`).
-    let map = TimeMap::clustered(&swimmer.series_edge().map(|lo| stroke.crossings(&[lo, TAU - lo])).unwrap_or_default());
+    let map =
+        TimeMap::clustered(&swimmer.series_edge().map(|lo| stroke.crossings(&[lo, TAU - lo])).unwrap_or_default());
     if !map.is_identity() {
         n = N_START_CLUSTERED;
     }
@@ -358,7 +369,12 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             let loose = far;
             if !ws.krylov.solve(&mut ws.fft, &ws.diag, &ws.residual, &mut ws.step, loose) {
                 let Some(s) = dense_step(n, &ws.diag, &ws.residual) else {
-                    return fail(work, Status::NotConverged, format!("the collocation matrix is singular with {n} points"), &theta);
+                    return fail(
+                        work,
+                        Status::NotConverged,
+                        format!("the collocation matrix is singular with {n} points"),
+                        &theta,
+                    );
                 };
                 ws.step = s;
             }
@@ -398,13 +414,20 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             far = false;
         }
         if !converged {
-            return fail(work, Status::NotConverged, format!("Newton's method did not converge with {n} points"), &theta);
+            return fail(
+                work,
+                Status::NotConverged,
+                format!("Newton's method did not converge with {n} points"),
+                &theta,
+            );
         }
         let strokes = nodes.strokes();
         let theta0 = theta[0];
         let start = Heading::new(theta0);
         let terms = nodes.terms();
-        let rates: Vec<Rates> = (0..n).map(|j| swimmer.rates_with(&terms[j], strokes[j].0, strokes[j].1, start, theta[j] - theta0)).collect();
+        let rates: Vec<Rates> = (0..n)
+            .map(|j| swimmer.rates_with(&terms[j], strokes[j].0, strokes[j].1, start, theta[j] - theta0))
+            .collect();
         work.stats.nfev += n;
 
         let totals = period_totals(&rates, nodes.weights(), theta0);
@@ -412,10 +435,16 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         // about 2π times the first modes beyond the grid, below the top eighth's largest).
         let swing = spread(&theta);
         let theta_amp = ws.fft.amplitudes(&theta.iter().map(|v| v - theta0).collect::<Vec<_>>());
-        let mut checks = vec![Check { name: "θ", amp: theta_amp, tol: (rtol * swing + atol * swing.min(1.0)).min(opts.theta_tolerance(theta0)) }];
+        let mut checks = vec![Check {
+            name: "θ",
+            amp: theta_amp,
+            tol: (rtol * swing + atol * swing.min(1.0)).min(opts.theta_tolerance(theta0)),
+        }];
         checks.extend(integrand_checks(&mut ws.fft, &rates, nodes.weights(), &totals, opts));
         let unresolved: Vec<&Check> = checks.iter().filter(|c| !(tail(&c.amp, n) <= c.tol)).collect();
-        if let Some(worst) = unresolved.iter().max_by(|a, b| (tail(&a.amp, n) / a.tol).total_cmp(&(tail(&b.amp, n) / b.tol))) {
+        if let Some(worst) =
+            unresolved.iter().max_by(|a, b| (tail(&a.amp, n) / a.tol).total_cmp(&(tail(&b.amp, n) / b.tol)))
+        {
             // Jump straight to the grid the spectra's geometric decay asks for.
             let needed = unresolved.iter().map(|c| points_needed(&c.amp, n, c.tol)).max().unwrap_or(2 * n);
             let finer = needed.clamp(n + n / 4, 2 * n).div_ceil(8) * 8;
@@ -582,7 +611,9 @@ impl StrokeNodes {
 
     /// The kept entry for this grid, or a new one (`kept`).
     fn kept(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, n: usize) -> Rc<Self> {
-        kept(&STROKE_NODES, STROKE_NODES_KEPT, Self::key(swimmer, stroke, map, n), || Rc::new(Self::compute(swimmer, stroke, map, n)))
+        kept(&STROKE_NODES, STROKE_NODES_KEPT, Self::key(swimmer, stroke, map, n), || {
+            Rc::new(Self::compute(swimmer, stroke, map, n))
+        })
     }
 
     fn compute(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, n: usize) -> Self {
@@ -626,7 +657,15 @@ impl Gmres {
     pub fn new(n: usize) -> Self {
         let m = GMRES_RESTART.min(n);
         // The Krylov basis grows as needed (most solves take a few vectors).
-        Gmres { v: vec![vec![0.0; n]; 2], zs: vec![vec![0.0; n]; 1], h: Vec::with_capacity(m), restart: m, rot: vec![(1.0, 0.0); m], g: vec![0.0; m + 1], r: vec![0.0; n] }
+        Gmres {
+            v: vec![vec![0.0; n]; 2],
+            zs: vec![vec![0.0; n]; 1],
+            h: Vec::with_capacity(m),
+            restart: m,
+            rot: vec![(1.0, 0.0); m],
+            g: vec![0.0; m + 1],
+            r: vec![0.0; n],
+        }
     }
 
     /// x with |J x - b| ≤ tol |b| (see GMRES_ACCURACY; GMRES_TOL_LOOSE if `loose`); false where it is not reached (or c̄ ≥ 0).
@@ -739,7 +778,6 @@ impl Gmres {
     }
 }
 
-
 /// Σ a_i b_i, in four interleaved partial sums (a single running sum is bound by the latency
 /// of its additions, and GMRES's orthogonalisation is mostly dot products).
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -778,7 +816,17 @@ fn spread(v: &[f64]) -> f64 {
 /// At t = 0 and 2π the samples are the collocation values and the period's totals exactly.
 /// Stops early (the samples so far) once `cancel` says so, asked every 4096 samples.
 #[allow(clippy::too_many_arguments)]
-fn sample(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, weights: &[f64], theta: &[f64], rates: &[Rates], totals: &Totals, m: usize, cancel: &dyn Fn() -> bool) -> Samples {
+fn sample(
+    swimmer: &Swimmer,
+    stroke: &Stroke,
+    map: &TimeMap,
+    weights: &[f64],
+    theta: &[f64],
+    rates: &[Rates],
+    totals: &Totals,
+    m: usize,
+    cancel: &dyn Fn() -> bool,
+) -> Samples {
     let mut s = Samples::default();
     if m == 0 {
         return s;
@@ -788,7 +836,9 @@ fn sample(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, weights: &[f64], th
     let mut fft = Spectral::new(theta.len());
     let th = Interpolant::new(&mut fft, &theta.iter().map(|v| v - theta0).collect::<Vec<_>>());
     // The rates in τ (times φ'), whose running integrals in τ are the positions at t = φ(τ).
-    let mut col = |f: fn(&Rates) -> f64| Interpolant::new(&mut fft, &rates.iter().zip(weights).map(|(r, w)| w * f(r)).collect::<Vec<_>>());
+    let mut col = |f: fn(&Rates) -> f64| {
+        Interpolant::new(&mut fft, &rates.iter().zip(weights).map(|(r, w)| w * f(r)).collect::<Vec<_>>())
+    };
     let (xc, yc, xh, yh) = (col(|r| r.centre[0]), col(|r| r.centre[1]), col(|r| r.hinge[0]), col(|r| r.hinge[1]));
     let ends = [totals.dx, totals.dy, totals.hinge_dx, totals.hinge_dy];
     for (i, t) in sample_times(m).into_iter().enumerate() {
@@ -852,8 +902,13 @@ mod tests {
         // strokes', drag ratios' and tables' grids beside them) is the point solved on a fresh
         // thread, to the bit; the kept entries are what computing them again gives.
         let t = crate::hydrodynamics::table(crate::hydrodynamics::Model::Sbt, 20.0).unwrap();
-        let swimmers = [Swimmer::new(0.7, 0.5).unwrap(), Swimmer::new(0.7, 0.3).unwrap(), Swimmer::with_table(0.7, t).unwrap()];
-        let strokes = [Stroke::sinusoid(2.0).unwrap(), Stroke::sinusoid(5.5).unwrap(), Stroke::fourier(2.0, vec![0.8], vec![0.0]).unwrap()];
+        let swimmers =
+            [Swimmer::new(0.7, 0.5).unwrap(), Swimmer::new(0.7, 0.3).unwrap(), Swimmer::with_table(0.7, t).unwrap()];
+        let strokes = [
+            Stroke::sinusoid(2.0).unwrap(),
+            Stroke::sinusoid(5.5).unwrap(),
+            Stroke::fourier(2.0, vec![0.8], vec![0.0]).unwrap(),
+        ];
         let o = CycleOptions::new(1e-9, 1e-11).unwrap();
         let cold = |sw: Swimmer, st: Stroke| std::thread::spawn(move || solve(&sw, &st, &o, &|| false)).join().unwrap();
         let mut warm = Vec::new();
@@ -877,7 +932,10 @@ mod tests {
         assert_ne!(k(&swimmers[0], &strokes[0], 32), k(&swimmers[2], &strokes[0], 32));
         assert_ne!(k(&swimmers[0], &strokes[0], 32), k(&swimmers[0], &strokes[0], 40));
         assert_ne!(k(&swimmers[0], &strokes[0], 32), k(&swimmers[0], &strokes[1], 32));
-        assert_ne!(k(&swimmers[0], &strokes[2], 32), k(&swimmers[0], &Stroke::fourier(2.0, vec![0.0], vec![0.8]).unwrap(), 32));
+        assert_ne!(
+            k(&swimmers[0], &strokes[2], 32),
+            k(&swimmers[0], &Stroke::fourier(2.0, vec![0.0], vec![0.8]).unwrap(), 32)
+        );
         let clustered = TimeMap::clustered(&[1.0, 4.0]);
         assert!(!clustered.is_identity());
         assert_ne!(k(&swimmers[0], &strokes[0], 32), StrokeNodes::key(&swimmers[0], &strokes[0], &clustered, 32));
@@ -900,7 +958,9 @@ mod tests {
     #[test]
     fn interpolant_and_running_integral() {
         let n = 16;
-        let y: Vec<f64> = (0..n).map(|j| 1.0 + (TAU * j as f64 / n as f64).cos() * 0.5 + (3.0 * TAU * j as f64 / n as f64).sin()).collect();
+        let y: Vec<f64> = (0..n)
+            .map(|j| 1.0 + (TAU * j as f64 / n as f64).cos() * 0.5 + (3.0 * TAU * j as f64 / n as f64).sin())
+            .collect();
         let mut fft = Spectral::new(n);
         let p = Interpolant::new(&mut fft, &y);
         for t in [0.0, 0.3, 1.7, 4.0, TAU] {

@@ -57,11 +57,7 @@ impl Controller {
             self.rejected = false;
             (true, h * factor)
         } else {
-            let factor = if err.is_finite() {
-                (SAFETY * err.powf(-self.alpha)).max(MIN_FACTOR)
-            } else {
-                MIN_FACTOR
-            };
+            let factor = if err.is_finite() { (SAFETY * err.powf(-self.alpha)).max(MIN_FACTOR) } else { MIN_FACTOR };
             self.rejected = true;
             (false, h * factor)
         }

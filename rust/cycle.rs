@@ -134,7 +134,11 @@ impl CycleOptions {
     pub fn with_theta_guess(mut self, guess: Option<f64>) -> Result<Self, Error> {
         if let Some(g) = guess {
             if !(g.is_finite() && g.abs() <= THETA_GUESS_MAX) {
-                return Err(Error::invalid("theta_guess", format!("None or finite with |theta_guess| <= {THETA_GUESS_MAX:e}"), g));
+                return Err(Error::invalid(
+                    "theta_guess",
+                    format!("None or finite with |theta_guess| <= {THETA_GUESS_MAX:e}"),
+                    g,
+                ));
             }
         }
         self.theta_guess = guess;
@@ -171,7 +175,15 @@ impl CycleOptions {
 /// (a computed 2π i/(N-1) overshoots 2π by an ulp for some N); N = 1 gives t = 0.
 pub fn sample_times(n: usize) -> Vec<f64> {
     (0..n)
-        .map(|i| if i + 1 == n && n > 1 { TAU } else if n == 1 { 0.0 } else { (TAU * i as f64 / (n - 1) as f64).min(TAU) })
+        .map(|i| {
+            if i + 1 == n && n > 1 {
+                TAU
+            } else if n == 1 {
+                0.0
+            } else {
+                (TAU * i as f64 / (n - 1) as f64).min(TAU)
+            }
+        })
         .collect()
 }
 
@@ -290,7 +302,13 @@ pub struct Work {
 
 impl LimitCycle {
     /// A converged cycle from a solver's totals over the final period.
-    pub fn from_totals(swimmer: &Swimmer, totals: Totals, samples: Samples, integrator: Integrator, work: Work) -> Self {
+    pub fn from_totals(
+        swimmer: &Swimmer,
+        totals: Totals,
+        samples: Samples,
+        integrator: Integrator,
+        work: Work,
+    ) -> Self {
         let mean_speed = totals.dx.hypot(totals.dy) / TAU;
         let mean_power = totals.work / TAU;
         LimitCycle {
@@ -322,9 +340,28 @@ impl LimitCycle {
     /// A cycle that was not found, with nothing to report but why.
     /// `theta0` is where the solver stopped (kept in `last_iterate`, the only figure it has).
     #[allow(clippy::too_many_arguments)]
-    pub fn failed(swimmer: &Swimmer, stroke: &Stroke, n_samples: usize, integrator: Integrator, work: Work, status: Status, message: String, theta0: f64) -> Self {
+    pub fn failed(
+        swimmer: &Swimmer,
+        stroke: &Stroke,
+        n_samples: usize,
+        integrator: Integrator,
+        work: Work,
+        status: Status,
+        message: String,
+        theta0: f64,
+    ) -> Self {
         let nan = f64::NAN;
-        let totals = Totals { theta0: nan, residual: nan, dx: nan, dy: nan, hinge_dx: nan, hinge_dy: nan, work: nan, hinge_work: nan, log_mu: nan };
+        let totals = Totals {
+            theta0: nan,
+            residual: nan,
+            dx: nan,
+            dy: nan,
+            hinge_dx: nan,
+            hinge_dy: nan,
+            work: nan,
+            hinge_work: nan,
+            log_mu: nan,
+        };
         let mut c = LimitCycle::from_totals(swimmer, totals, nan_samples(n_samples, stroke), integrator, work);
         c.status = status;
         c.message = message;
@@ -336,7 +373,8 @@ impl LimitCycle {
     pub fn reject(mut self, status: Status, message: String) -> Self {
         debug_assert!(status != Status::Converged);
         if self.last_iterate.is_none() {
-            self.last_iterate = Some(LastIterate { theta0: self.theta0, dx: self.dx, dy: self.dy, efficiency: self.efficiency });
+            self.last_iterate =
+                Some(LastIterate { theta0: self.theta0, dx: self.dx, dy: self.dy, efficiency: self.efficiency });
         }
         let nan = f64::NAN;
         for v in [
@@ -375,7 +413,16 @@ fn nan_samples(n: usize, stroke: &Stroke) -> Samples {
     let t = sample_times(n);
     let alpha = t.iter().map(|&t| stroke.eval(t).0).collect();
     let nan = vec![f64::NAN; n];
-    Samples { t, alpha, theta: nan.clone(), x: nan.clone(), y: nan.clone(), hinge_x: nan.clone(), hinge_y: nan.clone(), power: nan }
+    Samples {
+        t,
+        alpha,
+        theta: nan.clone(),
+        x: nan.clone(),
+        y: nan.clone(),
+        hinge_x: nan.clone(),
+        hinge_y: nan.clone(),
+        power: nan,
+    }
 }
 
 #[cfg(test)]

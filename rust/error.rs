@@ -8,11 +8,7 @@ use thiserror::Error;
 pub enum Error {
     /// An argument outside its allowed range; `name` is the Python keyword.
     #[error("{name} must be {allowed}, got {got}")]
-    InvalidArgument {
-        name: &'static str,
-        allowed: String,
-        got: String,
-    },
+    InvalidArgument { name: &'static str, allowed: String, got: String },
     /// The caller asked to stop (Ctrl-C); the work done so far was handed back already.
     #[error("interrupted")]
     Interrupted,
@@ -20,11 +16,7 @@ pub enum Error {
 
 impl Error {
     pub fn invalid(name: &'static str, allowed: impl Into<String>, got: impl std::fmt::Display) -> Self {
-        Error::InvalidArgument {
-            name,
-            allowed: allowed.into(),
-            got: got.to_string(),
-        }
+        Error::InvalidArgument { name, allowed: allowed.into(), got: got.to_string() }
     }
 }
 

@@ -7,9 +7,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
 
-use crate::hydrodynamics::{self, CoefficientTable, Model, Resolution, TABLE_RESOLUTION, TABLE_VERSION};
 use crate::bindings::run_watched;
 use crate::bindings::{float_vec, real};
+use crate::hydrodynamics::{self, CoefficientTable, Model, Resolution, TABLE_RESOLUTION, TABLE_VERSION};
 use crate::model::Kinematics;
 use crate::sweep::Progress;
 use std::sync::atomic::Ordering;
@@ -20,10 +20,11 @@ fn model(name: &str) -> PyResult<Model> {
 
 /// Kinematics of "<model>:<L/R>" (the part after "hydro:"), building the table if needed.
 pub fn table_kinematics(spec: &str) -> PyResult<Kinematics> {
-    let (m, a) = spec
-        .split_once(':')
-        .ok_or_else(|| PyValueError::new_err(format!("kinematics 'hydro:<model>:<aspect_ratio>' expected, got 'hydro:{spec}'")))?;
-    let aspect: f64 = a.parse().map_err(|_| PyValueError::new_err(format!("aspect_ratio must be a number, got {a:?}")))?;
+    let (m, a) = spec.split_once(':').ok_or_else(|| {
+        PyValueError::new_err(format!("kinematics 'hydro:<model>:<aspect_ratio>' expected, got 'hydro:{spec}'"))
+    })?;
+    let aspect: f64 =
+        a.parse().map_err(|_| PyValueError::new_err(format!("aspect_ratio must be a number, got {a:?}")))?;
     Ok(Kinematics::Table(hydrodynamics::table(model(m)?, aspect)?))
 }
 
@@ -76,7 +77,12 @@ fn hydro_resistance<'py>(
 /// `on_progress(solves)` is called every poll while it builds; Ctrl-C stops it promptly.
 #[pyfunction]
 #[pyo3(signature = (aspect_ratio, model_name, on_progress=None))]
-fn hydro_table(py: Python<'_>, aspect_ratio: &Bound<'_, PyAny>, model_name: &str, on_progress: Option<Bound<'_, PyAny>>) -> PyResult<bool> {
+fn hydro_table(
+    py: Python<'_>,
+    aspect_ratio: &Bound<'_, PyAny>,
+    model_name: &str,
+    on_progress: Option<Bound<'_, PyAny>>,
+) -> PyResult<bool> {
     let aspect_ratio = real("aspect_ratio", aspect_ratio)?;
     let m = model(model_name)?;
     hydrodynamics::check_aspect_for(m, aspect_ratio)?;
@@ -97,7 +103,11 @@ fn hydro_table(py: Python<'_>, aspect_ratio: &Bound<'_, PyAny>, model_name: &str
 
 /// The registered table's stored form: (version, [4 series], tow).
 #[pyfunction]
-fn hydro_table_parts(py: Python<'_>, aspect_ratio: &Bound<'_, PyAny>, model_name: &str) -> PyResult<(u32, Vec<Vec<f64>>, f64)> {
+fn hydro_table_parts(
+    py: Python<'_>,
+    aspect_ratio: &Bound<'_, PyAny>,
+    model_name: &str,
+) -> PyResult<(u32, Vec<Vec<f64>>, f64)> {
     let aspect_ratio = real("aspect_ratio", aspect_ratio)?;
     let m = model(model_name)?;
     let t = py.detach(|| hydrodynamics::table(m, aspect_ratio))?;
@@ -110,16 +120,20 @@ fn hydro_register(aspect_ratio: f64, model_name: &str, version: u32, series: Vec
     if version != TABLE_VERSION {
         return Err(PyValueError::new_err(format!("table version must be {TABLE_VERSION}, got {version}")));
     }
-    let s: [Vec<f64>; 4] = series
-        .try_into()
-        .map_err(|_| PyValueError::new_err("series must hold 4 Chebyshev series (a, r, k, D)"))?;
+    let s: [Vec<f64>; 4] =
+        series.try_into().map_err(|_| PyValueError::new_err("series must hold 4 Chebyshev series (a, r, k, D)"))?;
     hydrodynamics::register(CoefficientTable::from_parts(model(model_name)?, aspect_ratio, s, tow)?);
     Ok(())
 }
 
 /// a, r, dr, b, k, d and `valid` at an array of α from the table of (model, L/R).
 #[pyfunction]
-fn hydro_coefficients<'py>(py: Python<'py>, alpha: &Bound<'py, PyAny>, aspect_ratio: &Bound<'py, PyAny>, model_name: &str) -> PyResult<Bound<'py, PyDict>> {
+fn hydro_coefficients<'py>(
+    py: Python<'py>,
+    alpha: &Bound<'py, PyAny>,
+    aspect_ratio: &Bound<'py, PyAny>,
+    model_name: &str,
+) -> PyResult<Bound<'py, PyDict>> {
     let aspect_ratio = real("aspect_ratio", aspect_ratio)?;
     let m = model(model_name)?;
     let t = py.detach(|| hydrodynamics::table(m, aspect_ratio))?;

@@ -344,7 +344,13 @@ const NEAR_DEPTH: usize = 40;
 
 /// Rows `targets` of the collocation matrix (8πμ u = M f) of the two links at (α, θ), radius R:
 /// 2×2 blocks, target node by source node.
-fn collocation(mesh: &Mesh, targets: std::ops::Range<usize>, alpha: f64, theta: f64, radius: f64) -> Vec<Vec<Matrix2<f64>>> {
+fn collocation(
+    mesh: &Mesh,
+    targets: std::ops::Range<usize>,
+    alpha: f64,
+    theta: f64,
+    radius: f64,
+) -> Vec<Vec<Matrix2<f64>>> {
     let n = mesh.s.len();
     let frames = [frame(0, alpha, theta), frame(1, alpha, theta)];
     let pos = |j: usize, s: f64| frames[j].0 * s;
@@ -817,14 +823,38 @@ impl CoefficientTable {
             Model::Paper => (1.0, 0.5),
             _ => slender_coefficients(aspect_ratio),
         };
-        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min, join: [[0.0; 4]; 4], packed: Vec::new(), pieces: Vec::new() }.joined())
+        Ok(CoefficientTable {
+            model,
+            aspect_ratio,
+            lo,
+            log_map,
+            series,
+            rft_ratio: ea / ep,
+            tow,
+            valid_min,
+            join: [[0.0; 4]; 4],
+            packed: Vec::new(),
+            pieces: Vec::new(),
+        }
+        .joined())
     }
 
     /// A table from stored series (a disk cache), checked for shape and finiteness.
-    pub fn from_parts(model: Model, aspect_ratio: f64, series: [Vec<f64>; 4], tow: f64) -> Result<CoefficientTable, Error> {
+    pub fn from_parts(
+        model: Model,
+        aspect_ratio: f64,
+        series: [Vec<f64>; 4],
+        tow: f64,
+    ) -> Result<CoefficientTable, Error> {
         check_aspect_for(model, aspect_ratio)?;
-        if series.iter().any(|s| s.len() < 2 || s.len() > MAX_NODES || s.iter().any(|x| !x.is_finite())) || !(tow.is_finite() && tow > 0.0) {
-            return Err(Error::invalid("series", format!("2 to {MAX_NODES} finite Chebyshev coefficients per function"), "a damaged table"));
+        if series.iter().any(|s| s.len() < 2 || s.len() > MAX_NODES || s.iter().any(|x| !x.is_finite()))
+            || !(tow.is_finite() && tow > 0.0)
+        {
+            return Err(Error::invalid(
+                "series",
+                format!("2 to {MAX_NODES} finite Chebyshev coefficients per function"),
+                "a damaged table",
+            ));
         }
         let valid_min = valid_alpha_min(model, aspect_ratio);
         let (lo, log_map) = match model {
@@ -835,7 +865,20 @@ impl CoefficientTable {
             Model::Paper => (1.0, 0.5),
             _ => slender_coefficients(aspect_ratio),
         };
-        Ok(CoefficientTable { model, aspect_ratio, lo, log_map, series, rft_ratio: ea / ep, tow, valid_min, join: [[0.0; 4]; 4], packed: Vec::new(), pieces: Vec::new() }.joined())
+        Ok(CoefficientTable {
+            model,
+            aspect_ratio,
+            lo,
+            log_map,
+            series,
+            rft_ratio: ea / ep,
+            tow,
+            valid_min,
+            join: [[0.0; 4]; 4],
+            packed: Vec::new(),
+            pieces: Vec::new(),
+        }
+        .joined())
     }
 
     /// The RFT functions a, r, k, D at drag ratio `rft_ratio`.
@@ -867,7 +910,8 @@ impl CoefficientTable {
             let f = [v, vx * x1, vxx * x1 * x1 + vx * x2, vxxx * x1.powi(3) + 3.0 * vxx * x1 * x2 + vx * x3];
             let gi = |k: usize| g[k][i];
             // r' of RFT exactly, so that r' joins exactly too.
-            let slope = if i == 1 { crate::model::closed_form(lo, self.rft_ratio).dr } else { (gi(3) - gi(1)) / (2.0 * h) };
+            let slope =
+                if i == 1 { crate::model::closed_form(lo, self.rft_ratio).dr } else { (gi(3) - gi(1)) / (2.0 * h) };
             let q = [
                 gi(2),
                 slope,
@@ -996,7 +1040,8 @@ pub fn table_watched(model: Model, aspect_ratio: f64, progress: &Progress) -> Re
     if let Some(t) = registry().lock().unwrap().get(&key) {
         return Ok(t);
     }
-    let t: &'static CoefficientTable = Box::leak(Box::new(CoefficientTable::build_watched(model, aspect_ratio, progress)?));
+    let t: &'static CoefficientTable =
+        Box::leak(Box::new(CoefficientTable::build_watched(model, aspect_ratio, progress)?));
     Ok(*registry().lock().unwrap().entry(key).or_insert(t))
 }
 
@@ -1050,7 +1095,10 @@ mod tests {
                 let c = closed_form(al, ratio);
                 let m = rft_resistance(al, 0.0, 1.0, ratio);
                 let red = reduce(&m);
-                assert!((red.a - c.a).abs() < 1e-12 && (red.r - c.r).abs() < 1e-12 && (red.k - c.k).abs() < 1e-12, "{al} {red:?} {c:?}");
+                assert!(
+                    (red.a - c.a).abs() < 1e-12 && (red.r - c.r).abs() < 1e-12 && (red.k - c.k).abs() < 1e-12,
+                    "{al} {red:?} {c:?}"
+                );
                 assert!(red.asymmetry < 1e-13);
                 // D against model.rs's power at q = (0, a, 0, 1).
                 let (p, _) = power(al, 1.0, Vector2::new(0.0, c.a), 0.0, ratio);
@@ -1063,12 +1111,23 @@ mod tests {
     fn rft_tables_are_the_closed_forms() {
         for (model, aspect) in [(Model::Paper, 50.0), (Model::Rft, 100.0), (Model::Rft, 20.0)] {
             let t = CoefficientTable::build(model, aspect).unwrap();
-            let ratio = if model == Model::Paper { 0.5 } else { let (p, a) = slender_coefficients(aspect); a / p };
+            let ratio = if model == Model::Paper {
+                0.5
+            } else {
+                let (p, a) = slender_coefficients(aspect);
+                a / p
+            };
             assert!((t.tow - 2.0 * ratio).abs() < 1e-13);
             for i in 0..200 {
                 let al = 0.005 + 6.27 * i as f64 / 199.0;
                 let (c, tc) = (closed_form(al, ratio), t.coefficients(al));
-                for (x, y) in [(c.a, tc.a), (c.r, tc.r), (c.dr, tc.dr), (c.k, tc.k), (rft_dissipation(al, ratio), t.dissipation(al))] {
+                for (x, y) in [
+                    (c.a, tc.a),
+                    (c.r, tc.r),
+                    (c.dr, tc.dr),
+                    (c.k, tc.k),
+                    (rft_dissipation(al, ratio), t.dissipation(al)),
+                ] {
                     assert!((x - y).abs() < 1e-12 * (1.0 + x.abs()), "{model:?} α {al}: {x} vs {y}");
                 }
             }
@@ -1086,7 +1145,11 @@ mod tests {
             assert!(sym.symmetric_eigenvalues().min() > 0.0);
             // Mirror about the medial line: no coupling of (ẋ, θ̇) with (ẏ, α̇).
             for (i, j) in [(0, 1), (0, 3), (2, 1), (2, 3)] {
-                assert!(m[(i, j)].abs() < 1e-10 * m.abs().max() && m[(j, i)].abs() < 1e-10 * m.abs().max(), "{i}{j}: {}", m[(i, j)]);
+                assert!(
+                    m[(i, j)].abs() < 1e-10 * m.abs().max() && m[(j, i)].abs() < 1e-10 * m.abs().max(),
+                    "{i}{j}: {}",
+                    m[(i, j)]
+                );
             }
             let red = reduce(&m);
             assert!(red.asymmetry < 1e-10);
@@ -1103,10 +1166,16 @@ mod tests {
         // so a, k, D are unchanged and r changes sign.
         let t = Matrix4::from_diagonal(&nalgebra::Vector4::new(1.0, -1.0, -1.0, -1.0));
         for al in [0.8, 2.0] {
-            let (m, w) = (sbt_resistance_full(al, 0.0, radius, res), sbt_resistance_full(2.0 * PI - al, 0.0, radius, res));
+            let (m, w) =
+                (sbt_resistance_full(al, 0.0, radius, res), sbt_resistance_full(2.0 * PI - al, 0.0, radius, res));
             assert!((w - t * m * t).abs().max() < 1e-10 * m.abs().max());
             let (p, q) = (reduce(&m), reduce(&w));
-            assert!((p.a - q.a).abs() < 1e-10 && (p.k - q.k).abs() < 1e-10 && (p.d - q.d).abs() < 1e-10 && (p.r + q.r).abs() < 1e-10);
+            assert!(
+                (p.a - q.a).abs() < 1e-10
+                    && (p.k - q.k).abs() < 1e-10
+                    && (p.d - q.d).abs() < 1e-10
+                    && (p.r + q.r).abs() < 1e-10
+            );
             // Turning the body by θ turns the hinge velocity and force: ℛ(θ) = P ℛ(0) Pᵀ.
             let th: f64 = 0.7;
             let (sn, cs) = th.sin_cos();
@@ -1139,10 +1208,14 @@ mod tests {
     fn converges_under_refinement() {
         // Levels ℓ = 0..4; the differences between successive levels must fall geometrically.
         for (aspect, al) in [(20.0, PI), (20.0, 1.2), (100.0, 0.5)] {
-            let ms: Vec<Matrix4<f64>> = (0..5).map(|l| sbt_resistance(al, 1.0 / aspect, Resolution::level(l))).collect();
+            let ms: Vec<Matrix4<f64>> =
+                (0..5).map(|l| sbt_resistance(al, 1.0 / aspect, Resolution::level(l))).collect();
             let diffs: Vec<f64> = (0..4).map(|l| (ms[l + 1] - ms[l]).abs().max() / ms[4].abs().max()).collect();
             let orders: Vec<f64> = (0..3).map(|l| (diffs[l] / diffs[l + 1]).log2()).collect();
-            println!("L/R {aspect} α {al}: level differences {:?}, log2 ratios {orders:.2?}", diffs.iter().map(|d| format!("{d:.2e}")).collect::<Vec<_>>());
+            println!(
+                "L/R {aspect} α {al}: level differences {:?}, log2 ratios {orders:.2?}",
+                diffs.iter().map(|d| format!("{d:.2e}")).collect::<Vec<_>>()
+            );
             for l in 0..3 {
                 assert!(diffs[l + 1] < 0.5 * diffs[l], "{diffs:?}");
             }
@@ -1197,62 +1270,68 @@ mod tests {
 
     #[test]
     fn table_interpolates_the_solves() {
-      for aspect in [20.0, 100.0] {
-        let t = table(Model::Sbt, aspect).unwrap();
-        // The fused evaluation is the four single ones, to the bit.
-        for j in 0..=200 {
-            let x = -1.0 + 0.01 * j as f64;
-            let (v, dr) = clenshaw4(&t.packed, x);
-            for i in 0..4 {
-                assert_eq!(v[i].to_bits(), clenshaw(&t.series[i], x).0.to_bits());
+        for aspect in [20.0, 100.0] {
+            let t = table(Model::Sbt, aspect).unwrap();
+            // The fused evaluation is the four single ones, to the bit.
+            for j in 0..=200 {
+                let x = -1.0 + 0.01 * j as f64;
+                let (v, dr) = clenshaw4(&t.packed, x);
+                for i in 0..4 {
+                    assert_eq!(v[i].to_bits(), clenshaw(&t.series[i], x).0.to_bits());
+                }
+                assert_eq!(dr.to_bits(), clenshaw(&t.series[1], x).1.to_bits());
             }
-            assert_eq!(dr.to_bits(), clenshaw(&t.series[1], x).1.to_bits());
-        }
-        let unit = unit_drag(Model::Sbt, aspect);
-        let mut worst: f64 = 0.0;
-        for al in [t.lo * 1.01, 0.77, 1.9, 2.8, PI - 0.01, 2.0 * PI - 1.3] {
-            let s = reduce(&(sbt_resistance(al, 1.0 / aspect, TABLE_RESOLUTION) / unit));
-            let [a, r, _, k, d] = t.evaluate(al);
-            for (x, y, scale) in [(s.a, a, s.a), (s.r, r, 1.0), (s.k, k, s.k), (s.d, d, s.d)] {
-                worst = worst.max((x - y).abs() / scale.abs());
+            let unit = unit_drag(Model::Sbt, aspect);
+            let mut worst: f64 = 0.0;
+            for al in [t.lo * 1.01, 0.77, 1.9, 2.8, PI - 0.01, 2.0 * PI - 1.3] {
+                let s = reduce(&(sbt_resistance(al, 1.0 / aspect, TABLE_RESOLUTION) / unit));
+                let [a, r, _, k, d] = t.evaluate(al);
+                for (x, y, scale) in [(s.a, a, s.a), (s.r, r, 1.0), (s.k, k, s.k), (s.d, d, s.d)] {
+                    worst = worst.max((x - y).abs() / scale.abs());
+                }
+                // r' against a central difference of the solves.
+                let h = 1e-4;
+                let rr = |x: f64| reduce(&sbt_resistance(x, 1.0 / aspect, TABLE_RESOLUTION)).r;
+                let fd = (rr(al + h) - rr(al - h)) / (2.0 * h);
+                assert!((fd - t.evaluate(al)[2]).abs() < 1e-6, "r' at {al}: {fd} vs {}", t.evaluate(al)[2]);
             }
-            // r' against a central difference of the solves.
-            let h = 1e-4;
-            let rr = |x: f64| reduce(&sbt_resistance(x, 1.0 / aspect, TABLE_RESOLUTION)).r;
-            let fd = (rr(al + h) - rr(al - h)) / (2.0 * h);
-            assert!((fd - t.evaluate(al)[2]).abs() < 1e-6, "r' at {al}: {fd} vs {}", t.evaluate(al)[2]);
-        }
-        println!("table at L/R = {aspect}: worst relative interpolation error {worst:.2e}");
-        assert!(worst < 1e-9, "{worst}");
-        // Continuous where the series hand over to the scaled RFT continuation.
-        let (below, above) = (t.evaluate(t.lo * (1.0 - 1e-12)), t.evaluate(t.lo));
-        assert!((0..5).all(|i| (below[i] - above[i]).abs() < 1e-9 * (1.0 + above[i].abs())), "{below:?} {above:?}");
-        // Slopes and curvatures join too (second differences across lo).
-        let h = 1e-3 * t.lo;
-        for i in [0usize, 1, 3, 4] {
-            let f = |x: f64| t.evaluate(x)[i];
-            let (l1, r1) = ((f(t.lo) - f(t.lo - h)) / h, (f(t.lo + h) - f(t.lo)) / h);
-            let (l2, r2) = ((f(t.lo) - 2.0 * f(t.lo - h) + f(t.lo - 2.0 * h)) / (h * h), (f(t.lo + 2.0 * h) - 2.0 * f(t.lo + h) + f(t.lo)) / (h * h));
-            assert!((l1 - r1).abs() < 1e-2 * (1.0 + r1.abs()) && (l2 - r2).abs() < 0.05 * (1.0 + r2.abs()), "function {i}: slopes {l1} {r1}, curvatures {l2} {r2}");
-        }
-        // k alone is evaluate's k to the bit, on both sides of lo and reflected.
-        for j in 0..=400 {
-            let x = 2.0 * PI * j as f64 / 400.0;
-            assert_eq!(t.k(x).to_bits(), t.evaluate(x)[3].to_bits(), "α {x}");
-        }
-        // Below lo: the RFT functions (`rft_values`) times the factors.
-        for x in [1e-3 * t.lo, 0.3 * t.lo, 0.9 * t.lo] {
-            let (g, v) = (t.rft_values(x), t.evaluate(x));
-            for (i, j) in [(0usize, 0usize), (1, 1), (2, 3), (3, 4)] {
-                let want = g[i] * CoefficientTable::join_factor(t.join[i], x - t.lo);
-                assert!((v[j] - want).abs() <= 1e-15 * want.abs(), "function {i} at {x}: {} vs {want}", v[j]);
+            println!("table at L/R = {aspect}: worst relative interpolation error {worst:.2e}");
+            assert!(worst < 1e-9, "{worst}");
+            // Continuous where the series hand over to the scaled RFT continuation.
+            let (below, above) = (t.evaluate(t.lo * (1.0 - 1e-12)), t.evaluate(t.lo));
+            assert!((0..5).all(|i| (below[i] - above[i]).abs() < 1e-9 * (1.0 + above[i].abs())), "{below:?} {above:?}");
+            // Slopes and curvatures join too (second differences across lo).
+            let h = 1e-3 * t.lo;
+            for i in [0usize, 1, 3, 4] {
+                let f = |x: f64| t.evaluate(x)[i];
+                let (l1, r1) = ((f(t.lo) - f(t.lo - h)) / h, (f(t.lo + h) - f(t.lo)) / h);
+                let (l2, r2) = (
+                    (f(t.lo) - 2.0 * f(t.lo - h) + f(t.lo - 2.0 * h)) / (h * h),
+                    (f(t.lo + 2.0 * h) - 2.0 * f(t.lo + h) + f(t.lo)) / (h * h),
+                );
+                assert!(
+                    (l1 - r1).abs() < 1e-2 * (1.0 + r1.abs()) && (l2 - r2).abs() < 0.05 * (1.0 + r2.abs()),
+                    "function {i}: slopes {l1} {r1}, curvatures {l2} {r2}"
+                );
+            }
+            // k alone is evaluate's k to the bit, on both sides of lo and reflected.
+            for j in 0..=400 {
+                let x = 2.0 * PI * j as f64 / 400.0;
+                assert_eq!(t.k(x).to_bits(), t.evaluate(x)[3].to_bits(), "α {x}");
+            }
+            // Below lo: the RFT functions (`rft_values`) times the factors.
+            for x in [1e-3 * t.lo, 0.3 * t.lo, 0.9 * t.lo] {
+                let (g, v) = (t.rft_values(x), t.evaluate(x));
+                for (i, j) in [(0usize, 0usize), (1, 1), (2, 3), (3, 4)] {
+                    let want = g[i] * CoefficientTable::join_factor(t.join[i], x - t.lo);
+                    assert!((v[j] - want).abs() <= 1e-15 * want.abs(), "function {i} at {x}: {} vs {want}", v[j]);
+                }
+            }
+            // The continuation stays finite and signed as RFT's down to α = 0.
+            for x in [0.0, 0.25 * t.lo, 0.5 * t.lo] {
+                let v = t.evaluate(x);
+                assert!(v.iter().all(|y| y.is_finite()) && v[3] > 0.0 && v[4] > 0.0 && v[0] >= 0.0, "{v:?}");
             }
         }
-        // The continuation stays finite and signed as RFT's down to α = 0.
-        for x in [0.0, 0.25 * t.lo, 0.5 * t.lo] {
-            let v = t.evaluate(x);
-            assert!(v.iter().all(|y| y.is_finite()) && v[3] > 0.0 && v[4] > 0.0 && v[0] >= 0.0, "{v:?}");
-        }
-      }
     }
 }

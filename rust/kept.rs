@@ -11,7 +11,12 @@ pub(crate) type Kept<K, V> = RefCell<Vec<(K, V)>>;
 
 /// The value kept for `key` in this thread's `cache`, or `make()`'s, then kept (with at most
 /// `capacity` pairs, the oldest dropped first). `key` must hold every input of `make`.
-pub(crate) fn kept<K: PartialEq, V: Clone>(cache: &'static LocalKey<Kept<K, V>>, capacity: usize, key: K, make: impl FnOnce() -> V) -> V {
+pub(crate) fn kept<K: PartialEq, V: Clone>(
+    cache: &'static LocalKey<Kept<K, V>>,
+    capacity: usize,
+    key: K,
+    make: impl FnOnce() -> V,
+) -> V {
     if let Some(v) = cache.with(|c| c.borrow().iter().find(|(k, _)| *k == key).map(|(_, v)| v.clone())) {
         return v;
     }

@@ -3,7 +3,6 @@
 //! merit"). This module only dispatches: the types are in `cycle`, the two solvers in
 //! `shooting` (Newton on the period map with Dormand-Prince) and `collocation`.
 
-
 use crate::collocation;
 pub use crate::cycle::{CycleOptions, Integrator, LimitCycle, Samples, Status};
 use crate::error::Error;
@@ -20,7 +19,12 @@ pub fn limit_cycle(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions) -> L
 
 /// `limit_cycle` that stops early once `cancel()` says so (asked once per Newton iteration
 /// and every few thousand samples), returning `Error::Interrupted`.
-pub fn limit_cycle_cancellable(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &dyn Fn() -> bool) -> Result<LimitCycle, Error> {
+pub fn limit_cycle_cancellable(
+    swimmer: &Swimmer,
+    stroke: &Stroke,
+    opts: &CycleOptions,
+    cancel: &dyn Fn() -> bool,
+) -> Result<LimitCycle, Error> {
     let c = solve(swimmer, stroke, opts, cancel);
     if cancel() {
         Err(Error::Interrupted)
@@ -77,10 +81,22 @@ mod tests {
             assert!(e.converged() && r.converged(), "{} / {}", e.message, r.message);
             let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1e-300);
             assert!((e.theta0 - r.theta0).abs() < 1e-8, "{a0} {g}: θ0 {} vs {}", e.theta0, r.theta0);
-            assert!(rel(r.dx, e.dx) < 1e-7 && rel(r.dy, e.dy) < 1e-7, "{a0} {g}: Δ {} {} vs {} {}", r.dx, r.dy, e.dx, e.dy);
+            assert!(
+                rel(r.dx, e.dx) < 1e-7 && rel(r.dy, e.dy) < 1e-7,
+                "{a0} {g}: Δ {} {} vs {} {}",
+                r.dx,
+                r.dy,
+                e.dx,
+                e.dy
+            );
             assert!(rel(r.efficiency, e.efficiency) < 1e-7, "{a0} {g}");
             // μ spans hundreds of decades at large γ: compare ln μ.
-            assert!(rel(r.floquet_exponent, e.floquet_exponent) < 1e-6, "{a0} {g}: ln μ {} vs {}", r.floquet_exponent, e.floquet_exponent);
+            assert!(
+                rel(r.floquet_exponent, e.floquet_exponent) < 1e-6,
+                "{a0} {g}: ln μ {} vs {}",
+                r.floquet_exponent,
+                e.floquet_exponent
+            );
         }
     }
 

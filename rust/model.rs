@@ -391,7 +391,12 @@ impl Swimmer {
             Kinematics::RftSolve => {
                 let v = rft_velocity(alpha, theta, alpha_dot, self.gamma, self.drag_ratio);
                 let h = Vector2::new(v[0], v[1]);
-                (v[2], Vector2::new(h.dot(&side), h.dot(&axis)), h, h - Vector2::new(-start.sin, start.cos) * (co.a * alpha_dot))
+                (
+                    v[2],
+                    Vector2::new(h.dot(&side), h.dot(&axis)),
+                    h,
+                    h - Vector2::new(-start.sin, start.cos) * (co.a * alpha_dot),
+                )
             }
         };
         let centre = axis * (co.b * alpha_dot);
@@ -404,7 +409,14 @@ impl Swimmer {
     /// buoyant torque G = γ sin(α/2 - θ); the hinge puts in τ α̇ with τ = D α̇ + G/2 (minus the
     /// drag arm's drag moment about the hinge: Q_α = (M_d - M_b)/2 and M_d + M_b = -G).
     #[inline]
-    fn table_rates_about(&self, [a, r, dr, k, d]: [f64; 5], alpha: f64, alpha_dot: f64, start: Heading, u: f64) -> Rates {
+    fn table_rates_about(
+        &self,
+        [a, r, dr, k, d]: [f64; 5],
+        alpha: f64,
+        alpha_dot: f64,
+        start: Heading,
+        u: f64,
+    ) -> Rates {
         let ((sth, cth), swing) = turned(start, u);
         let axis = Vector2::new(-sth, cth);
         let side = Vector2::new(cth, sth);
@@ -482,7 +494,6 @@ mod tests {
     fn c_theta(alpha: f64, theta: f64, gamma: f64) -> f64 {
         3.0 * gamma * (3.0 + alpha.cos()) / (3.0 - alpha.cos()) * (alpha / 2.0 - theta).sin()
     }
-
 
     fn lcg(seed: &mut u64) -> f64 {
         *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);

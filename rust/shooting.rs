@@ -16,7 +16,9 @@ use std::f64::consts::TAU;
 
 use nalgebra::SVector;
 
-use crate::cycle::{normalise_theta, sample_times, CycleOptions, Integrator, LimitCycle, Samples, Status, Totals, Work};
+use crate::cycle::{
+    normalise_theta, sample_times, CycleOptions, Integrator, LimitCycle, Samples, Status, Totals, Work,
+};
 use crate::linearised;
 use crate::model::{Heading, Rates, Swimmer};
 use crate::stepper::{integrate, integrate_through_cancellable, Failure, Options, Solution, Stats, System};
@@ -38,7 +40,14 @@ pub struct Frame<'a> {
 
 impl<'a> Frame<'a> {
     pub fn new(swimmer: &'a Swimmer, stroke: &'a Stroke, theta0: f64, sigma: f64, linear: bool) -> Self {
-        Frame { swimmer, stroke, sigma, linear, start: Heading::new(theta0), swing: linearised::Swing::new(swimmer, stroke) }
+        Frame {
+            swimmer,
+            stroke,
+            sigma,
+            linear,
+            start: Heading::new(theta0),
+            swing: linearised::Swing::new(swimmer, stroke),
+        }
     }
 
     /// α, α̇, θ - θ0 at t given w, and Θ'(t) (what w's equation subtracts).
@@ -105,7 +114,19 @@ impl FullPeriod<'_> {
         let f = &self.0;
         let (alpha, alpha_dot, u, du) = f.at(t, w);
         let r = f.swimmer.rates_about(alpha, alpha_dot, f.start, u);
-        ([(r.theta_dot - du) / f.sigma, r.theta_dot_theta, r.centre_net[0], r.centre_net[1], r.hinge_net[0], r.hinge_net[1], r.power, r.hinge_power], r)
+        (
+            [
+                (r.theta_dot - du) / f.sigma,
+                r.theta_dot_theta,
+                r.centre_net[0],
+                r.centre_net[1],
+                r.hinge_net[0],
+                r.hinge_net[1],
+                r.power,
+                r.hinge_power,
+            ],
+            r,
+        )
     }
 }
 
@@ -120,7 +141,20 @@ impl System<12> for FullPeriod<'_> {
     #[inline]
     fn rhs(&self, t: f64, y: &SVector<f64, 12>) -> SVector<f64, 12> {
         let (h, r) = self.head(t, y[ix::U]);
-        SVector::<f64, 12>::from([h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], r.centre[0], r.centre[1], r.hinge[0], r.hinge[1]])
+        SVector::<f64, 12>::from([
+            h[0],
+            h[1],
+            h[2],
+            h[3],
+            h[4],
+            h[5],
+            h[6],
+            h[7],
+            r.centre[0],
+            r.centre[1],
+            r.hinge[0],
+            r.hinge[1],
+        ])
     }
 }
 
@@ -148,7 +182,14 @@ pub struct PeriodNewton {
 
 impl PeriodNewton {
     pub fn new(theta0: f64, stroke: &Stroke) -> Self {
-        PeriodNewton { theta0: normalise_theta(theta0, stroke), full_next: false, error: f64::INFINITY, curvature: 10.0, last_step: None, kicks: 0 }
+        PeriodNewton {
+            theta0: normalise_theta(theta0, stroke),
+            full_next: false,
+            error: f64::INFINITY,
+            curvature: 10.0,
+            last_step: None,
+            kicks: 0,
+        }
     }
 
     /// Takes F = θ(2π) - θ0 and ln μ of the period that started at `theta0` (run with the full
@@ -295,7 +336,13 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
 }
 
 /// `solve` with the periods integrated by `integ` (samples always by the crate's own).
-pub fn solve_with<P: PeriodIntegrator>(integ: &P, swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &dyn Fn() -> bool) -> LimitCycle {
+pub fn solve_with<P: PeriodIntegrator>(
+    integ: &P,
+    swimmer: &Swimmer,
+    stroke: &Stroke,
+    opts: &CycleOptions,
+    cancel: &dyn Fn() -> bool,
+) -> LimitCycle {
     let sigma = rest_scale(swimmer, stroke);
     let frame = |theta0: f64| Frame::new(swimmer, stroke, theta0, sigma, true);
     let mut o = opts.integration;
@@ -319,7 +366,12 @@ pub fn solve_with<P: PeriodIntegrator>(integ: &P, swimmer: &Swimmer, stroke: &St
             let (y, samples, st, failure) = final_period(integ, frame(start), &tightened(&o), &times, cancel);
             work.stats += st;
             if let Some(f) = failure {
-                return fail(work, Status::IntegrationFailed, format!("integration of period {} failed: {f}", work.periods), start);
+                return fail(
+                    work,
+                    Status::IntegrationFailed,
+                    format!("integration of period {} failed: {f}", work.periods),
+                    start,
+                );
             }
             let (f, log_mu) = (sigma * y[ix::U], y[ix::LOG_MU]);
             if newton.update(f, log_mu, true, opts, stroke) {
@@ -339,7 +391,12 @@ pub fn solve_with<P: PeriodIntegrator>(integ: &P, swimmer: &Swimmer, stroke: &St
             let sol: Solution<2> = integ.period(&PeriodMap(frame(start)), rough.as_ref().unwrap_or(&o));
             work.stats += sol.stats;
             if let Some(fl) = sol.failure {
-                return fail(work, Status::IntegrationFailed, format!("integration of period {} failed: {fl}", work.periods), start);
+                return fail(
+                    work,
+                    Status::IntegrationFailed,
+                    format!("integration of period {} failed: {fl}", work.periods),
+                    start,
+                );
             }
             if sol.first_step.is_finite() && rough.is_none() {
                 o.first_step = Some(sol.first_step);
@@ -363,7 +420,15 @@ fn not_settled(opts: &CycleOptions, error: f64, theta0: f64) -> String {
 }
 
 /// The converged cycle from the final period that started at `start`.
-fn finish(swimmer: &Swimmer, stroke: &Stroke, start: f64, error: f64, y: &[f64; 8], mut samples: Samples, work: Work) -> LimitCycle {
+fn finish(
+    swimmer: &Swimmer,
+    stroke: &Stroke,
+    start: f64,
+    error: f64,
+    y: &[f64; 8],
+    mut samples: Samples,
+    work: Work,
+) -> LimitCycle {
     // Report θ0 within half a turn of equilibrium, as collocation does; the samples follow.
     let theta0 = normalise_theta(start, stroke);
     let shift = theta0 - start;

@@ -44,7 +44,11 @@ impl Stroke {
     /// (touching 0, as the paper's stroke does, is allowed; the links then overlap).
     pub fn fourier(c0: f64, a: Vec<f64>, b: Vec<f64>) -> Result<Self, Error> {
         if a.len() != b.len() {
-            return Err(Error::invalid("stroke", "Fourier coefficients a and b of equal length", format!("{} and {}", a.len(), b.len())));
+            return Err(Error::invalid(
+                "stroke",
+                "Fourier coefficients a and b of equal length",
+                format!("{} and {}", a.len(), b.len()),
+            ));
         }
         if a.len() > MAX_HARMONICS {
             return Err(Error::invalid("stroke", format!("at most {MAX_HARMONICS} harmonics"), a.len()));
@@ -60,10 +64,18 @@ impl Stroke {
     /// [0, 2π) and swings by at least ALPHA0_MIN.
     fn fourier_in_range(c0: f64, a: Vec<f64>, b: Vec<f64>, (lo, hi): (f64, f64)) -> Result<Self, Error> {
         if lo < -1e-12 || hi >= TAU {
-            return Err(Error::invalid("stroke", "a hinge angle α(t) within [0, 2π) at all times", format!("α ranging over [{lo:.6e}, {hi:.6e}]")));
+            return Err(Error::invalid(
+                "stroke",
+                "a hinge angle α(t) within [0, 2π) at all times",
+                format!("α ranging over [{lo:.6e}, {hi:.6e}]"),
+            ));
         }
         if !(hi - lo >= ALPHA0_MIN) {
-            return Err(Error::invalid("stroke", format!("a swing of α (max - min) of at least {ALPHA0_MIN:e}, as for the sinusoid's α0"), hi - lo));
+            return Err(Error::invalid(
+                "stroke",
+                format!("a swing of α (max - min) of at least {ALPHA0_MIN:e}, as for the sinusoid's α0"),
+                hi - lo,
+            ));
         }
         Ok(Stroke::Fourier { c0, a, b, range: (lo, hi) })
     }
@@ -211,7 +223,6 @@ impl Stroke {
     }
 }
 
-
 /// The extremes of a trigonometric polynomial and where they are reached.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Extremes {
@@ -255,8 +266,13 @@ pub fn critical_times(a: &[f64], b: &[f64]) -> Result<Vec<f64>, Error> {
         e[n + k] = Complex::new(da[k - 1], -db[k - 1]) * 0.5;
         e[n - k] = Complex::new(da[k - 1], db[k - 1]) * 0.5;
     }
-    let roots = polynomial_roots(&e)
-        .ok_or_else(|| Error::invalid("stroke", "Fourier coefficients whose extremes can be located", "a root search that did not converge"))?;
+    let roots = polynomial_roots(&e).ok_or_else(|| {
+        Error::invalid(
+            "stroke",
+            "Fourier coefficients whose extremes can be located",
+            "a root search that did not converge",
+        )
+    })?;
     let mut times: Vec<f64> = roots.iter().map(|z| z.im.atan2(z.re).rem_euclid(TAU)).collect();
     let polish = |mut t: f64| {
         for _ in 0..3 {
@@ -338,7 +354,6 @@ pub fn trig_extremes(c0: f64, a: &[f64], b: &[f64]) -> Result<Extremes, Error> {
     Ok(ex)
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -347,7 +362,10 @@ mod tests {
     fn crossings_of_a_level_in_closed_form_and_by_search() {
         // The sinusoid α0/2 (1 + sin t) as itself (closed form) and as a Fourier stroke (search).
         for alpha0 in [0.3, 2.0, 6.2] {
-            let (s, f) = (Stroke::sinusoid(alpha0).unwrap(), Stroke::fourier(0.5 * alpha0, vec![0.0], vec![0.5 * alpha0]).unwrap());
+            let (s, f) = (
+                Stroke::sinusoid(alpha0).unwrap(),
+                Stroke::fourier(0.5 * alpha0, vec![0.0], vec![0.5 * alpha0]).unwrap(),
+            );
             let levels = [0.12, 0.61, TAU - 0.12];
             let (a, b) = (s.crossings(&levels), f.crossings(&levels));
             assert_eq!(a.len(), b.len(), "α0 = {alpha0}: {a:?} vs {b:?}");
@@ -414,7 +432,10 @@ mod tests {
         // cos t + cos 2t/4... with a known minimum: q = cos 2t - 2 cos t has q' = 2 sin t (1 - 2 cos t),
         // extremes at t = 0 (-1), π (3) and cos t = 1/2 (q = -1/2 - 1 = -3/2).
         let ex = trig_extremes(0.0, &[-2.0, 1.0], &[0.0, 0.0]).unwrap();
-        assert!((ex.min + 1.5).abs() < 1e-15 && (ex.t_min - TAU / 6.0).abs().min((ex.t_min - 5.0 * TAU / 6.0).abs()) < 1e-12);
+        assert!(
+            (ex.min + 1.5).abs() < 1e-15
+                && (ex.t_min - TAU / 6.0).abs().min((ex.t_min - 5.0 * TAU / 6.0).abs()) < 1e-12
+        );
         assert!((ex.max - 3.0).abs() < 1e-15 && (ex.t_max - std::f64::consts::PI).abs() < 1e-12);
         let (a, b) = ([0.3, -0.2, 0.05, 0.0, 0.013], [0.5, 0.21, -0.07, 0.02, 0.0]);
         let ex = trig_extremes(1.0, &a, &b).unwrap();
@@ -423,7 +444,10 @@ mod tests {
             assert!(v >= ex.min - 1e-15 && v <= ex.max + 1e-15);
         }
         assert_eq!(Stroke::fourier(1.0, a.to_vec(), b.to_vec()).unwrap().eval(ex.t_min).0, ex.min);
-        assert_eq!(trig_extremes(2.5, &[0.0; 3], &[0.0; 3]).unwrap(), Extremes { min: 2.5, t_min: 0.0, max: 2.5, t_max: 0.0 });
+        assert_eq!(
+            trig_extremes(2.5, &[0.0; 3], &[0.0; 3]).unwrap(),
+            Extremes { min: 2.5, t_min: 0.0, max: 2.5, t_max: 0.0 }
+        );
         // A single harmonic m (z^2m + 1, roots evenly spread: a shape root finders stall on)
         // at every m a stroke may have.
         for m in 1..=MAX_HARMONICS {

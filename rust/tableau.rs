@@ -27,15 +27,8 @@ pub const A: [[f64; 6]; STAGES] = [
 pub const B: [f64; 6] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0];
 
 /// Error weights E = b5 - b4 over all seven stages; they sum to zero.
-pub const E: [f64; STAGES] = [
-    -71.0 / 57600.0,
-    0.0,
-    71.0 / 16695.0,
-    -71.0 / 1920.0,
-    17253.0 / 339200.0,
-    -22.0 / 525.0,
-    1.0 / 40.0,
-];
+pub const E: [f64; STAGES] =
+    [-71.0 / 57600.0, 0.0, 71.0 / 16695.0, -71.0 / 1920.0, 17253.0 / 339200.0, -22.0 / 525.0, 1.0 / 40.0];
 
 /// Dense output: y(t + x h) = y + h Σ_i k_i Σ_j P[i][j] x^(j+1), a 4th-order continuous extension.
 pub const P: [[f64; 4]; STAGES] = [

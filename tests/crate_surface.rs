@@ -108,7 +108,12 @@ fn closed_form_equals_the_nalgebra_rft_solve_at_one_half() {
         let swr = [rates.hinge.x, rates.hinge.y, rates.theta_dot];
         let via_rft = sw.with_kinematics(Kinematics::RftSolve).rates(al, ad, th);
         for i in 0..3 {
-            assert!(close(eq3[i], want[i], 1e-12), "Eq. 3 [{i}] at α {al} θ {th} α̇ {ad} γ {g}: {} vs {}", eq3[i], want[i]);
+            assert!(
+                close(eq3[i], want[i], 1e-12),
+                "Eq. 3 [{i}] at α {al} θ {th} α̇ {ad} γ {g}: {} vs {}",
+                eq3[i],
+                want[i]
+            );
             assert!(close(core[i], want[i], 1e-12), "rft_velocity [{i}]");
             assert!(close(swr[i], want[i], 1e-12), "Swimmer::rates [{i}]");
         }
@@ -131,7 +136,9 @@ fn closed_form_equals_rft_coefficients_and_the_solve_at_other_ratios() {
             let rc = rft_coefficients(al, ratio);
             let (r, k) = rft_centre(al, ratio);
             let a = rft_solve(al, 0.0, 1.0, 0.0, ratio).y;
-            for (name, got, want) in [("a", cf.a, a), ("r", cf.r, r), ("k", cf.k, k), ("a", rc.a, a), ("r", rc.r, r), ("k", rc.k, k)] {
+            for (name, got, want) in
+                [("a", cf.a, a), ("r", cf.r, r), ("k", cf.k, k), ("a", rc.a, a), ("r", rc.r, r), ("k", rc.k, k)]
+            {
                 assert!(close(got, want, 1e-12), "{name} at α {al}, ratio {ratio}: {got} vs {want}");
             }
             // rft_coefficients takes r' by finite differences.
@@ -188,7 +195,12 @@ fn limit_cycle_is_periodic_stable_and_independent_of_the_guess() {
         for d in [-2.8, -1.0, 0.5, 2.8] {
             let other = cycle(a0, g, Some(c.theta0 + d));
             assert!(other.converged(), "{}", other.message);
-            assert!((other.theta0 - c.theta0).abs() < 1e-8, "α0 {a0} γ {g} guess θ0{d:+}: {} vs {}", other.theta0, c.theta0);
+            assert!(
+                (other.theta0 - c.theta0).abs() < 1e-8,
+                "α0 {a0} γ {g} guess θ0{d:+}: {} vs {}",
+                other.theta0,
+                c.theta0
+            );
         }
         // Over a closed cycle the hinge moves as the centre of rotation, and the hinge does
         // all the work that is dissipated.
@@ -219,7 +231,13 @@ fn fourier_with_one_sine_term_is_the_sinusoid() {
         let (c, d) = (limit_cycle(&sw, &sin, &o), limit_cycle(&sw, &four, &o));
         assert!(c.converged() && d.converged());
         assert_eq!(c.periods, d.periods);
-        for (name, x, y) in [("θ0", c.theta0, d.theta0), ("Δx'", c.dx, d.dx), ("Δy'", c.dy, d.dy), ("work", c.work, d.work), ("E", c.efficiency, d.efficiency)] {
+        for (name, x, y) in [
+            ("θ0", c.theta0, d.theta0),
+            ("Δx'", c.dx, d.dx),
+            ("Δy'", c.dy, d.dy),
+            ("work", c.work, d.work),
+            ("E", c.efficiency, d.efficiency),
+        ] {
             assert!((x - y).abs() <= 1e-12 * x.abs().max(1e-3), "{name}: sinusoid {x} vs Fourier {y}");
         }
         // From each one's default start: the same cycle to the convergence tolerance.
@@ -231,9 +249,11 @@ fn fourier_with_one_sine_term_is_the_sinusoid() {
 #[test]
 fn sweep_matches_single_cycles_and_the_fourier_family() {
     let pts: Vec<(f64, f64)> = (0..10).map(|i| (0.4 + 0.55 * i as f64, 0.1 * 1.6f64.powi(i))).collect();
-    let settings = |family| SweepSettings { family, drag_ratio: 0.5, kinematics: Kinematics::ClosedForm, cycle: options(None) };
+    let settings =
+        |family| SweepSettings { family, drag_ratio: 0.5, kinematics: Kinematics::ClosedForm, cycle: options(None) };
     let s = settings(StrokeFamily::Sinusoid);
-    let out = sweep::with_threads(None, || sweep::sweep(&s, &pts, 3, &Progress::default(), |_, _| {})).unwrap().unwrap();
+    let out =
+        sweep::with_threads(None, || sweep::sweep(&s, &pts, 3, &Progress::default(), |_, _| {})).unwrap().unwrap();
     assert_eq!(out.len(), pts.len());
     for (c, &(a0, g)) in out.iter().zip(&pts) {
         assert_eq!(*c, cycle(a0, g, None));
@@ -269,7 +289,12 @@ fn bad_input_is_an_error_naming_the_argument() {
         assert_eq!(name(e), "drag_ratio");
     }
     assert!(Swimmer::new(1.0, 1.0).is_ok());
-    let s = SweepSettings { family: StrokeFamily::Sinusoid, drag_ratio: 0.5, kinematics: Kinematics::ClosedForm, cycle: CycleOptions::default() };
+    let s = SweepSettings {
+        family: StrokeFamily::Sinusoid,
+        drag_ratio: 0.5,
+        kinematics: Kinematics::ClosedForm,
+        cycle: CycleOptions::default(),
+    };
     let e = sweep::sweep(&s, &[(2.0, 1.0), (0.0, 1.0)], 1, &Progress::default(), |_, _| {}).unwrap_err();
     assert_eq!(name(e), "alpha0");
 }
