@@ -432,11 +432,14 @@ fn instance_with_dict<'py>(cls: &Bound<'py, PyType>, d: Bound<'py, PyDict>) -> P
     }
 }
 
+/// A result's field named for its column.
+type Column<T> = (&'static str, fn(&LimitCycle) -> T);
+
 /// Columns of many limit cycles as arrays (one entry per point); messages as `message_code`
 /// (int32 per point) into `messages` (the distinct strings, in order of first appearance).
 fn columns<'py>(py: Python<'py>, cs: &[LimitCycle]) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    let floats: [(&str, fn(&LimitCycle) -> f64); 9] = [
+    let floats: [Column<f64>; 9] = [
         ("theta0", |c| c.theta0),
         ("residual", |c| c.residual),
         ("dx", |c| c.dx),
@@ -733,11 +736,10 @@ fn trajectory<'py>(
     })
 }
 
-fn pair<'py>(
-    py: Python<'py>,
-    n: usize,
-    f: impl Fn(usize) -> (f64, f64),
-) -> (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>) {
+/// Two float64 arrays of one length.
+type ArrayPair<'py> = (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>);
+
+fn pair<'py>(py: Python<'py>, n: usize, f: impl Fn(usize) -> (f64, f64)) -> ArrayPair<'py> {
     let (mut x, mut y) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for i in 0..n {
         let (a, b) = f(i);
@@ -756,7 +758,7 @@ fn connection<'py>(
     theta: &Bound<'py, PyAny>,
     frame: &str,
     drag_ratio: &Bound<'py, PyAny>,
-) -> PyResult<(Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>)> {
+) -> PyResult<ArrayPair<'py>> {
     let drag_ratio = real("drag_ratio", drag_ratio)?;
     crate::model::check_drag_ratio(drag_ratio)?;
     let fr = match frame {
@@ -776,7 +778,7 @@ fn curl<'py>(
     alpha: &Bound<'py, PyAny>,
     theta: &Bound<'py, PyAny>,
     drag_ratio: &Bound<'py, PyAny>,
-) -> PyResult<(Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>)> {
+) -> PyResult<ArrayPair<'py>> {
     let drag_ratio = real("drag_ratio", drag_ratio)?;
     crate::model::check_drag_ratio(drag_ratio)?;
     let (a, t) = (float_vec("alpha", alpha)?, float_vec("theta", theta)?);
@@ -880,7 +882,7 @@ fn stroke_eval<'py>(
     stroke_kind: &str,
     stroke_coeffs: Vec<f64>,
     t: &Bound<'py, PyAny>,
-) -> PyResult<(Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>)> {
+) -> PyResult<ArrayPair<'py>> {
     let st = stroke(stroke_kind, &stroke_coeffs)?;
     let ts = float_vec("t", t)?;
     Ok(pair(py, ts.len(), |i| st.eval(ts[i])))

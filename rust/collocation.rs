@@ -359,8 +359,8 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             let mean = theta.iter().sum::<f64>() / n as f64;
             ws.centred.iter_mut().zip(&theta).for_each(|(c, v)| *c = v - mean);
             ws.fft.derivative(&ws.centred, &mut ws.residual);
-            for j in 0..n {
-                let (c, dc) = nodes.buoyant_rotation(j, theta[j]);
+            for (j, &th) in theta.iter().enumerate() {
+                let (c, dc) = nodes.buoyant_rotation(j, th);
                 ws.residual[j] = c - ws.residual[j];
                 ws.diag[j] = dc;
             }
@@ -384,8 +384,8 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             }
             // A safeguard: no Newton step turns the body by more than half a radian.
             let damp = if big > 0.5 { 0.5 / big } else { 1.0 };
-            for j in 0..n {
-                theta[j] += damp * ws.step[j];
+            for (th, s) in theta.iter_mut().zip(&ws.step) {
+                *th += damp * s;
             }
             let step_mean = ws.step.iter().sum::<f64>() / n as f64;
             let shape = ws.step.iter().fold(0.0f64, |m, v| m.max((v - step_mean).abs()));

@@ -74,7 +74,7 @@ mod tests {
         let (ok, h) = c.accept(1e-3, 1.0);
         assert!(ok && h > 1.0 && h <= MAX_FACTOR);
         let (ok, h) = c.accept(50.0, 1.0);
-        assert!(!ok && h < 1.0 && h >= MIN_FACTOR);
+        assert!(!ok && (MIN_FACTOR..1.0).contains(&h));
         // After a rejection the next accepted step may not grow.
         let (ok, h) = c.accept(1e-6, 1.0);
         assert!(ok && h <= 1.0);

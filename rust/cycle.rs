@@ -15,6 +15,7 @@
 //!   start over the period (as vectors); the sampled power: s = its largest value;
 //! - efficiency E = 2ε ŝ²/⟨P⟩ and floquet μ = exp(ln μ): the relative error that follows from
 //!   theirs (2 δŝ/ŝ + δP/P, and δ(ln μ)).
+//!
 //! Where the solver cannot vouch for that, the result is not converged, its figures are NaN
 //! and `message` says why.
 

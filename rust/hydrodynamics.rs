@@ -328,10 +328,9 @@ impl Mesh {
             }
         }
         let mut den = 0.0;
-        for i in 0..self.order {
-            let t = self.bary[i] / (x - self.ref_x[i]);
-            out[i] = t;
-            den += t;
+        for (o, (&b, &xi)) in out.iter_mut().zip(self.bary.iter().zip(&self.ref_x)) {
+            *o = b / (x - xi);
+            den += *o;
         }
         out.iter_mut().for_each(|o| *o /= den);
     }
@@ -901,8 +900,7 @@ impl CoefficientTable {
         let (x2, x3) = if self.log_map { (-x1 / lo, 2.0 * x1 / (lo * lo)) } else { (0.0, 0.0) };
         let h = 1e-3 * lo;
         let g: Vec<[f64; 4]> = (-2..=2).map(|k| self.rft_values(lo + k as f64 * h)).collect();
-        for i in 0..4 {
-            let c = &self.series[i];
+        for (i, c) in self.series.iter().enumerate() {
             let d1 = cheb_derivative(c);
             let d2 = cheb_derivative(&d1);
             let d3 = cheb_derivative(&d2);
@@ -1276,8 +1274,8 @@ mod tests {
             for j in 0..=200 {
                 let x = -1.0 + 0.01 * j as f64;
                 let (v, dr) = clenshaw4(&t.packed, x);
-                for i in 0..4 {
-                    assert_eq!(v[i].to_bits(), clenshaw(&t.series[i], x).0.to_bits());
+                for (vi, series) in v.iter().zip(&t.series) {
+                    assert_eq!(vi.to_bits(), clenshaw(series, x).0.to_bits());
                 }
                 assert_eq!(dr.to_bits(), clenshaw(&t.series[1], x).1.to_bits());
             }

@@ -8,6 +8,9 @@
 //! `limit_cycle`); parallel sweeps (`sweep`). The Python bindings (`bindings`) are behind the
 //! `python` feature that maturin turns on (`hydro_bindings` for the hydrodynamics).
 
+// `!(x > 0.0)` is how this crate refuses NaN together with the values out of range.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod error;
 mod kept;
 pub mod trig;

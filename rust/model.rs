@@ -540,7 +540,7 @@ mod tests {
         assert_eq!(tab.drag_ratio, 0.5);
         let mut s = 11;
         for _ in 0..300 {
-            let (al, ad, th) = (6.28 * lcg(&mut s), 4.0 * lcg(&mut s) - 2.0, 6.0 * lcg(&mut s) - 3.0);
+            let (al, ad, th) = (std::f64::consts::TAU * lcg(&mut s), 4.0 * lcg(&mut s) - 2.0, 6.0 * lcg(&mut s) - 3.0);
             let (p, q) = (sw.rates(al, ad, th), tab.rates(al, ad, th));
             for (x, y) in [
                 (p.theta_dot, q.theta_dot),

@@ -251,7 +251,7 @@ pub const LOOSEST_FIRST_RTOL: f64 = 1e-5;
 /// save less than it can cost (the period after it is never the last).
 fn loosened(o: &Options) -> Option<Options> {
     let factor = FIRST_LOOSENING.min(LOOSEST_FIRST_RTOL / o.rtol);
-    (factor >= 100.0).then(|| Options { rtol: o.rtol * factor, atol: o.atol * factor, first_step: None, ..*o })
+    (factor >= 100.0).then_some(Options { rtol: o.rtol * factor, atol: o.atol * factor, first_step: None, ..*o })
 }
 
 /// The scale σ of what the linear theory leaves of θ's swing: at most the swing itself, and

@@ -163,6 +163,7 @@ pub fn integrate<const N: usize, S: System<N>>(
 /// through many stops (millions of samples) stops promptly when told to. Each batch starts
 /// with the first step the previous one took. Returns the state reached (at the last stop,
 /// or where it stopped), the work done and any failure.
+#[allow(clippy::too_many_arguments)]
 pub fn integrate_through_cancellable<const N: usize, S: System<N>>(
     sys: &S,
     t0: f64,

@@ -15,7 +15,7 @@ pub const ALPHA0_MIN: f64 = 1e-4;
 
 /// Checks a stroke amplitude α0 in [ALPHA0_MIN, 2π).
 pub fn check_alpha0(alpha0: f64) -> Result<f64, Error> {
-    if alpha0.is_finite() && alpha0 >= ALPHA0_MIN && alpha0 < TAU {
+    if (ALPHA0_MIN..TAU).contains(&alpha0) {
         Ok(alpha0)
     } else {
         Err(Error::invalid("alpha0", format!("in [{ALPHA0_MIN:e}, 2π)"), alpha0))
