@@ -560,7 +560,9 @@ impl LentCores {
         slf
     }
 
-    fn __exit__(&self, _kind: &Bound<'_, PyAny>, _value: &Bound<'_, PyAny>, _tb: &Bound<'_, PyAny>) -> bool {
+    /// Ends the loan, whatever ended the block (the exception, if any, goes on).
+    fn __exit__(&self, kind: &Bound<'_, PyAny>, value: &Bound<'_, PyAny>, traceback: &Bound<'_, PyAny>) -> bool {
+        let _ = (kind, value, traceback);
         self.lent.lock().unwrap_or_else(|e| e.into_inner()).take();
         false
     }

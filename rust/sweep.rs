@@ -2,7 +2,7 @@
 //! efficiency map of the paper's Fig. 4. Points are independent and each is computed by the
 //! same code whatever the thread count, so results are bit-for-bit reproducible.
 
-use std::sync::atomic::{AtomicBool, AtomicU32, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
@@ -72,12 +72,26 @@ pub struct Progress {
 /// sweep on k workers computes at most max(1, k − n) chunks at once, and the rest of its
 /// workers wait, so that work (e.g. a figure being prepared on the interpreter's thread) has a
 /// core to itself. Which worker computes a point never changes the point's bits.
-static LENT_CORES: AtomicUsize = AtomicUsize::new(0);
-/// The process that lent them: a child forked meanwhile lends none (its lenders did not
-/// survive the fork to give them back).
-static LENDER: AtomicU32 = AtomicU32::new(0);
+static LENT: AtomicU64 = AtomicU64::new(0);
 
-/// `n` cores lent to other work of this process while the value lives (see `LENT_CORES`).
+/// (lending process, cores lent) packed in `LENT`'s 64 bits. A child forked while cores were
+/// lent starts from none: its lenders did not survive the fork to give them back.
+fn unpack(v: u64) -> (u32, usize) {
+    ((v >> 32) as u32, (v & 0xffff_ffff) as usize)
+}
+
+/// Changes the cores this process has lent by `change(now)` (what another process lent counts
+/// as none).
+fn lend(change: impl Fn(usize) -> usize) {
+    let me = std::process::id();
+    let _ = LENT.fetch_update(Ordering::AcqRel, Ordering::Acquire, |v| {
+        let (pid, n) = unpack(v);
+        let n = change(if pid == me { n } else { 0 }).min(u32::MAX as usize);
+        Some(((me as u64) << 32) | n as u64)
+    });
+}
+
+/// `n` cores lent to other work of this process while the value lives (see `LENT`).
 #[derive(Debug)]
 pub struct LentCores {
     cores: usize,
@@ -86,26 +100,24 @@ pub struct LentCores {
 
 impl LentCores {
     pub fn new(cores: usize) -> Self {
-        let pid = std::process::id();
-        LENDER.store(pid, Ordering::Release);
-        LENT_CORES.fetch_add(cores, Ordering::AcqRel);
-        LentCores { cores, pid }
+        lend(|n| n.saturating_add(cores));
+        LentCores { cores, pid: std::process::id() }
     }
 }
 
 impl Drop for LentCores {
     fn drop(&mut self) {
         if self.pid == std::process::id() {
-            LENT_CORES.fetch_sub(self.cores, Ordering::AcqRel);
+            lend(|n| n.saturating_sub(self.cores));
         }
     }
 }
 
 /// How many cores this process has lent now.
 pub fn lent_cores() -> usize {
-    match LENT_CORES.load(Ordering::Acquire) {
-        0 => 0,
-        n if LENDER.load(Ordering::Acquire) == std::process::id() => n,
+    match unpack(LENT.load(Ordering::Acquire)) {
+        (_, 0) => 0,
+        (pid, n) if pid == std::process::id() => n,
         _ => 0,
     }
 }
@@ -272,23 +284,28 @@ mod tests {
             cycle: CycleOptions::default(),
         };
         let pts: Vec<(f64, f64)> = (0..12).map(|i| (0.3 + 0.4 * i as f64, 0.2 * 1.3f64.powi(i))).collect();
-        // The most chunks at once, each held 2 ms after it is computed.
-        let at_once = |pts: &[(f64, f64)]| {
+        // The most chunks at once on 3 workers, each held 2 ms after it is computed, or (`meet`)
+        // until a second one is held too (5 s at most: a busy machine may start it late).
+        let at_once = |pts: &[(f64, f64)], meet: bool| {
             let (now, most) = (AtomicUsize::new(0), AtomicUsize::new(0));
             let out = with_threads(Some(3), || {
                 sweep(&s, pts, 1, &Progress::default(), |_, _| {
                     most.fetch_max(now.fetch_add(1, SeqCst) + 1, SeqCst);
+                    let began = std::time::Instant::now();
                     std::thread::sleep(std::time::Duration::from_millis(2));
+                    while meet && most.load(SeqCst) < 2 && began.elapsed().as_secs() < 5 {
+                        std::thread::sleep(std::time::Duration::from_micros(100));
+                    }
                     now.fetch_sub(1, SeqCst);
                 })
             });
             (out.unwrap().unwrap(), most.load(SeqCst))
         };
-        let (free, most_free) = at_once(&pts);
+        let (free, most_free) = at_once(&pts, true);
         assert!(most_free >= 2, "{most_free}");
         for lend in [2, 7] {
             let lent = LentCores::new(lend); // 3 workers less 2 (or 7): one chunk at a time
-            let (held, most) = at_once(&pts);
+            let (held, most) = at_once(&pts, false);
             drop(lent);
             assert_eq!(most, 1);
             assert_eq!(held, free);
@@ -298,9 +315,17 @@ mod tests {
 
     #[test]
     fn pools_are_kept_by_thread_count() {
-        let (a, b) = (pool(3).unwrap(), pool(3).unwrap());
-        assert!(Arc::ptr_eq(&a, &b));
-        assert_eq!(a.current_num_threads(), 3);
+        // A call that finds the list locked (another test at it) gets a pool of its own, so
+        // the kept one is asked for until two calls in a row find it.
+        let kept = (0..1000).any(|_| {
+            let (a, b) = (pool(3).unwrap(), pool(3).unwrap());
+            assert_eq!(a.current_num_threads(), 3);
+            Arc::ptr_eq(&a, &b) || {
+                std::thread::sleep(std::time::Duration::from_millis(1));
+                false
+            }
+        });
+        assert!(kept);
         for n in 1..=POOLS_KEPT + 2 {
             assert_eq!(with_threads(Some(n), rayon::current_num_threads).unwrap(), n);
         }

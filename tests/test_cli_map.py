@@ -116,3 +116,11 @@ def test_python_dash_m(tmp_path):
     assert r.returncode == 0, r.stderr
     assert fig.stat().st_size > 0 and twolink.EfficiencyMap.load(data).shape == (3, 3)
     assert "best efficiency" in r.stdout and "9/9" in r.stderr
+    # Through the console entry, which freezes what is alive before the exit: every file is
+    # whole and every line out.
+    from PIL import Image
+
+    with Image.open(fig) as image:
+        image.load()
+        assert image.mode == "RGB" and image.info["Software"].startswith("Matplotlib")
+    assert r.stdout.endswith("points not converged: 0 of 9\n")

@@ -34,11 +34,6 @@ def test_the_stub_declares_what_the_core_exports():
     assert set(_declared()) == _exported()
 
 
-def _parameters(node: ast.FunctionDef) -> list[str]:
-    a = node.args
-    return [p.arg for p in [*a.posonlyargs, *a.args, *a.kwonlyargs] if p.arg != "self"]
-
-
 def _shape(node: ast.FunctionDef) -> list[tuple[str, bool, bool]]:
     """(name, keyword-only, has a default) of each parameter of a stubbed function."""
     a = node.args
@@ -57,10 +52,19 @@ def test_each_function_has_the_cores_parameters(name):
     assert _shape(_declared()[name]) == runtime
 
 
+def _runtime_shape(f) -> list[tuple[str, bool, bool]]:
+    return [(p.name, p.kind is p.KEYWORD_ONLY, p.default is not p.empty)
+            for p in inspect.signature(f).parameters.values() if p.name not in ("self", "slf")]
+
+
 @pytest.mark.parametrize("name", sorted(k for k, v in _declared().items() if isinstance(v, ast.ClassDef)))
 def test_each_class_has_the_cores_methods(name):
+    """Every public method (and the context manager's) is stubbed, each with the core's
+    parameters, the constructor's included."""
     cls, node = getattr(_core, name), _declared()[name]
     stubbed = {n.name: n for n in node.body if isinstance(n, ast.FunctionDef)}
     public = {k for k in vars(cls) if not k.startswith("_") or k in ("__enter__", "__exit__")}
     assert public <= set(stubbed)
-    assert inspect.signature(cls).parameters.keys() == set(_parameters(stubbed["__init__"]))
+    assert _shape(stubbed["__init__"]) == _runtime_shape(cls)
+    for method in public:
+        assert _shape(stubbed[method]) == _runtime_shape(getattr(cls, method)), method

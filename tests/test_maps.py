@@ -123,8 +123,9 @@ def test_threads_and_chunks_do_not_change_results(small):
 
 
 def test_lent_cores_change_no_result(small):
-    """A sweep while cores are lent (`twolink map` lends one to its figure's warm-up) computes
-    on fewer at once and gives the same bits; the loan ends with its block, even by an error."""
+    """A sweep while cores are lent (`twolink map` lends one to its figure's warm-up) gives the
+    same bits (that it computes on fewer workers at once is tested in Rust, sweep.rs); the loans
+    add up and each ends with its block, even by an error."""
     assert _core.LentCores.now() == 0
     with _core.LentCores(1):
         with _core.LentCores(2):
@@ -137,6 +138,30 @@ def test_lent_cores_change_no_result(small):
         assert _core.LentCores.now() == 64
         raise RuntimeError("inside")
     assert _core.LentCores.now() == 0
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork here")
+def test_a_forked_child_lends_no_core_of_its_parent():
+    """The parent's loan, made before the fork, is not the child's: the child starts with none
+    lent, and its own loans come and go as the parent's do."""
+    with _core.LentCores(1):
+        read, write = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the child: report and leave at once
+            try:
+                seen = [_core.LentCores.now()]
+                with _core.LentCores(1):
+                    seen.append(_core.LentCores.now())
+                seen.append(_core.LentCores.now())
+                os.write(write, repr(seen).encode())
+            finally:
+                os._exit(0)
+        os.close(write)
+        with os.fdopen(read) as f:
+            seen = f.read()
+        os.waitpid(pid, 0)
+        assert _core.LentCores.now() == 1
+    assert seen == "[0, 1, 0]"
 
 
 @pytest.mark.parametrize("cores, exc", [(0, ValueError), (-1, ValueError), (1.5, TypeError), ("1", TypeError)])

@@ -8,6 +8,7 @@ work starts, and every failure is one line on stderr and exit status 2 (130 on C
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import math
 import os
@@ -282,15 +283,25 @@ def _directory(path: Path, option: str) -> Path:
 _FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
-def _warm_up_figure() -> None:
-    """`plot._render.warm_up` on a core lent by the sweeps meanwhile: the sweep of the default
-    map is shorter than matplotlib's import, so a worker that took the core would only delay
-    the figure (0.08 s of the default `twolink map`, against one more worker for the sweep)."""
+def _warm_up_figure(lend_a_core: bool) -> None:
+    """`plot._render.warm_up`, on a core lent by the sweeps meanwhile if ``lend_a_core``: the
+    sweep of the default map is shorter than matplotlib's import, so a worker that took the
+    import's core would only delay the figure (0.08 s of the default `twolink map`)."""
     from . import _core
     from .plot._render import warm_up
 
-    with _core.LentCores(1):
+    with _core.LentCores(1) if lend_a_core else contextlib.nullcontext():
         warm_up()
+
+
+def _takes_every_core(threads: int | None) -> bool:
+    """Whether a sweep on ``threads`` workers (None: every core) leaves no core of this process
+    free."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = os.cpu_count() or 1
+    return threads is None or threads >= cores
 
 
 def cmd_map(args) -> int:
@@ -300,27 +311,30 @@ def cmd_map(args) -> int:
     hyd = _hydrodynamics(args)
     # matplotlib's import and first use take longer than the default sweep: start them now, on
     # another thread with a core of its own, while the sweep runs with the interpreter detached.
-    warming = threading.Thread(target=_warm_up_figure, name="twolink-figure-warm-up")
+    warming = threading.Thread(target=_warm_up_figure, args=(_takes_every_core(args.threads),),
+                               name="twolink-figure-warm-up")
     warming.start()
     from .maps import efficiency_map
 
     partial = args.data.with_name(args.data.name + ".partial")
     try:
-        m = efficiency_map(args.alpha0, args.gamma, drag_ratio=args.drag_ratio, rtol=args.rtol, atol=args.atol,
-                           threads=args.threads, progress=not args.no_progress,
-                           checkpoint=partial if args.resume else None, hydrodynamics=hyd)
-    except KeyboardInterrupt:
-        if args.resume:
-            print(f"finished points are kept in {partial}; run the same command again to resume", file=sys.stderr)
-        raise
-    m.save(args.data)
-    print(f"wrote {args.data}")
-    if args.resume:  # the data file now holds everything the checkpoint did
-        import shutil
+        try:
+            m = efficiency_map(args.alpha0, args.gamma, drag_ratio=args.drag_ratio, rtol=args.rtol, atol=args.atol,
+                               threads=args.threads, progress=not args.no_progress,
+                               checkpoint=partial if args.resume else None, hydrodynamics=hyd)
+        except KeyboardInterrupt:
+            if args.resume:
+                print(f"finished points are kept in {partial}; run the same command again to resume",
+                      file=sys.stderr)
+            raise
+        m.save(args.data)
+        print(f"wrote {args.data}")
+        if args.resume:  # the data file now holds everything the checkpoint did
+            import shutil
 
-        shutil.rmtree(partial, ignore_errors=True)
-
-    warming.join()
+            shutil.rmtree(partial, ignore_errors=True)
+    finally:  # whatever happened, the warm-up (and its core's loan) ends before the command does
+        warming.join()
     from .plot.fig4 import efficiency_map as draw
 
     _save(draw(m), args.out)
@@ -572,8 +586,10 @@ def main(argv=None) -> int:
 def console() -> None:
     """The `twolink` command (and ``python -m twolink``): `main`, then the exit."""
     status = main()
-    # Everything is written and closed by now. The interpreter's last collections would walk
-    # every object matplotlib's import made (0.1 s of a `twolink map`) to free memory the exit
-    # frees anyway: frozen objects are left out of them.
+    # Every command has written and closed what it writes (with-blocks, `write_atomic`) by the
+    # time it returns, and the interpreter flushes stdout and stderr itself. The objects alive
+    # now are frozen: the exit neither collects nor finalises them, where its last collections
+    # would walk every object matplotlib's import made (0.1 s of a `twolink map`) to free
+    # memory the exit frees anyway.
     gc.freeze()
     sys.exit(status)
