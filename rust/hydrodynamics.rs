@@ -780,10 +780,10 @@ impl CoefficientTable {
     pub fn build_watched(model: Model, aspect_ratio: f64, progress: &Progress) -> Result<CoefficientTable, Error> {
         check_aspect_for(model, aspect_ratio)?;
         let unit = unit_drag(model, aspect_ratio);
-        let valid_min = valid_alpha_min(model, aspect_ratio);
-        let (lo, log_map, n) = match model {
-            Model::Sbt => (valid_min, true, SBT_NODES),
-            _ => (0.0, false, RFT_NODES),
+        let (_, lo, log_map) = Self::domain(model, aspect_ratio);
+        let n = match model {
+            Model::Sbt => SBT_NODES,
+            _ => RFT_NODES,
         };
         let solve = |xs: &[f64]| -> Result<Vec<Reduced>, Error> {
             xs.par_iter()
@@ -818,11 +818,26 @@ impl CoefficientTable {
             n *= 2;
         };
         let tow = resistance_at(model, PI, 0.0, aspect_ratio, TABLE_RESOLUTION)[(0, 0)] / unit;
+        Ok(Self::assembled(model, aspect_ratio, series, tow))
+    }
+
+    /// (the valid range's lower end, where the series start, whether they are in ln α).
+    fn domain(model: Model, aspect_ratio: f64) -> (f64, f64, bool) {
+        let valid_min = valid_alpha_min(model, aspect_ratio);
+        match model {
+            Model::Sbt => (valid_min, valid_min, true),
+            _ => (valid_min, 0.0, false),
+        }
+    }
+
+    /// The table of (model, L/R) from its series and towing drag, joined to its continuation.
+    fn assembled(model: Model, aspect_ratio: f64, series: [Vec<f64>; 4], tow: f64) -> CoefficientTable {
+        let (valid_min, lo, log_map) = Self::domain(model, aspect_ratio);
         let (ep, ea) = match model {
             Model::Paper => (1.0, 0.5),
             _ => slender_coefficients(aspect_ratio),
         };
-        Ok(CoefficientTable {
+        CoefficientTable {
             model,
             aspect_ratio,
             lo,
@@ -835,7 +850,7 @@ impl CoefficientTable {
             packed: Vec::new(),
             pieces: Vec::new(),
         }
-        .joined())
+        .joined()
     }
 
     /// A table from stored series (a disk cache), checked for shape and finiteness.
@@ -855,29 +870,7 @@ impl CoefficientTable {
                 "a damaged table",
             ));
         }
-        let valid_min = valid_alpha_min(model, aspect_ratio);
-        let (lo, log_map) = match model {
-            Model::Sbt => (valid_min, true),
-            _ => (0.0, false),
-        };
-        let (ep, ea) = match model {
-            Model::Paper => (1.0, 0.5),
-            _ => slender_coefficients(aspect_ratio),
-        };
-        Ok(CoefficientTable {
-            model,
-            aspect_ratio,
-            lo,
-            log_map,
-            series,
-            rft_ratio: ea / ep,
-            tow,
-            valid_min,
-            join: [[0.0; 4]; 4],
-            packed: Vec::new(),
-            pieces: Vec::new(),
-        }
-        .joined())
+        Ok(Self::assembled(model, aspect_ratio, series, tow))
     }
 
     /// The RFT functions a, r, k, D at drag ratio `rft_ratio`.

@@ -255,14 +255,19 @@ fn pool(n: usize) -> Result<Arc<rayon::ThreadPool>, Error> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn thread_count_does_not_change_results() {
-        let s = SweepSettings {
+    /// The paper's sinusoids and swimmer, the default options.
+    fn paper_sinusoids() -> SweepSettings {
+        SweepSettings {
             family: StrokeFamily::Sinusoid,
             drag_ratio: 0.5,
             kinematics: Kinematics::ClosedForm,
             cycle: CycleOptions::default(),
-        };
+        }
+    }
+
+    #[test]
+    fn thread_count_does_not_change_results() {
+        let s = paper_sinusoids();
         let pts: Vec<(f64, f64)> = (0..24).map(|i| (0.3 + 0.24 * i as f64, 0.1 * 1.2f64.powi(i))).collect();
         let p = Progress::default();
         let one = with_threads(Some(1), || sweep(&s, &pts, 5, &p, |_, _| {})).unwrap().unwrap();
@@ -277,12 +282,7 @@ mod tests {
     #[test]
     fn lent_cores_hold_workers_back_and_change_nothing() {
         use std::sync::atomic::Ordering::SeqCst;
-        let s = SweepSettings {
-            family: StrokeFamily::Sinusoid,
-            drag_ratio: 0.5,
-            kinematics: Kinematics::ClosedForm,
-            cycle: CycleOptions::default(),
-        };
+        let s = paper_sinusoids();
         let pts: Vec<(f64, f64)> = (0..12).map(|i| (0.3 + 0.4 * i as f64, 0.2 * 1.3f64.powi(i))).collect();
         // The most chunks at once on 3 workers, each held 2 ms after it is computed, or (`meet`)
         // until a second one is held too (5 s at most: a busy machine may start it late).
@@ -335,12 +335,7 @@ mod tests {
 
     #[test]
     fn cancel_stops_the_sweep() {
-        let s = SweepSettings {
-            family: StrokeFamily::Sinusoid,
-            drag_ratio: 0.5,
-            kinematics: Kinematics::ClosedForm,
-            cycle: CycleOptions::default(),
-        };
+        let s = paper_sinusoids();
         let pts = vec![(2.0, 1.0); 50];
         let p = Progress::default();
         p.cancel.store(true, Ordering::Relaxed);
