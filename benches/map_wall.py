@@ -5,7 +5,9 @@
 
 Each run is a fresh interpreter (`python -m twolink map`, the progress bar on stderr, as a user
 runs it), timed from the parent; runs alternate between this checkout and --against (another
-PYTHONPATH), so both see the same load. Prints best, median and range of the wall time and the
+PYTHONPATH), so both see the same load. The runs read and write bytecode (__pycache__) as an
+installed package has it (pip compiles it), even where the environment sets
+PYTHONDONTWRITEBYTECODE, and one untimed run per checkout comes first to write it. Prints best, median and range of the wall time and the
 median CPU time (user + system, every thread) per checkout, and one
 in-process breakdown (imports, sweep, data file, figure) of this checkout. Nothing is asserted.
 """
@@ -54,9 +56,16 @@ def _children_cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
+def _environment(pythonpath: str) -> dict:
+    """The runs' environment: this one, with ``pythonpath`` and bytecode allowed."""
+    env = dict(os.environ, PYTHONPATH=pythonpath)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
 def once(pythonpath: str, where: str) -> tuple[float, float]:
     """(wall, CPU) seconds of one `python -m twolink map`."""
-    env = dict(os.environ, PYTHONPATH=pythonpath)
+    env = _environment(pythonpath)
     cpu, began = _children_cpu(), time.perf_counter()
     subprocess.run([sys.executable, "-m", "twolink", "map"], cwd=where, env=env, check=True,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -73,6 +82,8 @@ def main() -> None:
         paths["against"] = args.against
     times = {k: [] for k in paths}
     with tempfile.TemporaryDirectory() as where:
+        for path in paths.values():  # untimed: writes the bytecode, fills the file cache
+            once(path, where)
         for _ in range(args.runs):
             for k, path in paths.items():
                 times[k].append(once(path, where))
@@ -81,8 +92,7 @@ def main() -> None:
             print(f"{k} ({paths[k]}): wall best {min(ts):.2f} s, median {statistics.median(ts):.2f} s, "
                   f"range {min(ts):.2f}-{max(ts):.2f} s over {len(ts)} runs; CPU (all threads) median "
                   f"{statistics.median(cpu):.2f} s")
-        env = dict(os.environ, PYTHONPATH=str(HERE))
-        subprocess.run([sys.executable, "-c", BREAKDOWN], cwd=where, env=env, check=True)
+        subprocess.run([sys.executable, "-c", BREAKDOWN], cwd=where, env=_environment(str(HERE)), check=True)
 
 
 if __name__ == "__main__":
