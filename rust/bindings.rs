@@ -537,7 +537,8 @@ fn limit_cycle<'py>(
 }
 
 /// `with LentCores(n):` lends n cores of this process to the block's work: sweeps running
-/// meanwhile (on any thread) compute on at most max(1, workers − n) cores (`sweep::LentCores`).
+/// meanwhile (on any thread) leave them free, computing on at most max(1, cores − n) of their
+/// workers at once (`sweep::LentCores`).
 #[pyclass(module = "twolink._core")]
 struct LentCores {
     cores: usize,

@@ -68,10 +68,11 @@ pub struct Progress {
     pub cancel: AtomicBool,
 }
 
-/// Cores this process has lent to other work for a while (`LentCores`): while n are lent, a
-/// sweep on k workers computes at most max(1, k − n) chunks at once, and the rest of its
-/// workers wait, so that work (e.g. a figure being prepared on the interpreter's thread) has a
-/// core to itself. Which worker computes a point never changes the point's bits.
+/// Cores this process has lent to other work for a while (`LentCores`): while n of its c cores
+/// are lent, a sweep on k workers computes at most min(k, max(1, c − n)) chunks at once, and
+/// the rest of its workers wait, so that work (e.g. a figure being prepared on the
+/// interpreter's thread) has a core to itself; a sweep that leaves n cores free is not held
+/// back. Which worker computes a point never changes the point's bits.
 static LENT: AtomicU64 = AtomicU64::new(0);
 
 /// (lending process, cores lent) packed in `LENT`'s 64 bits. A child forked while cores were
@@ -115,15 +116,27 @@ impl Drop for LentCores {
 
 /// How many cores this process has lent now.
 pub fn lent_cores() -> usize {
-    match unpack(LENT.load(Ordering::Acquire)) {
-        (_, 0) => 0,
-        (pid, n) if pid == std::process::id() => n,
-        _ => 0,
+    let (pid, n) = unpack(LENT.load(Ordering::Acquire));
+    if n > 0 && pid == std::process::id() {
+        n
+    } else {
+        0
     }
+}
+
+/// The cores this process may run on (1 where that cannot be told).
+fn available_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
 /// How often a worker held back by lent cores looks again (a chunk takes about 0.5 ms).
 const LENT_POLL: std::time::Duration = std::time::Duration::from_millis(2);
+
+/// How many chunks a sweep on `workers` computes at once while `lent` of this process's
+/// `cores` are lent: min(workers, max(1, cores − lent)).
+fn chunks_at_once(workers: usize, cores: usize, lent: usize) -> usize {
+    workers.min(cores.saturating_sub(lent).max(1))
+}
 
 /// A place among a sweep's chunks computed at once, given back when dropped.
 struct Admitted<'a>(&'a AtomicUsize);
@@ -134,11 +147,20 @@ impl Drop for Admitted<'_> {
     }
 }
 
-/// Waits until fewer than max(1, workers − lent cores) chunks are being computed, then takes a
-/// place; None if the sweep is cancelled meanwhile.
-fn admitted<'a>(running: &'a AtomicUsize, workers: usize, progress: &Progress) -> Option<Admitted<'a>> {
+/// Waits until fewer than min(workers, max(1, cores − lent cores)) chunks are being computed,
+/// then takes a place; None if the sweep is cancelled meanwhile. `cores` is looked up only
+/// while cores are lent, once a sweep.
+fn admitted<'a>(
+    running: &'a AtomicUsize,
+    workers: usize,
+    cores: &std::sync::OnceLock<usize>,
+    progress: &Progress,
+) -> Option<Admitted<'a>> {
     loop {
-        let cap = workers.saturating_sub(lent_cores()).max(1);
+        let cap = match lent_cores() {
+            0 => workers,
+            lent => chunks_at_once(workers, *cores.get_or_init(available_cores), lent),
+        };
         let now = running.load(Ordering::Acquire);
         if now < cap && running.compare_exchange_weak(now, now + 1, Ordering::AcqRel, Ordering::Relaxed).is_ok() {
             return Some(Admitted(running));
@@ -171,12 +193,12 @@ where
         settings.family.member(a0)?;
     }
     let chunk = chunk.max(1);
-    let (running, workers) = (AtomicUsize::new(0), rayon::current_num_threads());
+    let (running, workers, cores) = (AtomicUsize::new(0), rayon::current_num_threads(), std::sync::OnceLock::new());
     let results: Vec<Option<Vec<LimitCycle>>> = points
         .par_chunks(chunk)
         .enumerate()
         .map(|(ci, pts)| {
-            let _place = admitted(&running, workers, progress)?;
+            let _place = admitted(&running, workers, &cores, progress)?;
             let mut out = Vec::with_capacity(pts.len());
             for &(a0, g) in pts {
                 if progress.cancel.load(Ordering::Relaxed) {
@@ -201,11 +223,9 @@ where
 /// pool cost a one-point map 25-40 µs of its 100-170), and a process forked after a sweep (e.g. a
 /// `ProcessPoolExecutor` worker) builds its own instead of using one whose threads it lacks.
 pub fn with_threads<R: Send>(threads: Option<usize>, f: impl FnOnce() -> R + Send) -> Result<R, Error> {
-    let threads = threads.or_else(|| std::thread::available_parallelism().ok().map(|n| n.get())).or(Some(1));
-    match threads {
-        None => Ok(f()),
-        Some(0) => Err(Error::invalid("threads", "None or an integer >= 1", 0)),
-        Some(n) => Ok(pool(n)?.install(f)),
+    match threads.unwrap_or_else(available_cores) {
+        0 => Err(Error::invalid("threads", "None or an integer >= 1", 0)),
+        n => Ok(pool(n)?.install(f)),
     }
 }
 
@@ -303,14 +323,24 @@ mod tests {
         };
         let (free, most_free) = at_once(&pts, true);
         assert!(most_free >= 2, "{most_free}");
-        for lend in [2, 7] {
-            let lent = LentCores::new(lend); // 3 workers less 2 (or 7): one chunk at a time
+        let cores = available_cores();
+        for lend in [cores - 1, cores + 4] {
+            let lent = LentCores::new(lend); // at most one core left to the sweep: one chunk at a time
             let (held, most) = at_once(&pts, false);
             drop(lent);
             assert_eq!(most, 1);
             assert_eq!(held, free);
         }
         assert_eq!(lent_cores(), 0);
+    }
+
+    #[test]
+    fn a_sweep_gives_up_only_the_cores_it_would_take() {
+        assert_eq!(chunks_at_once(3, 2, 1), 1);
+        assert_eq!(chunks_at_once(8, 8, 1), 7);
+        assert_eq!(chunks_at_once(2, 8, 1), 2); // 6 cores free already: not held back
+        assert_eq!(chunks_at_once(4, 8, 5), 3);
+        assert_eq!(chunks_at_once(3, 2, 7), 1); // never none
     }
 
     #[test]

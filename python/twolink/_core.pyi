@@ -64,7 +64,8 @@ def map_points(
 ) -> dict[str, Any]: ...  # float64 figures, int64 periods/nfev, int8 status/integrator, int32 message_code, messages
 class LentCores:
     """``with LentCores(n):`` lends n of this process's cores to the block's work: sweeps
-    running meanwhile compute on at most max(1, workers - n) of theirs."""
+    running meanwhile leave them free, computing on at most max(1, cores - n) of their
+    workers at once."""
 
     def __init__(self, cores: int) -> None: ...
     def __enter__(self) -> LentCores: ...

@@ -8,7 +8,6 @@ work starts, and every failure is one line on stderr and exit status 2 (130 on C
 from __future__ import annotations
 
 import argparse
-import contextlib
 import gc
 import math
 import os
@@ -283,25 +282,16 @@ def _directory(path: Path, option: str) -> Path:
 _FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
-def _warm_up_figure(lend_a_core: bool) -> None:
-    """`plot._render.warm_up`, on a core lent by the sweeps meanwhile if ``lend_a_core``: the
-    sweep of the default map is shorter than matplotlib's import, so a worker that took the
-    import's core would only delay the figure (0.08 s of the default `twolink map`)."""
+def _warm_up_figure() -> None:
+    """`plot._render.warm_up` on a core lent by the sweeps meanwhile (a sweep that leaves one
+    free gives up nothing): the sweep of the default map is shorter than matplotlib's import,
+    so a worker that took the import's core would only delay the figure (0.08 s of the default
+    `twolink map`)."""
     from . import _core
     from .plot._render import warm_up
 
-    with _core.LentCores(1) if lend_a_core else contextlib.nullcontext():
+    with _core.LentCores(1):
         warm_up()
-
-
-def _takes_every_core(threads: int | None) -> bool:
-    """Whether a sweep on ``threads`` workers (None: every core) leaves no core of this process
-    free."""
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        cores = os.cpu_count() or 1
-    return threads is None or threads >= cores
 
 
 def cmd_map(args) -> int:
@@ -311,8 +301,7 @@ def cmd_map(args) -> int:
     hyd = _hydrodynamics(args)
     # matplotlib's import and first use take longer than the default sweep: start them now, on
     # another thread with a core of its own, while the sweep runs with the interpreter detached.
-    warming = threading.Thread(target=_warm_up_figure, args=(_takes_every_core(args.threads),),
-                               name="twolink-figure-warm-up")
+    warming = threading.Thread(target=_warm_up_figure, name="twolink-figure-warm-up")
     warming.start()
     from .maps import efficiency_map
 
