@@ -506,6 +506,41 @@ def test_fig4_plot(fig4_map):
         plt.close(fig)
 
 
+def test_fig4_labels_gamma_in_plain_numbers(fig4_map):
+    """The log γ axis is labelled 0.1, 1, 10 (plain text, no mathtext) on the decades in view."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = twolink.plot.efficiency_map(fig4_map)
+    FigureCanvasAgg(fig).draw()
+    main = fig.axes[0]
+    lo, hi = main.get_xlim()
+    shown = [(t.get_loc(), t.label1.get_text()) for t in main.xaxis.get_major_ticks()
+             if lo <= t.get_loc() <= hi and t.label1.get_text()]
+    assert shown == [(pytest.approx(0.1), "0.1"), (pytest.approx(1.0), "1"), (pytest.approx(10.0), "10")]
+
+
+@pytest.mark.parametrize("alpha0, offset", [((2.0, 3.0), False), ((1e-3, 2e-3), True)])
+def test_fig4_top_title_stays_clear_of_an_offset_text(alpha0, offset):
+    """The top panel's title sits on the panel unless the E axis writes a multiplier there
+    (E tiny, at strokes of 1e-3 rad): then it is lifted above it, as matplotlib places titles."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    m = twolink.efficiency_map(np.array(alpha0), np.geomspace(0.1, 10.0, 5), progress=False)
+    assert m.converged.all()
+    fig = twolink.plot.efficiency_map(m)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    top = fig.axes[1]
+    title, multiplier = top._left_title, top.yaxis.offsetText
+    assert title.get_text().startswith("at α0")
+    assert bool(multiplier.get_text()) == offset
+    if offset:
+        assert title.get_window_extent(renderer).y0 >= multiplier.get_window_extent(renderer).y1 - 0.5
+    else:
+        assert title.get_position()[1] == 1.0  # on the panel's top edge
+
+
 def test_fig4_plot_masks_non_converged(small):
     import matplotlib.pyplot as plt
 

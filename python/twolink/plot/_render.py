@@ -75,20 +75,14 @@ def _write_png(f, rgba, dpi: float) -> None:
 
 
 def warm_up() -> None:
-    """Import matplotlib's figure, Agg canvas and Fig. 4, and build the mathtext parser (the
-    log axes' labels, 10^k) and its fonts. Failures are left for the figure's own import to
+    """Import matplotlib's figure, Agg canvas and Fig. 4. Failures are left for the figure's own import to
     report. The collector is off meanwhile, for the whole process (the command that calls this
     waits in a sweep meanwhile): the import makes some 50,000 objects to keep and no garbage,
     and collecting would only walk them (30 ms of the warm-up's 0.47 s here)."""
     collecting = gc.isenabled()
     gc.disable()
     try:
-        from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: F401
-        from matplotlib.mathtext import MathTextParser
-
-        from . import fig4  # noqa: F401
-
-        MathTextParser("agg").parse(r"$\mathdefault{10^{-1}}$", 150)
+        from . import fig4  # noqa: F401 (and matplotlib's figure and Agg canvas with it)
     except Exception:  # noqa: BLE001 (reported when the figure is drawn)
         pass
     finally:

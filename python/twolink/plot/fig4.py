@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 from matplotlib import patheffects
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from matplotlib.ticker import LogLocator, MaxNLocator
+from matplotlib.ticker import LogFormatterSciNotation, LogLocator, MaxNLocator
 
 from .. import linearized
 
@@ -33,6 +34,9 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
     s = np.ma.masked_where(~ok | ~np.isfinite(m.mean_speed), m.mean_speed)
 
     fig = Figure(figsize=figsize)
+    # A canvas that can render: the contour labels measure their text with the figure's renderer,
+    # which a bare Figure makes anew, through a dry run of a PNG print, for every level.
+    FigureCanvasAgg(fig)
     gs = fig.add_gridspec(2, 3, width_ratios=(4.0, 1.3, 0.15), height_ratios=(1.3, 4.0),
                           wspace=0.08, hspace=0.08)
     ax = fig.add_subplot(gs[1, 0])
@@ -45,6 +49,8 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
     mesh = ax.pcolormesh(_edges(g, log=True), a_edges, s, cmap=cmap, shading="flat")
     ax.set_xscale("log")
     ax.xaxis.set_minor_locator(_LogTicksInView(10.0, subs="auto"))  # the scale's own, trimmed
+    ax.xaxis.set_major_formatter(_PlainLogLabels(10.0))  # the scale's own, in plain numbers
+    ax.xaxis.set_minor_formatter(_PlainLogLabels(10.0, labelOnlyBase=False))
     if a.size >= 2 and g.size >= 2 and e.count() >= 4 and np.ptp(e.compressed()) > 0:
         cs = ax.contour(g, a, e, levels=levels if levels is not None else MaxNLocator(8).tick_values(0, e.max()),
                         colors="white", linewidths=0.8)
@@ -88,7 +94,10 @@ def _top_panel(ax, g, e, s, alpha0):
     tw = ax.twinx()
     tw.plot(g, s, "C0-", lw=1.2, label="ŝ")
     tw.set_ylabel("ŝ", color="C0")
-    ax.set_title(f"at α0 = {alpha0:.3g} (best E)", fontsize=8, loc="left")
+    # Above the axes; matplotlib would measure every tick label of both y axes first, to lift
+    # the title over an offset text, so it is left to do that only where there is one.
+    fixed = {"y": 1.0} if not any(_offset_text(a.yaxis) for a in (ax, tw)) else {}
+    ax.set_title(f"at α0 = {alpha0:.3g} (best E)", fontsize=8, loc="left", **fixed)
     lines = ax.get_lines() + tw.get_lines()
     ax.legend(lines, [ln.get_label() for ln in lines], fontsize=7, loc="upper right", framealpha=0.6)
 
@@ -103,6 +112,13 @@ def _side_panel(ax, a, e, s, gamma):
     ax.text(0.97, 0.02, f"at γ = {gamma:.3g}", transform=ax.transAxes, fontsize=8, ha="right", va="bottom")
 
 
+def _offset_text(axis) -> str:
+    """The offset or multiplier an axis will write at its end, from its ticks as they are now."""
+    formatter = axis.get_major_formatter()
+    formatter.set_locs(axis.get_majorticklocs())
+    return formatter.get_offset()
+
+
 class _LogTicksInView(LogLocator):
     """A log axis's minor ticks, only those in view. matplotlib builds a Tick (two lines, two
     texts) for every location its locator returns, drawn or not, and the log scale's own
@@ -113,6 +129,15 @@ class _LogTicksInView(LogLocator):
         locs = np.asarray(super().__call__())
         lo, hi = sorted(self.axis.get_view_interval())
         return locs[(locs >= lo * (1 - 1e-9)) & (locs <= hi * (1 + 1e-9))]
+
+
+class _PlainLogLabels(LogFormatterSciNotation):
+    """A log axis's labels as plain numbers (0.1, 1, 10) on the ticks matplotlib's own labels
+    (which writes 10^k in mathtext): γ reads more easily so, and the figure needs no mathtext
+    parser (its first use is some 40 ms)."""
+
+    def __call__(self, x, pos=None):
+        return f"{x:g}".replace("-", "\N{MINUS SIGN}") if super().__call__(x, pos) else ""
 
 
 def _edges(x: np.ndarray, *, log: bool) -> np.ndarray:
