@@ -124,3 +124,27 @@ def test_python_dash_m(tmp_path):
         image.load()
         assert image.mode == "RGB" and image.info["Software"].startswith("Matplotlib")
     assert r.stdout.endswith("points not converged: 0 of 9\n")
+    assert "Axes3D" not in r.stderr  # the command's process goes without matplotlib's 3-D toolkit, silently
+
+
+_WITHOUT_3D = """
+import sys, warnings
+import matplotlib
+from twolink.cli import _No3dAxes
+matplotlib.__version_info__ = {version}
+sys.meta_path.insert(0, _No3dAxes)
+warnings.simplefilter("error")
+warnings.filterwarnings("ignore", "Unable to import Axes3D", UserWarning)
+from matplotlib.projections import get_projection_names
+print("mpl_toolkits.mplot3d.axes3d" in sys.modules, "3d" in get_projection_names())
+"""
+
+
+@pytest.mark.parametrize("version, imported", [((3, 11, 2), False), ((3, 8, 0), True)])
+def test_the_command_goes_without_the_3d_toolkit_where_matplotlib_can(version, imported):
+    """The console entry's import hook stops matplotlib's 3-D toolkit only where matplotlib
+    carries on without it (3.8.1 on); before that the toolkit is imported as usual."""
+    r = subprocess.run([sys.executable, "-c", _WITHOUT_3D.format(version=version)], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == [str(imported), str(imported)]

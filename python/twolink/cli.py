@@ -572,8 +572,28 @@ def main(argv=None) -> int:
         return 2
 
 
+class _No3dAxes:
+    """An import hook for the command's own process, which draws nothing in 3-D: matplotlib
+    imports its 3-D toolkit with every figure (25 ms of the 0.4 s its import takes), and from
+    3.8.1 on it goes on without one that fails to import, leaving the "3d" projection out (and
+    warning, which the command silences). Older matplotlib has no such fallback: the toolkit
+    is imported there as usual."""
+
+    @staticmethod
+    def find_spec(name, path=None, target=None):
+        if name == "mpl_toolkits.mplot3d":
+            matplotlib = sys.modules.get("matplotlib")
+            if getattr(matplotlib, "__version_info__", (0,))[:3] >= (3, 8, 1):
+                raise ImportError("the twolink command draws nothing in 3-D")
+        return None
+
+
 def console() -> None:
     """The `twolink` command (and ``python -m twolink``): `main`, then the exit."""
+    import warnings
+
+    sys.meta_path.insert(0, _No3dAxes)
+    warnings.filterwarnings("ignore", "Unable to import Axes3D", UserWarning)
     status = main()
     # Every command has written and closed what it writes (with-blocks, `write_atomic`) by the
     # time it returns, and the interpreter flushes stdout and stderr itself. The objects alive
