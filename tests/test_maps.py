@@ -9,8 +9,10 @@ import re
 import signal
 import subprocess
 import sys
+import tempfile
 import textwrap
 import time
+from pathlib import Path
 
 import matplotlib
 
@@ -539,6 +541,53 @@ def test_fig4_top_title_stays_clear_of_an_offset_text(alpha0, offset):
         assert title.get_window_extent(renderer).y0 >= multiplier.get_window_extent(renderer).y1 - 0.5
     else:
         assert title.get_position()[1] == 1.0  # on the panel's top edge
+
+
+def _png(fig) -> np.ndarray:
+    from PIL import Image
+
+    from twolink.plot._render import save
+
+    with tempfile.TemporaryDirectory() as d:
+        save(fig, Path(d) / "f.png", dpi=60)
+        with Image.open(Path(d) / "f.png") as image:
+            return np.asarray(image)
+
+
+def test_fig4_frame_built_ahead_gives_the_same_picture(small):
+    """`build_ahead` builds the frame of the next Fig. 4 over that grid, which the figure then
+    fills: the same picture to the pixel; a frame for another grid is left unused."""
+    import matplotlib.pyplot as plt
+
+    from twolink.plot import fig4
+
+    plain = fig4.efficiency_map(small)
+    fig4.build_ahead(small.alpha0, small.gamma)
+    frame = next(iter(fig4._AHEAD.values())).fig
+    ahead = fig4.efficiency_map(small)
+    try:
+        assert ahead is frame and not fig4._AHEAD  # filled, and used once
+        assert np.array_equal(_png(plain), _png(ahead))
+        fig4.build_ahead(small.alpha0[1:], small.gamma)
+        other = fig4.efficiency_map(small)
+        assert other is not next(iter(fig4._AHEAD.values())).fig
+        assert np.array_equal(_png(plain), _png(other))
+    finally:
+        fig4._AHEAD.clear()
+        for f in (plain, ahead, other):
+            plt.close(f)
+
+
+def test_fig4_with_nothing_converged_has_no_second_scales(small):
+    import matplotlib.pyplot as plt
+
+    m = dataclasses.replace(small, status=np.ones_like(small.status))
+    fig = twolink.plot.efficiency_map(m)
+    try:
+        assert len(fig.axes) == 4  # main, top, side, colour bar: no twins for curves there are not
+        _png(fig)
+    finally:
+        plt.close(fig)
 
 
 def test_fig4_plot_masks_non_converged(small):

@@ -282,16 +282,16 @@ def _directory(path: Path, option: str) -> Path:
 _FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
-def _warm_up_figure() -> None:
-    """`plot._render.warm_up` on a core lent by the sweeps meanwhile (a sweep that leaves one
-    free gives up nothing): the sweep of the default map is shorter than matplotlib's import,
-    so a worker that took the import's core would only delay the figure (0.08 s of the default
-    `twolink map`)."""
+def _warm_up_figure(alpha0, gamma) -> None:
+    """`plot._render.warm_up` (matplotlib's import, and Fig. 4's frame for the map's grid) on
+    a core lent by the sweeps meanwhile (a sweep that leaves one free gives up nothing): the
+    sweep of the default map is about as long as the warm-up, so a worker that took the
+    warm-up's core would only delay the figure (0.08 s of the default `twolink map`)."""
     from . import _core
     from .plot._render import warm_up
 
     with _core.LentCores(1):
-        warm_up()
+        warm_up((alpha0, gamma))
 
 
 def cmd_map(args) -> int:
@@ -301,7 +301,7 @@ def cmd_map(args) -> int:
     hyd = _hydrodynamics(args)
     # matplotlib's import and first use take longer than the default sweep: start them now, on
     # another thread with a core of its own, while the sweep runs with the interpreter detached.
-    warming = threading.Thread(target=_warm_up_figure, name="twolink-figure-warm-up")
+    warming = threading.Thread(target=_warm_up_figure, args=(args.alpha0, args.gamma), name="twolink-figure-warm-up")
     warming.start()
     from .maps import efficiency_map
 

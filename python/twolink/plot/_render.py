@@ -74,15 +74,20 @@ def _write_png(f, rgba, dpi: float) -> None:
     image.save(f, format="png", pnginfo=info, dpi=(dpi, dpi), compress_level=PNG_COMPRESS_LEVEL)
 
 
-def warm_up() -> None:
-    """Import matplotlib's figure, Agg canvas and Fig. 4. Failures are left for the figure's own import to
-    report. The collector is off meanwhile, for the whole process (the command that calls this
-    waits in a sweep meanwhile): the import makes some 50,000 objects to keep and no garbage,
-    and collecting would only walk them (30 ms of the warm-up's 0.47 s here)."""
+def warm_up(map_grid=None) -> None:
+    """Import matplotlib's figure, Agg canvas and Fig. 4, and given ``map_grid`` (alpha0,
+    gamma) build Fig. 4's frame for a map over it (`fig4.build_ahead`). Failures are left for
+    the figure itself to report. The collector is off meanwhile, for the whole process (the
+    command that calls this waits in a sweep meanwhile): the import makes some 50,000 objects
+    to keep and no garbage, and collecting would only walk them (30 ms of the warm-up's 0.47 s
+    here)."""
     collecting = gc.isenabled()
     gc.disable()
     try:
-        from . import fig4  # noqa: F401 (and matplotlib's figure and Agg canvas with it)
+        from . import fig4  # (and matplotlib's figure and Agg canvas with it)
+
+        if map_grid is not None:
+            fig4.build_ahead(*map_grid)
     except Exception:  # noqa: BLE001 (reported when the figure is drawn)
         pass
     finally:

@@ -1,6 +1,14 @@
-"""The paper's Fig. 4: efficiency contours over the mean-speed colour map of an EfficiencyMap."""
+"""The paper's Fig. 4: efficiency contours over the mean-speed colour map of an EfficiencyMap.
+
+The figure's frame (panels, scales, labels and the ticks of the grid's own axes, γ and α0)
+depends on the map's grid only, so it can be built before the map is known: `build_ahead`
+builds it for the next `efficiency_map` over that grid (the `twolink map` command does so on
+another thread while its sweep runs).
+"""
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 from matplotlib import patheffects
@@ -10,8 +18,74 @@ from matplotlib.ticker import LogFormatterSciNotation, LogLocator, MaxNLocator
 
 from .. import linearized
 
+#: The figure's size in inches.
+FIGSIZE = (8.5, 7.0)
 
-def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True, figsize=(8.5, 7.0),
+
+class _Frame(NamedTuple):
+    """The figure before the map: the main panel, the top and side panels with their twins
+    (for ŝ), and the colour bar's axes."""
+
+    fig: Figure
+    main: object
+    top: object
+    top_twin: object
+    side: object
+    side_twin: object
+    cbar: object
+
+
+#: At most one frame built ahead, under its grid and size (`build_ahead`).
+_AHEAD: dict = {}
+
+
+def build_ahead(alpha0, gamma, *, figsize=FIGSIZE) -> None:
+    """Build now the frame of the next `efficiency_map` of a map over ``alpha0`` × ``gamma``
+    at ``figsize``, which that call then fills instead of building it: the same figure, with
+    its building done beforehand (on the `twolink map` command's warm-up thread, beside the
+    sweep). One frame is kept; building another replaces it."""
+    a, g = np.array(alpha0, dtype=float), np.array(gamma, dtype=float)
+    _AHEAD.clear()
+    _AHEAD[_grid_key(a, g, figsize)] = _frame(a, g, figsize)
+
+
+def _grid_key(a: np.ndarray, g: np.ndarray, figsize) -> tuple:
+    return a.tobytes(), g.tobytes(), tuple(float(x) for x in figsize)
+
+
+def _frame(a: np.ndarray, g: np.ndarray, figsize) -> _Frame:
+    """Panels, scales, limits (the grid's cell edges), labels, and the ticks of γ and α0."""
+    fig = Figure(figsize=figsize)
+    # A canvas that can render: the contour labels measure their text with the figure's renderer,
+    # which a bare Figure makes anew, through a dry run of a PNG print, for every level.
+    FigureCanvasAgg(fig)
+    gs = fig.add_gridspec(2, 3, width_ratios=(4.0, 1.3, 0.15), height_ratios=(1.3, 4.0),
+                          wspace=0.08, hspace=0.08)
+    main = fig.add_subplot(gs[1, 0])
+    top = fig.add_subplot(gs[0, 0], sharex=main)
+    side = fig.add_subplot(gs[1, 1], sharey=main)
+    cbar = fig.add_subplot(gs[1, 2])
+    top_twin, side_twin = top.twinx(), side.twiny()
+    main.set_xscale("log")
+    main.xaxis.set_minor_locator(_LogTicksInView(10.0, subs="auto"))  # the scale's own, trimmed
+    main.xaxis.set_major_formatter(_PlainLogLabels(10.0))  # the scale's own, in plain numbers
+    main.xaxis.set_minor_formatter(_PlainLogLabels(10.0, labelOnlyBase=False))
+    # the cells' extent, as the colour mesh sets it; α0 lives in [0, 2π): the cells end there,
+    # so a grid that reaches the edge shows it as the axis's end.
+    g_edges, a_edges = _edges(g, log=True), np.clip(_edges(a, log=False), 0.0, 2 * np.pi)
+    main.set_xlim(g_edges[0], g_edges[-1])
+    main.set_ylim(a_edges[0], a_edges[-1])
+    main.set_xlabel("γ")
+    main.set_ylabel("α0 (rad)")
+    top.tick_params(labelbottom=False)
+    side.tick_params(labelleft=False)
+    for axis in (main.xaxis, main.yaxis, top.xaxis, side.yaxis):  # made now, not at the first render
+        axis.get_major_ticks(len(axis.get_majorticklocs()))
+        axis.get_minor_ticks(len(axis.get_minorticklocs()))
+    return _Frame(fig, main, top, top_twin, side, side_twin, cbar)
+
+
+def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True, figsize=FIGSIZE,
                    title: str | None = None):
     """Fig. 4 of the paper for the map ``m`` (a `twolink.EfficiencyMap`); returns the Figure.
 
@@ -28,36 +102,20 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
     if not isinstance(m, EfficiencyMap):
         raise TypeError(f"m must be a twolink.EfficiencyMap (from twolink.efficiency_map or EfficiencyMap.load), "
                         f"got {type(m).__name__}")
-    a, g = np.asarray(m.alpha0), np.asarray(m.gamma)
+    a, g = np.asarray(m.alpha0, dtype=float), np.asarray(m.gamma, dtype=float)
     ok = m.converged
     e = np.ma.masked_where(~ok | ~np.isfinite(m.efficiency), 100.0 * m.efficiency)
     s = np.ma.masked_where(~ok | ~np.isfinite(m.mean_speed), m.mean_speed)
 
-    fig = Figure(figsize=figsize)
-    # A canvas that can render: the contour labels measure their text with the figure's renderer,
-    # which a bare Figure makes anew, through a dry run of a PNG print, for every level.
-    FigureCanvasAgg(fig)
-    gs = fig.add_gridspec(2, 3, width_ratios=(4.0, 1.3, 0.15), height_ratios=(1.3, 4.0),
-                          wspace=0.08, hspace=0.08)
-    ax = fig.add_subplot(gs[1, 0])
-    top = fig.add_subplot(gs[0, 0], sharex=ax)
-    side = fig.add_subplot(gs[1, 1], sharey=ax)
-    cax = fig.add_subplot(gs[1, 2])
-
-    # α0 lives in [0, 2π): the cells end there, so a grid that reaches the edge shows it as the axis's end.
+    f = _AHEAD.pop(_grid_key(a, g, figsize), None) or _frame(a, g, figsize)
+    fig, ax = f.fig, f.main
     a_edges = np.clip(_edges(a, log=False), 0.0, 2 * np.pi)
     mesh = ax.pcolormesh(_edges(g, log=True), a_edges, s, cmap=cmap, shading="flat")
-    ax.set_xscale("log")
-    ax.xaxis.set_minor_locator(_LogTicksInView(10.0, subs="auto"))  # the scale's own, trimmed
-    ax.xaxis.set_major_formatter(_PlainLogLabels(10.0))  # the scale's own, in plain numbers
-    ax.xaxis.set_minor_formatter(_PlainLogLabels(10.0, labelOnlyBase=False))
     if a.size >= 2 and g.size >= 2 and e.count() >= 4 and np.ptp(e.compressed()) > 0:
         cs = ax.contour(g, a, e, levels=levels if levels is not None else MaxNLocator(8).tick_values(0, e.max()),
                         colors="white", linewidths=0.8)
         ax.clabel(cs, fmt=_percent, fontsize=7, inline=True)
-    ax.set_xlabel("γ")
-    ax.set_ylabel("α0 (rad)")
-    cb = fig.colorbar(mesh, cax=cax)
+    cb = fig.colorbar(mesh, cax=f.cbar)
     cb.set_label("mean speed ŝ (L σ)")
 
     best_e, best_a, best_g = m.best("efficiency")
@@ -74,24 +132,25 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
                             fontsize=8, color="w", fontweight="bold", path_effects=[patheffects.withStroke(linewidth=1.5, foreground="k")])
             if pk:
                 ax.legend(loc="lower right", fontsize=7, framealpha=0.6)
-        _top_panel(top, g, e[i], s[i], best_a)
-        _side_panel(side, a, e[:, j], s[:, j], best_g)
-    top.tick_params(labelbottom=False)
-    side.tick_params(labelleft=False)
+        _top_panel(f.top, f.top_twin, g, e[i], s[i], best_a)
+        _side_panel(f.side, f.side_twin, a, e[:, j], s[:, j], best_g)
+    else:  # no curves: no second scales
+        f.top_twin.remove()
+        f.side_twin.remove()
     head = title if title is not None else (
         f"Efficiency E (%, contours) and mean speed ŝ (colour), drag ratio {m.settings.get('drag_ratio', 0.5):g}")
     fig.suptitle(head, fontsize=10)
     return fig
 
 
-def _top_panel(ax, g, e, s, alpha0):
-    """E and ŝ against γ at one α0, with the linearised enclosed area (Eq. 7) scaled to E."""
+def _top_panel(ax, tw, g, e, s, alpha0):
+    """E (on ``ax``) and ŝ (on its twin ``tw``) against γ at one α0, with the linearised
+    enclosed area (Eq. 7) scaled to E."""
     ax.plot(g, e, "C3-", lw=1.4, label="E (%)")
     area = linearized.area(alpha0, g)
     if e.count() and e.max() > 0:
         ax.plot(g, area / area.max() * e.max(), "k--", lw=1.0, label="linearised area (scaled)")
     ax.set_ylabel("E (%)", color="C3")
-    tw = ax.twinx()
     tw.plot(g, s, "C0-", lw=1.2, label="ŝ")
     tw.set_ylabel("ŝ", color="C0")
     # Above the axes; matplotlib would measure every tick label of both y axes first, to lift
@@ -102,11 +161,10 @@ def _top_panel(ax, g, e, s, alpha0):
     ax.legend(lines, [ln.get_label() for ln in lines], fontsize=7, loc="upper right", framealpha=0.6)
 
 
-def _side_panel(ax, a, e, s, gamma):
-    """E and ŝ against α0 at one γ."""
+def _side_panel(ax, tw, a, e, s, gamma):
+    """E (on ``ax``) and ŝ (on its twin ``tw``) against α0 at one γ."""
     ax.plot(e, a, "C3-", lw=1.4, label="E (%)")
     ax.set_xlabel("E (%)", color="C3")
-    tw = ax.twiny()
     tw.plot(s, a, "C0-", lw=1.2, label="ŝ")
     tw.set_xlabel("ŝ", color="C0")
     ax.text(0.97, 0.02, f"at γ = {gamma:.3g}", transform=ax.transAxes, fontsize=8, ha="right", va="bottom")
