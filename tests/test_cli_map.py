@@ -52,7 +52,10 @@ def test_map_other_figure_formats(tmp_path, capsys, suffix, magic):
     assert fig.read_bytes()[: len(magic)] == magic
 
 
-def test_map_progress_bar_and_resume(tmp_path, capsys):
+def test_map_progress_bar_and_resume(tmp_path, capsys, monkeypatch):
+    from twolink import _engine
+
+    monkeypatch.setattr(_engine, "BAR_DELAY", 0.0)  # a bar even for this quick map
     data = tmp_path / "map.npz"
     argv = ["map", *SMALL, "--out", str(tmp_path / "map.png"), "--data", str(data), "--resume",
             "--threads", "1", "--rtol", "1e-6"]
@@ -115,7 +118,7 @@ def test_python_dash_m(tmp_path):
                         "--out", str(fig), "--data", str(data)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert fig.stat().st_size > 0 and twolink.EfficiencyMap.load(data).shape == (3, 3)
-    assert "best efficiency" in r.stdout and "9/9" in r.stderr
+    assert "best efficiency" in r.stdout and "9/9" not in r.stderr  # no bar for work this quick
     # Through the console entry, which freezes what is alive before the exit: every file is
     # whole and every line out.
     from PIL import Image

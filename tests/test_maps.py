@@ -229,11 +229,39 @@ def test_bad_arguments_are_refused(kw, exc, match):
         twolink.efficiency_map([1.0], [0.5], progress=False, **kw)
 
 
-def test_progress_bar(capsys):
+def test_progress_bar(capsys, monkeypatch):
+    from twolink import _engine
+
+    monkeypatch.setattr(_engine, "BAR_DELAY", 0.0)
     twolink.efficiency_map([1.0, 2.0], [0.5], progress=True)
     assert "2/2" in capsys.readouterr().err
     twolink.efficiency_map([1.0, 2.0], [0.5], progress=False)
     assert capsys.readouterr().err == ""
+
+
+def test_progress_bar_appears_only_for_longer_work(capsys, monkeypatch):
+    """As tqdm's delay: work quicker than BAR_DELAY shows no bar (and imports no tqdm); a bar
+    that appears later starts at the count reached and ends at the total."""
+    from twolink import _engine
+
+    clock = [100.0]
+    monkeypatch.setattr(_engine.time, "monotonic", lambda: clock[0])
+    b = _engine.bar(True, 10, 2, "work")
+    b.update(3)
+    assert b.n == 5 and b._shown is None
+    clock[0] += _engine.BAR_DELAY
+    b.update(1)
+    assert b._shown is not None and b._shown.n == 6
+    b.update(4)
+    b.close()
+    assert b.n == 10 and "10/10" in capsys.readouterr().err
+    quick = _engine.bar(True, 10, 0, "work")
+    quick.update(10)
+    quick.close()
+    assert capsys.readouterr().err == ""
+    r = subprocess.run([sys.executable, "-c", "import sys, twolink; twolink.efficiency_map([1.0, 2.0], [0.5]); "
+                        "print('tqdm' in sys.modules)"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.split() == ["False"] and r.stderr == "", r.stderr
 
 
 # --------------------------------------------------------------------------------------------

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import os
+import time
 import warnings
 from typing import NamedTuple
 
@@ -24,6 +25,9 @@ TILE = 1024  # points per task submitted to an executor (benches/dask_scaling.py
 BLOCK = 1 << 14  # points per local call of the Rust sweep: bounds its transient memory (~400 bytes a point)
 THREADS_PER_CORE = 4  # more threads than this per core only add switching
 MAX_THREADS = 65536
+#: Seconds of work before its progress bar appears (tqdm's `delay`): quicker work shows none,
+#: and does not import tqdm (some 40 ms, a twentieth of the default `twolink map`).
+BAR_DELAY = 0.5
 
 
 class Group(NamedTuple):
@@ -202,12 +206,32 @@ def split(index: np.ndarray, alpha0: np.ndarray, gamma: np.ndarray, group: Group
 
 
 def bar(progress, total, initial, desc):
-    """A tqdm progress bar with an ETA on stderr, or None."""
-    if not progress:
-        return None
-    from tqdm import tqdm
+    """A progress bar with an ETA on stderr (`Bar`), or None."""
+    return Bar(total, initial, desc) if progress else None
 
-    return tqdm(total=total, initial=initial, unit="pt", desc=desc, dynamic_ncols=True, smoothing=0.1)
+
+class Bar:
+    """A tqdm progress bar over ``total`` points that appears once its work has run
+    `BAR_DELAY` seconds, at the count it has reached: ``n`` (the points done), ``update(k)``
+    (k more done) and ``close()``, as tqdm's."""
+
+    def __init__(self, total: int, initial: int, desc: str):
+        self.total, self.n, self.desc = total, initial, desc
+        self._began, self._shown = time.monotonic(), None
+
+    def update(self, k: int) -> None:
+        self.n += k
+        if self._shown is not None:
+            self._shown.update(k)
+        elif time.monotonic() - self._began >= BAR_DELAY:
+            from tqdm import tqdm
+
+            self._shown = tqdm(total=self.total, initial=self.n, unit="pt", desc=self.desc, dynamic_ncols=True,
+                               smoothing=0.1)
+
+    def close(self) -> None:
+        if self._shown is not None:
+            self._shown.close()
 
 
 def available_memory() -> int | None:
