@@ -241,17 +241,21 @@ def test_progress_bar(capsys, monkeypatch):
 
 def test_progress_bar_appears_only_for_longer_work(capsys, monkeypatch):
     """As tqdm's delay: work quicker than BAR_DELAY shows no bar (and imports no tqdm); a bar
-    that appears later starts at the count reached and ends at the total."""
+    that appears later shows the count reached, its rate from the points done here (not the
+    ``initial`` ones resumed) and its elapsed time from the work's start."""
+    import types
+
     from twolink import _engine
 
     clock = [100.0]
-    monkeypatch.setattr(_engine.time, "monotonic", lambda: clock[0])
+    monkeypatch.setattr(_engine, "time", types.SimpleNamespace(monotonic=lambda: clock[0]))
     b = _engine.bar(True, 10, 2, "work")
     b.update(3)
     assert b.n == 5 and b._shown is None
     clock[0] += _engine.BAR_DELAY
     b.update(1)
-    assert b._shown is not None and b._shown.n == 6
+    shown = b._shown.format_dict
+    assert (shown["n"], shown["initial"]) == (6, 2) and shown["elapsed"] >= _engine.BAR_DELAY
     b.update(4)
     b.close()
     assert b.n == 10 and "10/10" in capsys.readouterr().err
@@ -262,6 +266,39 @@ def test_progress_bar_appears_only_for_longer_work(capsys, monkeypatch):
     r = subprocess.run([sys.executable, "-c", "import sys, twolink; twolink.efficiency_map([1.0, 2.0], [0.5]); "
                         "print('tqdm' in sys.modules)"], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and r.stdout.split() == ["False"] and r.stderr == "", r.stderr
+
+
+def test_progress_bar_appears_while_an_executor_computes(capsys, monkeypatch):
+    """With an executor, the bar appears while tiles are still being computed, not at the
+    first tile's end."""
+    import threading
+
+    from twolink import _engine
+
+    monkeypatch.setattr(_engine, "BAR_DELAY", 0.05)
+    release = threading.Event()
+    seen = []
+
+    class Slow(cf.ThreadPoolExecutor):
+        def submit(self, fn, *args, **kw):
+            def late(*a, **k):
+                release.wait(10)
+                return fn(*a, **k)
+            return super().submit(late, *args, **kw)
+
+    original = _engine.Bar.update
+
+    def update(self, k):
+        original(self, k)
+        if self._shown is not None and not release.is_set():
+            seen.append(self.n)
+            release.set()
+
+    monkeypatch.setattr(_engine.Bar, "update", update)
+    with Slow(1) as ex:
+        twolink.efficiency_map([1.0, 2.0], [0.5], executor=ex, tile=1)
+    assert seen == [0]  # it appeared with no tile finished
+    assert "2/2" in capsys.readouterr().err
 
 
 # --------------------------------------------------------------------------------------------
@@ -589,21 +626,66 @@ def test_fig4_frame_built_ahead_gives_the_same_picture(small):
 
     from twolink.plot import fig4
 
-    plain = fig4.efficiency_map(small)
-    fig4.build_ahead(small.alpha0, small.gamma)
-    frame = next(iter(fig4._AHEAD.values())).fig
-    ahead = fig4.efficiency_map(small)
+    figs = [fig4.efficiency_map(small)]
     try:
-        assert ahead is frame and not fig4._AHEAD  # filled, and used once
-        assert np.array_equal(_png(plain), _png(ahead))
-        fig4.build_ahead(small.alpha0[1:], small.gamma)
-        other = fig4.efficiency_map(small)
-        assert other is not next(iter(fig4._AHEAD.values())).fig
-        assert np.array_equal(_png(plain), _png(other))
+        fig4.build_ahead(small.alpha0, small.gamma)
+        frame = next(iter(fig4._AHEAD.values())).fig
+        figs.append(fig4.efficiency_map(small))
+        assert figs[-1] is frame and not fig4._AHEAD  # filled, and used once
+        assert np.array_equal(_png(figs[0]), _png(figs[-1]))
+        for grid, size in (((small.alpha0[1:], small.gamma), fig4.FIGSIZE),
+                           ((small.alpha0, small.gamma), (8.0, 7.0))):
+            fig4.build_ahead(*grid, figsize=size)
+            figs.append(fig4.efficiency_map(small))
+            assert figs[-1] is not next(iter(fig4._AHEAD.values())).fig  # not for this map
+            assert np.array_equal(_png(figs[0]), _png(figs[-1]))
+        fig4.build_ahead(small.alpha0, small.gamma)
+        with matplotlib.rc_context({"figure.facecolor": "black"}):
+            figs.append(fig4.efficiency_map(small))
+        assert fig4._AHEAD and figs[-1].get_facecolor() == (0.0, 0.0, 0.0, 1.0)  # built in another style
     finally:
         fig4._AHEAD.clear()
-        for f in (plain, ahead, other):
+        for f in figs:
             plt.close(f)
+
+
+def test_fig4_frame_built_ahead_leaves_the_limits_to_the_data(small):
+    """The frame's limits are only for its ticks: more drawn on the figure widens them."""
+    import matplotlib.pyplot as plt
+
+    from twolink.plot import fig4
+
+    fig4.build_ahead(small.alpha0, small.gamma)
+    fig = fig4.efficiency_map(small)
+    try:
+        ax = fig.axes[0]
+        hi = ax.get_xlim()[1]
+        ax.plot([3 * hi], [1.0])
+        assert ax.get_xlim()[1] > 3 * hi
+    finally:
+        plt.close(fig)
+
+
+def test_the_map_command_fills_the_frame_its_warm_up_built(tmp_path, monkeypatch):
+    from twolink import cli
+    from twolink.plot import fig4
+
+    built = []
+    frame = fig4._frame
+    monkeypatch.setattr(fig4, "_frame", lambda *a: built.append(a) or frame(*a))
+    assert cli.main(["map", "--alpha0", "0.5:3:4", "--gamma", "0.1:10:5:log", "--no-progress",
+                     "--out", str(tmp_path / "m.png"), "--data", str(tmp_path / "m.npz")]) == 0
+    assert len(built) == 1 and not fig4._AHEAD
+
+
+def test_the_map_command_builds_no_frame_for_a_grid_it_refuses(tmp_path, capfd):
+    from twolink import cli
+    from twolink.plot import fig4
+
+    assert cli.main(["map", "--alpha0", "0.5:3:4", "--gamma", "1:1:3", "--no-progress",
+                     "--out", str(tmp_path / "m.png"), "--data", str(tmp_path / "m.npz")]) == 2
+    err = capfd.readouterr().err
+    assert err.count("\n") == 1 and "Warning" not in err and not fig4._AHEAD
 
 
 def test_fig4_with_nothing_converged_has_no_second_scales(small):

@@ -187,7 +187,11 @@ def _run_executor(units, sink, executor, threads, bar, window):
                                         list(u.group.coeffs), kw)] = u
             if not pending:
                 break
-            finished, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
+            # with a bar, wake up now and then so that it can appear while tiles are computed
+            finished, _ = cf.wait(pending, timeout=None if bar is None else BAR_DELAY,
+                                  return_when=cf.FIRST_COMPLETED)
+            if bar is not None:
+                bar.update(0)
             for f in finished:
                 u = pending.pop(f)
                 sink.put(u, f.result())
@@ -211,23 +215,28 @@ def bar(progress, total, initial, desc):
 
 
 class Bar:
-    """A tqdm progress bar over ``total`` points that appears once its work has run
-    `BAR_DELAY` seconds, at the count it has reached: ``n`` (the points done), ``update(k)``
-    (k more done) and ``close()``, as tqdm's."""
+    """A tqdm progress bar over ``total`` points (``initial`` of them done before) that appears
+    once its work has run `BAR_DELAY` seconds, as with tqdm's ``delay``, but without importing
+    tqdm before: its elapsed time and rate count from the start. ``n`` (the points done),
+    ``update(k)`` (k more done; 0 lets it appear) and ``close()``, as tqdm's."""
 
     def __init__(self, total: int, initial: int, desc: str):
-        self.total, self.n, self.desc = total, initial, desc
+        self.total, self.initial, self.n, self.desc = total, initial, initial, desc
         self._began, self._shown = time.monotonic(), None
 
     def update(self, k: int) -> None:
         self.n += k
         if self._shown is not None:
             self._shown.update(k)
-        elif time.monotonic() - self._began >= BAR_DELAY:
+            return
+        waited = time.monotonic() - self._began
+        if waited >= BAR_DELAY:
             from tqdm import tqdm
 
-            self._shown = tqdm(total=self.total, initial=self.n, unit="pt", desc=self.desc, dynamic_ncols=True,
-                               smoothing=0.1)
+            self._shown = tqdm(total=self.total, initial=self.initial, unit="pt", desc=self.desc,
+                               dynamic_ncols=True, smoothing=0.1)
+            self._shown.start_t -= waited  # its clock from the work's start
+            self._shown.update(self.n - self.initial)
 
     def close(self) -> None:
         if self._shown is not None:

@@ -35,7 +35,7 @@ class _Frame(NamedTuple):
     cbar: object
 
 
-#: At most one frame built ahead, under its grid and size (`build_ahead`).
+#: At most one frame built ahead, under its grid, size and style (`build_ahead`).
 _AHEAD: dict = {}
 
 
@@ -43,14 +43,28 @@ def build_ahead(alpha0, gamma, *, figsize=FIGSIZE) -> None:
     """Build now the frame of the next `efficiency_map` of a map over ``alpha0`` × ``gamma``
     at ``figsize``, which that call then fills instead of building it: the same figure, with
     its building done beforehand (on the `twolink map` command's warm-up thread, beside the
-    sweep). One frame is kept; building another replaces it."""
-    a, g = np.array(alpha0, dtype=float), np.array(gamma, dtype=float)
+    sweep). One frame is kept, and used only under the matplotlib style it was built in;
+    building another replaces it. A grid that is no map's (not 1-D, strictly increasing and
+    finite, γ > 0) or a size of matplotlib's other forms builds nothing: the figure itself
+    builds and reports."""
     _AHEAD.clear()
-    _AHEAD[_grid_key(a, g, figsize)] = _frame(a, g, figsize)
+    a, g = np.array(alpha0, dtype=float), np.array(gamma, dtype=float)
+    key = _frame_key(a, g, figsize)
+    grids = all(x.ndim == 1 and x.size and np.isfinite(x).all() and (np.diff(x) > 0).all() for x in (a, g))
+    if key is not None and grids and g[0] > 0:
+        _AHEAD[key] = _frame(a, g, figsize)
 
 
-def _grid_key(a: np.ndarray, g: np.ndarray, figsize) -> tuple:
-    return a.tobytes(), g.tobytes(), tuple(float(x) for x in figsize)
+def _frame_key(a: np.ndarray, g: np.ndarray, figsize) -> tuple | None:
+    """What a frame is built for: the grid, the size (in inches) and the style in effect (a
+    frame takes matplotlib's settings as it is built); None for a size given otherwise."""
+    import matplotlib
+
+    try:
+        size = tuple(float(x) for x in figsize)
+    except (TypeError, ValueError):
+        return None
+    return a.tobytes(), g.tobytes(), size, repr(sorted(dict.items(matplotlib.rcParams)))
 
 
 def _frame(a: np.ndarray, g: np.ndarray, figsize) -> _Frame:
@@ -82,6 +96,7 @@ def _frame(a: np.ndarray, g: np.ndarray, figsize) -> _Frame:
     for axis in (main.xaxis, main.yaxis, top.xaxis, side.yaxis):  # made now, not at the first render
         axis.get_major_ticks(len(axis.get_majorticklocs()))
         axis.get_minor_ticks(len(axis.get_minorticklocs()))
+    main.set_autoscale_on(True)  # the limits above were for the ticks: the colour mesh sets them
     return _Frame(fig, main, top, top_twin, side, side_twin, cbar)
 
 
@@ -107,7 +122,7 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
     e = np.ma.masked_where(~ok | ~np.isfinite(m.efficiency), 100.0 * m.efficiency)
     s = np.ma.masked_where(~ok | ~np.isfinite(m.mean_speed), m.mean_speed)
 
-    f = _AHEAD.pop(_grid_key(a, g, figsize), None) or _frame(a, g, figsize)
+    f = _AHEAD.pop(_frame_key(a, g, figsize), None) or _frame(a, g, figsize)
     fig, ax = f.fig, f.main
     a_edges = np.clip(_edges(a, log=False), 0.0, 2 * np.pi)
     mesh = ax.pcolormesh(_edges(g, log=True), a_edges, s, cmap=cmap, shading="flat")
@@ -190,12 +205,14 @@ class _LogTicksInView(LogLocator):
 
 
 class _PlainLogLabels(LogFormatterSciNotation):
-    """A log axis's labels as plain numbers (0.1, 1, 10) on the ticks matplotlib's own labels
-    (which writes 10^k in mathtext): γ reads more easily so, and the figure needs no mathtext
-    parser (its first use is some 40 ms)."""
+    """A log axis's labels as plain numbers (0.1, 1, 10) on the ticks matplotlib's own labels,
+    where the view lies within [1e-4, 1e5] (beyond, matplotlib's 10^k): γ reads more easily
+    so, and the figure needs no mathtext parser (its first use is some 40 ms)."""
 
     def __call__(self, x, pos=None):
-        return f"{x:g}".replace("-", "\N{MINUS SIGN}") if super().__call__(x, pos) else ""
+        label = super().__call__(x, pos)
+        lo, hi = sorted(self.axis.get_view_interval())
+        return f"{x:g}".replace("-", "\N{MINUS SIGN}") if label and lo >= 1e-4 and hi <= 1e5 else label
 
 
 def _edges(x: np.ndarray, *, log: bool) -> np.ndarray:
