@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import math
+import os
 
 import matplotlib
 
@@ -280,3 +281,84 @@ def test_save_leaves_what_reaches_the_edge_and_other_formats_to_matplotlib(tmp_p
     assert (tmp_path / "f.pdf").read_bytes()[:4] == b"%PDF"
     save(fig, tmp_path / "f.png", dpi=50)
     assert fig.canvas is canvas and fig.dpi == dpi  # the figure is left as it was
+
+
+def _grid_figure(overlap: bool = False) -> Figure:
+    """Four panels, two of them with twins, as Fig. 4 has; with ``overlap`` a fifth axes over
+    two of them (so that two halves would draw on common pixels)."""
+    fig = Figure(figsize=(6.0, 5.0))
+    axes = fig.subplots(2, 2, gridspec_kw=dict(hspace=0.7, wspace=0.5)).ravel()
+    for n, ax in enumerate(axes):
+        ax.plot([1, 2, 3], [n, 3 - n, n], label=f"line {n}")
+        ax.set_title(f"panel {n}")
+    axes[0].twinx().plot([1, 3], [10, 0], "C1")
+    axes[3].twiny().plot([0, 5], [1, 2], "C2")
+    axes[1].legend()
+    if overlap:
+        fig.add_axes([0.3, 0.3, 0.4, 0.4]).plot([0, 1], [1, 0], "k")
+    fig.suptitle("in two")
+    return fig
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+@pytest.mark.parametrize("overlap", [False, True])
+def test_a_png_rendered_in_two_processes_is_the_same_picture(tmp_path, overlap, monkeypatch):
+    """Half the axes rendered by a forked process, put together with the rest: the pixels of
+    one render; where the halves would meet it is one render, and a child that fails leaves
+    the work to this process."""
+    from twolink.plot import _render
+
+    monkeypatch.setattr(_render, "_CAN_FORK", True)
+    one, two = tmp_path / "one.png", tmp_path / "two.png"
+    _render.save(_grid_figure(overlap), one, dpi=60)
+    fig = _grid_figure(overlap)
+    halves = []
+    drawn_in_two = _render._drawn_in_two
+    monkeypatch.setattr(_render, "_drawn_in_two", lambda f: halves.append(drawn_in_two(f)) or halves[-1])
+    _render.save(fig, two, dpi=60, in_two=True)
+    assert (halves[0] is None) == overlap  # the halves meet over the fifth axes
+    assert np.array_equal(np.asarray(Image.open(one)), np.asarray(Image.open(two)))
+    assert all(ax.get_visible() for ax in fig.axes)  # the figure is left as it was
+
+    parent = os.getpid()
+    fig = _grid_figure()
+    draw = fig.axes[-1].draw
+
+    def draw_here_only(renderer):
+        if os.getpid() != parent:
+            raise RuntimeError("the child fails")
+        draw(renderer)
+
+    fig.axes[-1].draw = draw_here_only
+    halves.clear()
+    _render.save(fig, two, dpi=60, in_two=True)
+    assert halves == [None]
+    if not overlap:
+        assert np.array_equal(np.asarray(Image.open(one)), np.asarray(Image.open(two)))
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+def test_a_render_in_two_that_fails_here_does_not_wait_for_its_child(monkeypatch):
+    """This process's half failing (or Ctrl-C) ends the child too, however much it had to
+    write: the error comes out at once, and no child is left behind."""
+    import time
+
+    from twolink.plot import _render
+
+    monkeypatch.setattr(_render, "_CAN_FORK", True)
+    fig = _grid_figure()
+    fig.set_dpi(400)  # a child's picture larger than a pipe holds
+    parent, draw = os.getpid(), fig.axes[0].draw
+
+    def draw_in_the_child_only(renderer):
+        if os.getpid() == parent:
+            raise KeyboardInterrupt
+        draw(renderer)
+
+    fig.axes[0].draw = draw_in_the_child_only
+    began = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        _render._drawn_in_two(fig)
+    assert time.monotonic() - began < 30
+    with pytest.raises(ChildProcessError):
+        os.waitpid(-1, os.WNOHANG)

@@ -242,10 +242,10 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _save(fig, path: Path) -> None:
+def _save(fig, path: Path, *, in_two: bool = False) -> None:
     from .plot._render import save
 
-    save(fig, path, dpi=150)
+    save(fig, path, dpi=150, in_two=in_two)
     print(f"wrote {path}")
 
 
@@ -326,7 +326,7 @@ def cmd_map(args) -> int:
         warming.join()
     from .plot.fig4 import efficiency_map as draw
 
-    _save(draw(m), args.out)
+    _save(draw(m), args.out, in_two=True)  # the map's figure is its longest render: on both cores
 
     e, ea, eg = m.best("efficiency")
     s, sa, sg = m.best("mean_speed")

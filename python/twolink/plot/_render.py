@@ -3,13 +3,17 @@
 `save` writes a figure cropped to what is drawn plus a margin, as ``bbox_inches="tight"`` does,
 but a PNG in one render: matplotlib's tight box costs a layout pass and a measuring pass before
 the real render, about half of a figure's time; the box of the drawn pixels costs nothing.
-Files are written atomically (`twolink._checkpoint.write_atomic`). `warm_up` imports matplotlib and builds its lazy caches, so that a command can do it while
-its sweep runs (the sweep works with the interpreter detached).
+Files are written atomically (`twolink._checkpoint.write_atomic`). A PNG can be rendered by
+two processes at once (`_drawn_in_two`). `warm_up` imports matplotlib and builds Fig. 4's
+frame, so that a command can do it while its sweep runs (the sweep works with the interpreter
+detached).
 """
 
 from __future__ import annotations
 
 import gc
+import os
+import sys
 from pathlib import Path
 
 from .._checkpoint import write_atomic
@@ -21,25 +25,24 @@ PAD_INCHES = 0.1
 PNG_COMPRESS_LEVEL = 3
 
 
-def save(fig, path, *, dpi: float = 150) -> Path:
+def save(fig, path, *, dpi: float = 150, in_two: bool = False) -> Path:
     """Write ``fig`` to ``path`` (the format from its suffix) at ``dpi``, cropped to what is
     drawn plus `PAD_INCHES`. A PNG is rendered once and cropped to its drawn pixels; anything
     drawn at the canvas's edge (so perhaps beyond it), and every other format, is left to
-    matplotlib's ``bbox_inches="tight"``."""
+    matplotlib's ``bbox_inches="tight"``. ``in_two``: a PNG is rendered by two processes at
+    once where that can be done (`_drawn_in_two`), the same pixels."""
     path = Path(path)
     fmt = path.suffix.lower()[1:] or None
     if fmt != "png":
         return write_atomic(path, lambda f: fig.savefig(f, format=fmt, dpi=dpi, bbox_inches="tight"))
     import numpy as np
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     canvas, figure_dpi = fig.canvas, fig.dpi
     try:
         fig.set_dpi(dpi)
-        agg = FigureCanvasAgg(fig)
-        agg.draw()
-        rgba = np.asarray(agg.buffer_rgba())
-        pixels = rgba.view(np.uint32)[:, :, 0]
+        pixels = _drawn_in_two(fig) if in_two and _CAN_FORK else None
+        if pixels is None:
+            pixels = _drawn(fig)
         drawn = pixels != pixels[0, 0]  # the corner is background unless the drawing reaches the edge
         rows, cols = np.flatnonzero(drawn.any(axis=1)), np.flatnonzero(drawn.any(axis=0))
         h, w = pixels.shape
@@ -57,6 +60,83 @@ def save(fig, path, *, dpi: float = 150) -> Path:
     if not inside:
         write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=dpi, bbox_inches="tight"))
     return path
+
+
+#: Whether a process can be forked to render half a figure (Linux: elsewhere fork is either
+#: missing or, as on macOS, unsafe once system frameworks are loaded).
+_CAN_FORK = hasattr(os, "fork") and sys.platform.startswith("linux")
+
+
+def _drawn(fig):
+    """The figure rendered by Agg at its dpi: its pixels as an (h, w) array of RGBA words."""
+    import numpy as np
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    agg = FigureCanvasAgg(fig)
+    agg.draw()
+    return np.asarray(agg.buffer_rgba()).view(np.uint32)[:, :, 0]
+
+
+def _drawn_in_two(fig):
+    """`_drawn`, with a forked process rendering about half the figure's axes (each with its
+    twins; by number of axes) while this one renders the rest (the first axes among them) and
+    the figure's own artists: matplotlib renders in Python, holding the interpreter, so this
+    takes what the larger half takes. The halves are put together where the child drew: the
+    same pixels as one render, as long as they draw on no common pixel (checked; axes apart on
+    a grid do not). None where this cannot be done: one group of axes, a child that failed,
+    or halves that meet."""
+    import warnings
+
+    import numpy as np
+
+    groups = []  # the axes, each with its twins (which draw on its pixels)
+    for ax in fig.axes:
+        if not any(ax in g for g in groups):
+            groups.append([a for a in fig.axes if a is ax or a in ax._twinned_axes.get_siblings(ax)])
+    halves = [[], []]  # this process's and the child's: by number of axes, the first group here
+    for g in groups:
+        halves[len(halves[1]) < len(halves[0])].extend(g)
+    theirs = {id(a) for a in halves[1] if a.get_visible()}
+    if not theirs:
+        return None
+    read, write = os.pipe()
+    with warnings.catch_warnings():  # forking beside idle threads (the sweep's pool): Python 3.12 warns
+        warnings.simplefilter("ignore", DeprecationWarning)
+        pid = os.fork()
+    if pid == 0:  # the child: only its axes, on the figure's background
+        try:
+            os.close(read)
+            for artist in fig.get_children():
+                if artist is not fig.patch and id(artist) not in theirs:
+                    artist.set_visible(False)
+            with os.fdopen(write, "wb") as out:
+                out.write(_drawn(fig).tobytes())
+            os._exit(0)
+        except BaseException:  # noqa: BLE001 (the parent renders alone)
+            os._exit(1)
+    os.close(write)
+    reader = os.fdopen(read, "rb")
+    try:
+        hidden = [a for a in fig.axes if id(a) in theirs]
+        for a in hidden:
+            a.set_visible(False)
+        try:
+            mine = _drawn(fig)
+        finally:
+            for a in hidden:
+                a.set_visible(True)
+        data = reader.read()
+    finally:  # closed first: a child still writing (this render failed, Ctrl-C) stops, not waits
+        reader.close()
+        _, status = os.waitpid(pid, 0)
+    if status != 0 or len(data) != mine.nbytes:
+        return None
+    other = np.frombuffer(data, np.uint32).reshape(mine.shape)
+    background = mine[0, 0]
+    drawn = other != background
+    if other[0, 0] != background or (drawn & (mine != background)).any():
+        return None
+    return np.where(drawn, other, mine)
 
 
 def _write_png(f, rgba, dpi: float) -> None:
