@@ -34,20 +34,22 @@ t1 = time.perf_counter()
 from twolink.cli import DEFAULT_ALPHA0, DEFAULT_GAMMA, grid
 from twolink.maps import efficiency_map
 t2 = time.perf_counter()
-m = efficiency_map(grid(DEFAULT_ALPHA0, allow_log=False), grid(DEFAULT_GAMMA), progress=False)
+a, g = grid(DEFAULT_ALPHA0, allow_log=False), grid(DEFAULT_GAMMA)
+m = efficiency_map(a, g, progress=False)
 t3 = time.perf_counter()
 m.save("b.npz")
 t4 = time.perf_counter()
-from twolink.plot.fig4 import efficiency_map as draw
-from twolink.plot._render import save
+from twolink.plot._render import save, warm_up
+warm_up((a, g))
 t5 = time.perf_counter()
+from twolink.plot.fig4 import efficiency_map as draw
 fig = draw(m)
 t6 = time.perf_counter()
-save(fig, "b.png", dpi=150)
+save(fig, "b.png", dpi=150, in_two=True)
 t7 = time.perf_counter()
 print(f"numpy {t1 - t0:.3f} s, twolink {t2 - t1:.3f} s, sweep {t3 - t2:.3f} s, npz {t4 - t3:.3f} s, "
-      f"matplotlib import {t5 - t4:.3f} s, draw {t6 - t5:.3f} s, render and write {t7 - t6:.3f} s "
-      f"(one after another, no overlap)")
+      f"matplotlib import and the figure's frame {t5 - t4:.3f} s, drawing {t6 - t5:.3f} s, "
+      f"rendering (two processes) and writing {t7 - t6:.3f} s (one after another, no overlap)")
 """
 
 
