@@ -356,9 +356,12 @@ def test_a_render_in_two_that_fails_here_does_not_wait_for_its_child(monkeypatch
         draw(renderer)
 
     fig.axes[0].draw = draw_in_the_child_only
+    children, fork = [], os.fork
+    monkeypatch.setattr(os, "fork", lambda: children.append(fork()) or children[-1])
     began = time.monotonic()
     with pytest.raises(KeyboardInterrupt):
         _render._drawn_in_two(fig)
     assert time.monotonic() - began < 30
-    with pytest.raises(ChildProcessError):
-        os.waitpid(-1, os.WNOHANG)
+    (child,) = children
+    with pytest.raises(ChildProcessError):  # ended, and reaped
+        os.waitpid(child, os.WNOHANG)
