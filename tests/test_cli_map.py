@@ -151,3 +151,25 @@ def test_the_command_goes_without_the_3d_toolkit_where_matplotlib_can(version, i
                        text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == [str(imported), str(imported)]
+
+
+_EXIT = """
+import atexit, sys
+from twolink import cli
+def main(argv=None):
+    atexit.register(print, "a handler registered by the command ran", flush=True)
+    print("buffered, not flushed", end="")
+    return {status}
+cli.main = main
+cli.console()
+"""
+
+
+@pytest.mark.parametrize("status", [0, 2])
+def test_the_console_entry_ends_after_every_exit_handler_with_the_status(status):
+    """The console entry ends the process itself, without the interpreter's teardown, but only
+    after every other exit handler, with the output flushed and the command's status."""
+    r = subprocess.run([sys.executable, "-c", _EXIT.format(status=status)], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == status, r.stderr
+    assert r.stdout == "buffered, not flusheda handler registered by the command ran\n"

@@ -590,15 +590,32 @@ class _No3dAxes:
 
 def console() -> None:
     """The `twolink` command (and ``python -m twolink``): `main`, then the exit."""
+    import atexit
     import warnings
 
     sys.meta_path.insert(0, _No3dAxes)
     warnings.filterwarnings("ignore", "Unable to import Axes3D", UserWarning)
+    ended = []
+    atexit.register(_end_process, ended)  # the first registered: the last to run
     status = main()
     # Every command has written and closed what it writes (with-blocks, `write_atomic`) by the
-    # time it returns, and the interpreter flushes stdout and stderr itself. The objects alive
-    # now are frozen: the exit neither collects nor finalises them, where its last collections
-    # would walk every object matplotlib's import made (0.1 s of a `twolink map`) to free
-    # memory the exit frees anyway.
+    # time it returns. The interpreter's exit would then collect and free, one by one, every
+    # object matplotlib's import made, for memory the process's end frees anyway: the objects
+    # alive now are frozen (its last collections skip them: 0.1 s of a `twolink map`), and once
+    # the threads are joined and every other exit handler has run, the process ends there
+    # (`_end_process`: 16 ms).
     gc.freeze()
+    ended.append(status)
     sys.exit(status)
+
+
+def _end_process(ended: list) -> None:
+    """The console entry's last exit handler: if the command returned, flush stdout and
+    stderr and end the process with its status, without the interpreter's teardown."""
+    if ended:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):  # a closed pipe or stream: nothing more to write
+                pass
+        os._exit(ended[0])
