@@ -336,6 +336,15 @@ def test_a_png_rendered_in_two_processes_is_the_same_picture(tmp_path, overlap, 
     if not overlap:
         assert np.array_equal(np.asarray(Image.open(one)), np.asarray(Image.open(two)))
 
+    def no_fork():
+        raise OSError("no processes left")
+
+    monkeypatch.setattr(os, "fork", no_fork)  # a machine that will not fork: one render
+    halves.clear()
+    _render.save(_grid_figure(overlap), two, dpi=60, in_two=True)
+    assert halves == [None]
+    assert np.array_equal(np.asarray(Image.open(one)), np.asarray(Image.open(two)))
+
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
 def test_a_render_in_two_that_fails_here_does_not_wait_for_its_child(monkeypatch):

@@ -99,10 +99,18 @@ def _drawn_in_two(fig):
     theirs = {id(a) for a in halves[1] if a.get_visible()}
     if not theirs:
         return None
-    read, write = os.pipe()
-    with warnings.catch_warnings():  # forking beside idle threads (the sweep's pool): Python 3.12 warns
-        warnings.simplefilter("ignore", DeprecationWarning)
-        pid = os.fork()
+    try:
+        read, write = os.pipe()
+    except OSError:  # out of file descriptors: one render
+        return None
+    try:
+        with warnings.catch_warnings():  # forking beside idle threads (the sweep's pool): Python 3.12 warns
+            warnings.simplefilter("ignore", DeprecationWarning)
+            pid = os.fork()
+    except OSError:  # no process to be had: one render
+        os.close(read)
+        os.close(write)
+        return None
     if pid == 0:  # the child: only its axes, on the figure's background
         try:
             os.close(read)
