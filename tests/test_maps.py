@@ -259,6 +259,16 @@ def test_progress_bar_appears_only_for_longer_work(capsys, monkeypatch):
     b.update(4)
     b.close()
     assert b.n == 10 and "10/10" in capsys.readouterr().err
+    # the rate: 500 points in the first BAR_DELAY (1000 a second), then 10 more in 0.12 s
+    b = _engine.bar(True, 1000, 0, "work")
+    b.update(400)
+    clock[0] += _engine.BAR_DELAY
+    b.update(100)
+    time.sleep(0.12)
+    b.update(10)
+    assert b._shown.format_dict["rate"] < 1500  # not the 500 points as if done since it appeared
+    b.close()
+    capsys.readouterr()
     quick = _engine.bar(True, 10, 0, "work")
     quick.update(10)
     quick.close()

@@ -235,7 +235,8 @@ class Bar:
 
             self._shown = tqdm(total=self.total, initial=self.initial, unit="pt", desc=self.desc,
                                dynamic_ncols=True, smoothing=0.1)
-            self._shown.start_t -= waited  # its clock from the work's start
+            self._shown.start_t -= waited  # its clock (elapsed time and first rate) from the work's start
+            self._shown.last_print_t = self._shown.start_t
             self._shown.update(self.n - self.initial)
 
     def close(self) -> None:
