@@ -603,7 +603,7 @@ def console() -> None:
     # object matplotlib's import made, for memory the process's end frees anyway: the objects
     # alive now are frozen (its last collections skip them: 0.1 s of a `twolink map`), and once
     # the threads are joined and every other exit handler has run, the process ends there
-    # (`_end_process`: 16 ms).
+    # (`_end_process`: 14 ms).
     gc.freeze()
     ended.append(status)
     sys.exit(status)

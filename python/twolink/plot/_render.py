@@ -78,8 +78,8 @@ def _drawn(fig):
 
 
 def _drawn_in_two(fig):
-    """`_drawn`, with a forked process rendering about half the figure's axes (each with its
-    twins; by number of axes) while this one renders the rest (the first axes among them) and
+    """`_drawn`, with a forked process rendering about half the figure's axes (each with the
+    axes at its place, as its twins; by number of axes) while this one renders the rest (the first axes among them) and
     the figure's own artists: matplotlib renders in Python, holding the interpreter, so this
     takes what the larger half takes. The halves are put together where the child drew: the
     same pixels as one render, as long as they draw on no common pixel (checked; axes apart on
@@ -89,12 +89,11 @@ def _drawn_in_two(fig):
 
     import numpy as np
 
-    groups = []  # the axes, each with its twins (which draw on its pixels)
+    groups = {}  # the axes by their place: twins, drawn on one another's pixels, go together
     for ax in fig.axes:
-        if not any(ax in g for g in groups):
-            groups.append([a for a in fig.axes if a is ax or a in ax._twinned_axes.get_siblings(ax)])
+        groups.setdefault(tuple(ax.get_position().bounds), []).append(ax)
     halves = [[], []]  # this process's and the child's: by number of axes, the first group here
-    for g in groups:
+    for g in groups.values():
         halves[len(halves[1]) < len(halves[0])].extend(g)
     theirs = {id(a) for a in halves[1] if a.get_visible()}
     if not theirs:

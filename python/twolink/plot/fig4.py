@@ -24,7 +24,7 @@ FIGSIZE = (8.5, 7.0)
 
 class _Frame(NamedTuple):
     """The figure before the map: the main panel, the top and side panels with their twins
-    (for ŝ), and the colour bar's axes."""
+    (for ŝ), the colour bar's axes, and the grid's cell edges (γ, α0)."""
 
     fig: Figure
     main: object
@@ -33,6 +33,8 @@ class _Frame(NamedTuple):
     side: object
     side_twin: object
     cbar: object
+    gamma_edges: np.ndarray
+    alpha0_edges: np.ndarray
 
 
 #: At most one frame built ahead, under its grid, size and style (`build_ahead`).
@@ -97,7 +99,7 @@ def _frame(a: np.ndarray, g: np.ndarray, figsize) -> _Frame:
         axis.get_major_ticks(len(axis.get_majorticklocs()))
         axis.get_minor_ticks(len(axis.get_minorticklocs()))
     main.set_autoscale_on(True)  # the limits above were for the ticks: the colour mesh sets them
-    return _Frame(fig, main, top, top_twin, side, side_twin, cbar)
+    return _Frame(fig, main, top, top_twin, side, side_twin, cbar, g_edges, a_edges)
 
 
 def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True, figsize=FIGSIZE,
@@ -124,8 +126,7 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
 
     f = _AHEAD.pop(_frame_key(a, g, figsize), None) or _frame(a, g, figsize)
     fig, ax = f.fig, f.main
-    a_edges = np.clip(_edges(a, log=False), 0.0, 2 * np.pi)
-    mesh = ax.pcolormesh(_edges(g, log=True), a_edges, s, cmap=cmap, shading="flat")
+    mesh = ax.pcolormesh(f.gamma_edges, f.alpha0_edges, s, cmap=cmap, shading="flat")
     if a.size >= 2 and g.size >= 2 and e.count() >= 4 and np.ptp(e.compressed()) > 0:
         cs = ax.contour(g, a, e, levels=levels if levels is not None else MaxNLocator(8).tick_values(0, e.max()),
                         colors="white", linewidths=0.8)
