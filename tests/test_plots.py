@@ -344,6 +344,10 @@ def test_a_png_rendered_in_two_processes_is_the_same_picture(tmp_path, overlap, 
     _render.save(_grid_figure(overlap), two, dpi=60, in_two=True)
     assert halves == [None]
     assert np.array_equal(np.asarray(Image.open(one)), np.asarray(Image.open(two)))
+    monkeypatch.setattr(_render, "_cores", lambda: 1)  # one core: one render, no fork tried
+    halves.clear()
+    _render.save(_grid_figure(overlap), two, dpi=60, in_two=True)
+    assert halves == []
 
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")

@@ -30,7 +30,8 @@ def save(fig, path, *, dpi: float = 150, in_two: bool = False) -> Path:
     drawn plus `PAD_INCHES`. A PNG is rendered once and cropped to its drawn pixels; anything
     drawn at the canvas's edge (so perhaps beyond it), and every other format, is left to
     matplotlib's ``bbox_inches="tight"``. ``in_two``: a PNG is rendered by two processes at
-    once where that can be done (`_drawn_in_two`), the same pixels."""
+    once where that can be done and there are two cores to do it (`_drawn_in_two`), the same
+    pixels."""
     path = Path(path)
     fmt = path.suffix.lower()[1:] or None
     if fmt != "png":
@@ -40,7 +41,7 @@ def save(fig, path, *, dpi: float = 150, in_two: bool = False) -> Path:
     canvas, figure_dpi = fig.canvas, fig.dpi
     try:
         fig.set_dpi(dpi)
-        pixels = _drawn_in_two(fig) if in_two and _CAN_FORK else None
+        pixels = _drawn_in_two(fig) if in_two and _CAN_FORK and _cores() > 1 else None
         if pixels is None:
             pixels = _drawn(fig)
         drawn = pixels != pixels[0, 0]  # the corner is background unless the drawing reaches the edge
@@ -65,6 +66,14 @@ def save(fig, path, *, dpi: float = 150, in_two: bool = False) -> Path:
 #: Whether a process can be forked to render half a figure (Linux: elsewhere fork is either
 #: missing or, as on macOS, unsafe once system frameworks are loaded).
 _CAN_FORK = hasattr(os, "fork") and sys.platform.startswith("linux")
+
+
+def _cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
 
 
 def _drawn(fig):
