@@ -329,6 +329,17 @@ def test_store_of_a_killed_process_resumes_bitwise(tmp_path, monkeypatch):
     assert_store_equals(ds, twolink.sweep(**kw))
 
 
+def test_store_with_a_killed_writers_temporary_file_opens(tmp_path):
+    """zarr writes each chunk through a "<chunk>.<uuid>.partial" beside it: one left by a writer
+    killed mid-write is not a chunk, so the finished store still opens (and reads the same)."""
+    kw = dict(alpha0=np.linspace(0.5, 3.0, 4), gamma=np.geomspace(0.2, 2.0, 3), progress=False)
+    path = tmp_path / "s.zarr"
+    twolink.sweep(**kw, store=path)
+    chunk = next(p for p in (path / "dx" / "c").rglob("*") if p.is_file())
+    chunk.with_name(chunk.name + ".0123456789abcdef.partial").write_bytes(b"half a chunk")
+    assert_store_equals(twolink.open_sweep(path), twolink.sweep(**kw))
+
+
 def test_aspect_ratio_as_an_axis():
     from twolink.hydrodynamics import Hydrodynamics, HydrodynamicsWarning
 

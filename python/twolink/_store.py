@@ -265,8 +265,10 @@ def open_store(path):
     for name in root.array_keys():
         if name == "chunk_done" or root[name].ndim != len(root.attrs["layout"]):
             continue
-        files = sum(len(f) for _, _, f in os.walk(path / name / "c"))
-        if files != n:  # a chunk file gone would read as the fill value
+        # a chunk file gone would read as the fill value; zarr writes each through a temporary
+        # "<chunk>.<uuid>.partial" beside it, which a writer killed meanwhile leaves behind
+        files = sum(not f.endswith(".partial") for _, _, fs in os.walk(path / name / "c") for f in fs)
+        if files != n:
             raise ValueError(f"sweep store {path}: {n - files} chunk file(s) of {name} are missing; "
                              "run the same twolink.sweep(..., store=...) again to recompute them")
     import xarray as xr
