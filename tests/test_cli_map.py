@@ -1,5 +1,6 @@
 """`twolink map` end to end: figure, data, summary, resume, and one-line errors."""
 
+import os
 import subprocess
 import sys
 
@@ -165,11 +166,24 @@ cli.console()
 """
 
 
+#: The environment with stdout buffered, as a command's is by default (not PYTHONUNBUFFERED).
+_BUFFERED = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+
+
 @pytest.mark.parametrize("status", [0, 2])
 def test_the_console_entry_ends_after_every_exit_handler_with_the_status(status):
     """The console entry ends the process itself, without the interpreter's teardown, but only
     after every other exit handler, with the output flushed and the command's status."""
     r = subprocess.run([sys.executable, "-c", _EXIT.format(status=status)], capture_output=True, text=True,
-                       timeout=120)
+                       timeout=120, env=_BUFFERED)
     assert r.returncode == status, r.stderr
     assert r.stdout == "buffered, not flusheda handler registered by the command ran\n"
+
+
+def test_the_console_entry_says_so_when_its_output_is_lost():
+    """Output that cannot be flushed at the end (here into a pipe whose reader has gone) gives
+    status 120, as the interpreter's own exit does, not the command's 0."""
+    proc = subprocess.Popen([sys.executable, "-c", _EXIT.format(status=0)], stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, env=_BUFFERED)
+    proc.stdout.close()  # long before the command has written anything
+    assert proc.wait(timeout=120) == 120

@@ -611,11 +611,14 @@ def console() -> None:
 
 def _end_process(ended: list) -> None:
     """The console entry's last exit handler: if the command returned, flush stdout and
-    stderr and end the process with its status, without the interpreter's teardown."""
+    stderr and end the process with its status, without the interpreter's teardown. Output
+    that cannot be flushed (a full disk, a closed pipe) turns a status of 0 into 120, as the
+    interpreter's own exit does."""
     if ended:
+        status = ended[0]
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()
-            except (OSError, ValueError):  # a closed pipe or stream: nothing more to write
-                pass
-        os._exit(ended[0])
+            except (OSError, ValueError):
+                status = status or 120
+        os._exit(status)
