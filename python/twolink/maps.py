@@ -217,11 +217,21 @@ def _settings(s) -> dict:
     return s
 
 
+#: A map's coordinates: each one's open range and how its check names it.
+_GRID = {"alpha0": (0.0, TWO_PI, "finite in (0, 2π)"), "gamma": (0.0, math.inf, "finite and > 0")}
+
+
+def grid_coordinate(name: str, value) -> np.ndarray:
+    """``value`` checked as a map's coordinate ``name`` ("alpha0" or "gamma"): a 1-D, strictly
+    increasing float64 array within its range; TypeError or ValueError naming it otherwise."""
+    lo, hi, allowed = _GRID[name]
+    return coordinate(name, value, lo=lo, hi=hi, allowed=allowed)
+
+
 def _stored_coordinate(name: str, x: np.ndarray) -> np.ndarray:
     if x.dtype != np.float64:
         raise ValueError(f"{name} has dtype {x.dtype}, expected float64")
-    lo, hi, allowed = (0.0, TWO_PI, "finite in (0, 2π)") if name == "alpha0" else (0.0, math.inf, "finite and > 0")
-    return coordinate(name, x, lo=lo, hi=hi, allowed=allowed)
+    return grid_coordinate(name, x)
 
 
 # --------------------------------------------------------------------------------------------
@@ -262,8 +272,7 @@ def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = _cor
     Ctrl-C raises KeyboardInterrupt within a fraction of a second; with a checkpoint,
     everything finished so far is in it.
     """
-    a = coordinate("alpha0", alpha0, lo=0.0, hi=TWO_PI, allowed="finite in (0, 2π)")
-    g = coordinate("gamma", gamma, lo=0.0, hi=math.inf, allowed="finite and > 0")
+    a, g = grid_coordinate("alpha0", alpha0), grid_coordinate("gamma", gamma)
     ratio = _check_ratio(drag_ratio)
     r, at = tolerances(rtol, atol)
     nthreads = threads_arg(threads)

@@ -46,14 +46,18 @@ def build_ahead(alpha0, gamma, *, figsize=FIGSIZE) -> None:
     at ``figsize``, which that call then fills instead of building it: the same figure, with
     its building done beforehand (on the `twolink map` command's warm-up thread, beside the
     sweep). One frame is kept, and used only under the matplotlib style it was built in;
-    building another replaces it. A grid that is no map's (not 1-D, strictly increasing and
-    finite, γ > 0) or a size of matplotlib's other forms builds nothing: the figure itself
-    builds and reports."""
+    building another replaces it. A grid that is no map's (`twolink.maps.grid_coordinate`
+    refuses it) or a size of matplotlib's other forms builds nothing: the map and the figure
+    themselves report."""
+    from ..maps import grid_coordinate
+
     _AHEAD.clear()
-    a, g = np.array(alpha0, dtype=float), np.array(gamma, dtype=float)
+    try:
+        a, g = grid_coordinate("alpha0", alpha0), grid_coordinate("gamma", gamma)
+    except (TypeError, ValueError):
+        return
     key = _frame_key(a, g, figsize)
-    grids = all(x.ndim == 1 and x.size and np.isfinite(x).all() and (np.diff(x) > 0).all() for x in (a, g))
-    if key is not None and grids and g[0] > 0:
+    if key is not None:
         _AHEAD[key] = _frame(a, g, figsize)
 
 
