@@ -38,7 +38,7 @@ use crate::kept::{kept, Kept};
 use crate::linearised;
 use crate::model::{AlphaTerms, Heading, Kinematics, Rates, Swimmer};
 use crate::stroke::Stroke;
-use crate::time_map::TimeMap;
+use crate::time_map::{self, TimeMap};
 use crate::trig::sin_cos;
 
 /// First and largest number of collocation points.
@@ -56,7 +56,8 @@ fn first_grid_of_large_stroke(rtol: f64) -> usize {
 }
 /// The first grid of a clustered time (`time_map`): where most such cycles end up (of 64, 96,
 /// 112, 128, 144, 160 and 192 points, 96 took the fewest evaluations over the sinusoid maps of
-/// benches/hydro_speed.py with the map's `WIDTH_R` and `DEPTH`).
+/// benches/hydro_speed.py with the map's `WIDTH_R` and `DEPTH`; with the sites' time scales,
+/// 128 and 160 took 8 % and 14 % more in all over maps at L/R = 20 to 10⁴).
 pub const N_START_CLUSTERED: usize = 96;
 /// Newton iterations allowed per resolution.
 pub const MAX_NEWTON: usize = 30;
@@ -315,9 +316,8 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     let (lo, hi) = stroke.range();
     // Large strokes need finer grids.
     let mut n = if hi - lo > 4.0 { first_grid_of_large_stroke(rtol) } else { N_START };
-    // Points clustered where the stroke crosses a table's series edge (`time_map`).
-    let map =
-        TimeMap::clustered(&swimmer.series_edge().map(|lo| stroke.crossings(&[lo, TAU - lo])).unwrap_or_default());
+    // Points clustered where the stroke crosses a table's series edge or comes near it (`time_map`).
+    let map = TimeMap::clustered(&swimmer.series_edge().map(|lo| time_map::sites(stroke, lo)).unwrap_or_default());
     if !map.is_identity() {
         n = N_START_CLUSTERED;
     }
@@ -936,7 +936,8 @@ mod tests {
             k(&swimmers[0], &strokes[2], 32),
             k(&swimmers[0], &Stroke::fourier(2.0, vec![0.0], vec![0.8]).unwrap(), 32)
         );
-        let clustered = TimeMap::clustered(&[1.0, 4.0]);
+        let clustered =
+            TimeMap::clustered(&[time_map::Site { t: 1.0, rate: 0.1 }, time_map::Site { t: 4.0, rate: 0.1 }]);
         assert!(!clustered.is_identity());
         assert_ne!(k(&swimmers[0], &strokes[0], 32), StrokeNodes::key(&swimmers[0], &strokes[0], &clustered, 32));
         assert_eq!(k(&Swimmer { gamma: 9.0, ..swimmers[0] }, &strokes[0], 32), k(&swimmers[0], &strokes[0], 32));

@@ -198,6 +198,28 @@ impl Stroke {
         total / TAU
     }
 
+    /// α̈(t).
+    pub fn acceleration(&self, t: f64) -> f64 {
+        match self {
+            Stroke::Sinusoid { alpha0 } => -0.5 * alpha0 * sin_cos(t).0,
+            Stroke::Fourier { a, b, .. } => {
+                // α̇ = Σ k (b_k cos kt - a_k sin kt), a series of its own.
+                let da: Vec<f64> = b.iter().enumerate().map(|(k, v)| (k + 1) as f64 * v).collect();
+                let db: Vec<f64> = a.iter().enumerate().map(|(k, v)| -((k + 1) as f64) * v).collect();
+                series(0.0, &da, &db, t).1
+            }
+        }
+    }
+
+    /// The times of the smallest and of the largest α over a period (None if they cannot be
+    /// located, which a stroke that could be made never gives).
+    pub fn extreme_times(&self) -> Option<(f64, f64)> {
+        match self {
+            Stroke::Sinusoid { .. } => Some((1.5 * std::f64::consts::PI, 0.5 * std::f64::consts::PI)),
+            Stroke::Fourier { c0, a, b, .. } => trig_extremes(*c0, a, b).ok().map(|e| (e.t_min, e.t_max)),
+        }
+    }
+
     /// Mean hinge angle over a period.
     pub fn mean(&self) -> f64 {
         match self {
@@ -391,6 +413,25 @@ mod tests {
         }
         assert!((dip.fraction_outside(0.01, 5.0) - 2.0 * half.acos() / TAU).abs() < 1e-12);
         assert_eq!(Stroke::sinusoid(2.0).unwrap().fraction_outside(0.0, 3.0), 0.0);
+    }
+
+    #[test]
+    fn acceleration_is_the_rate_of_the_rate_and_extremes_are_where_alpha_is_least_and_largest() {
+        let strokes = [
+            Stroke::sinusoid(2.5).unwrap(),
+            Stroke::fourier(3.0, vec![0.4, -0.3, 0.1], vec![0.8, 0.2, -0.15]).unwrap(),
+        ];
+        for s in &strokes {
+            for j in 0..40 {
+                let (t, h) = (0.157 * j as f64, 1e-5);
+                let fd = (s.eval(t + h).1 - s.eval(t - h).1) / (2.0 * h);
+                assert!((fd - s.acceleration(t)).abs() < 1e-8, "{s:?} at {t}: {fd} vs {}", s.acceleration(t));
+            }
+            let (t_min, t_max) = s.extreme_times().unwrap();
+            let (lo, hi) = s.range();
+            assert!((s.eval(t_min).0 - lo).abs() < 1e-12 && (s.eval(t_max).0 - hi).abs() < 1e-12, "{s:?}");
+            assert!(s.acceleration(t_min) > 0.0 && s.acceleration(t_max) < 0.0);
+        }
     }
 
     #[test]

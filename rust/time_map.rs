@@ -8,9 +8,10 @@
 //! φ(τ) = τ - Σ_i ε_i [B(τ - c_i) - B(-c_i)], φ'(τ) = 1 - Σ_i ε_i (P(τ - c_i) - 1), with P the
 //! Poisson kernel (1 - r²)/(1 - 2r cos x + r²) (mean 1) and B(x) = 2 atan(r sin x /
 //! (1 - r cos x)) the periodic antiderivative of P - 1: analytic, φ(0) = 0, φ(τ + 2π) =
-//! φ(τ) + 2π, and φ' = 1 - `DEPTH` at each centre, so points there are 1/(1 - DEPTH) times
-//! denser in t. The centres c_i solve φ(c_i) = t_i, the times to cluster at, and the weights
-//! ε_i set the depth at every centre, the other bumps' tails included (Newton's method on the
+//! φ(τ) + 2π, and φ' at each centre c_i as its site asks (`sites`: the crossings, and the
+//! stroke's extremes that come near an edge, each by its time scale), so points there are
+//! 1/φ' times denser in t. The centres solve φ(c_i) = t_i, the times to cluster at, and the
+//! weights ε_i set the depth at every centre, the other bumps' tails included (Newton's method on the
 //! few c_i, a linear solve for the ε_i). Collocation then solves dθ/dτ = φ'(τ) C_θ(α(φ(τ)), θ),
 //! and every period integral ∫ f dt is ∫ f φ' dτ.
 
@@ -18,6 +19,7 @@ use std::cell::RefCell;
 use std::f64::consts::TAU;
 
 use crate::kept::{kept, Kept};
+use crate::stroke::Stroke;
 use crate::trig::sin_cos;
 
 /// The Poisson kernel's r: the width of each cluster is about 1 - r in τ. With `DEPTH` and
@@ -25,8 +27,24 @@ use crate::trig::sin_cos;
 /// first grids of 64-192 points by the evaluations of maps of the sinusoid under slender-body
 /// theory (L/R = 20 and 100, α0 up to 2π): 3 to 6 times fewer than unclustered.
 pub const WIDTH_R: f64 = 0.6;
-/// How much sparser in τ (denser in t) the points are at each centre: φ' = 1 - DEPTH there.
+/// The least depth at a crossing of the series' edge: φ' ≤ 1 - DEPTH there (points at least
+/// ten times denser in t), the join's kink asking for that whatever the time scale.
 pub const DEPTH: f64 = 0.9;
+/// φ' at a site per unit of its time scale (`sites`). With `RATE_MIN`, `NEAR` and
+/// `EXTREME_RATE_MAX`, chosen by the right-hand sides of maps of the sinusoid (α0 in [0.3,
+/// 6.2], γ in [0.1, 10]), of sinusoids reaching within 3 lo of 2π - lo, and of Fourier strokes
+/// inside the valid range, at L/R = 20, 100, 300, 1000 and 10⁴, over 0.1-1 for STRETCH,
+/// 0.01-0.03 for `RATE_MIN`, 3-8 for `NEAR` and 0.2-0.8 for `EXTREME_RATE_MAX`; against one
+/// depth for every crossing (0.9), 1.7-2.2 times RFT's right-hand sides at L/R = 20 and 100
+/// stay so, and 2.9, 5.8 and 25 times at L/R = 300, 1000 and 10⁴ become 2.5, 2.8 and 3.6
+/// (benches/hydro_speed.py).
+pub const STRETCH: f64 = 0.5;
+/// The densest clustering: φ' ≥ RATE_MIN (50 times denser in t).
+pub const RATE_MIN: f64 = 0.02;
+/// An extreme of α within NEAR lo of an edge may be a site.
+pub const NEAR: f64 = 8.0;
+/// An extreme whose φ' would reach this is not a site.
+pub const EXTREME_RATE_MAX: f64 = 0.3;
 /// The most centres a map takes (more: no map).
 pub const MAX_CENTRES: usize = 4;
 
@@ -41,7 +59,7 @@ pub struct TimeMap {
 }
 
 thread_local! {
-    /// `TimeMap::clustered`'s last maps, by the times' bits.
+    /// `TimeMap::clustered`'s last maps, by the sites' bits.
     static KEPT_MAPS: Kept<Vec<u64>, TimeMap> = const { RefCell::new(Vec::new()) };
 }
 
@@ -54,42 +72,43 @@ impl TimeMap {
         TimeMap { centres: Vec::new(), trig: Vec::new(), offsets: Vec::new(), eps: Vec::new() }
     }
 
-    /// Clustered at the times `t_i` (within [0, 2π)), with φ' = 1 - `DEPTH` at each (the
-    /// weights ε_i solve that, every bump's tail included); a shallower depth, halved, while
+    /// Clustered at the sites' times (within [0, 2π)), with φ' at each as the site asks (the
+    /// weights ε_i solve that, every bump's tail included); shallower depths, halved, while
     /// that cannot be met with φ' > 0 everywhere; the identity for none, for more than
     /// `MAX_CENTRES` or where no depth can be met.
     ///
-    /// The maps of the last `KEPT` sets of times are kept per thread (a map's row asks for one
+    /// The maps of the last `KEPT` sets of sites are kept per thread (a map's row asks for one
     /// set at every γ): a kept map is the one computing it again gives, to the bit.
-    pub fn clustered(times: &[f64]) -> Self {
-        if times.is_empty() || times.len() > MAX_CENTRES {
+    pub fn clustered(sites: &[Site]) -> Self {
+        if sites.is_empty() || sites.len() > MAX_CENTRES {
             return Self::identity();
         }
-        let key: Vec<u64> = times.iter().map(|t| t.to_bits()).collect();
-        kept(&KEPT_MAPS, KEPT, key, || Self::clustered_anew(times))
+        let key: Vec<u64> = sites.iter().flat_map(|s| [s.t.to_bits(), s.rate.to_bits()]).collect();
+        kept(&KEPT_MAPS, KEPT, key, || Self::clustered_anew(sites))
     }
 
-    fn clustered_anew(times: &[f64]) -> Self {
-        let mut depth = DEPTH;
+    fn clustered_anew(sites: &[Site]) -> Self {
+        let times: Vec<f64> = sites.iter().map(|s| s.t).collect();
+        let mut depths: Vec<f64> = sites.iter().map(|s| 1.0 - s.rate).collect();
         for _ in 0..4 {
-            if let Some(map) = Self::placed(times, depth) {
+            if let Some(map) = Self::placed(&times, &depths) {
                 return map;
             }
-            depth *= 0.5;
+            depths.iter_mut().for_each(|d| *d *= 0.5);
         }
         Self::identity()
     }
 
-    /// The map with φ(c_i) = t_i and φ'(c_i) = 1 - depth: in turn the weights for the centres
-    /// (Σ_k ε_k (P(c_i - c_k) - 1) = depth) and a Newton step for the centres (F_i = φ(c_i) -
+    /// The map with φ(c_i) = t_i and φ'(c_i) = 1 - depth_i: in turn the weights for the centres
+    /// (Σ_k ε_k (P(c_i - c_k) - 1) = depth_i) and a Newton step for the centres (F_i = φ(c_i) -
     /// t_i, ∂F_i/∂c_k = δ_ik φ'(c_i) + ε_k (P(c_i - c_k) - P(c_k))), until they settle; None if
     /// they do not, a weight is not positive, or φ' comes near zero.
-    fn placed(times: &[f64], depth: f64) -> Option<Self> {
+    fn placed(times: &[f64], depths: &[f64]) -> Option<Self> {
         use nalgebra::{DMatrix, DVector};
         let n = times.len();
         let weights = |c: &[f64]| -> Option<Vec<f64>> {
             let a = DMatrix::from_fn(n, n, |i, k| poisson(c[i] - c[k]) - 1.0);
-            let e = a.lu().solve(&DVector::from_element(n, depth))?;
+            let e = a.lu().solve(&DVector::from_column_slice(depths))?;
             e.iter().all(|v| *v > 0.0).then(|| e.iter().copied().collect())
         };
         let mut map = TimeMap::with_centres(times.to_vec(), weights(times)?);
@@ -183,6 +202,50 @@ impl TimeMap {
     }
 }
 
+/// A time to cluster collocation points at, and dt/dτ = φ' wanted there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Site {
+    pub t: f64,
+    pub rate: f64,
+}
+
+/// Where a stroke's points are clustered under a table whose series end at `lo` and 2π - lo,
+/// and how densely: each site has a time scale T on which the coefficients change there, and
+/// φ' = `STRETCH` T, so that T spans about the same stretch of τ whatever the aspect ratio.
+/// - Every crossing of an edge (where the continuation is joined to the series to the third
+///   derivative only): T = lo/|α̇|, the time α would take at that rate from lo to α = 0 (2π),
+///   where the series' functions are singular; φ' within [`RATE_MIN`, 1 - `DEPTH`].
+/// - The smallest or largest α, when it stays inside the series but within `NEAR` lo of an
+///   edge: T = √(2 d/|α̈|), with d its distance to 0 (2π), the time α would take at that
+///   curvature to get there; a site only where φ' < `EXTREME_RATE_MAX` (a gentler variation
+///   is cheaper on the plain grid).
+pub fn sites(stroke: &Stroke, lo: f64) -> Vec<Site> {
+    let rate = |scale: f64| (STRETCH * scale).max(RATE_MIN);
+    let mut out: Vec<Site> = stroke
+        .crossings(&[lo, TAU - lo])
+        .into_iter()
+        .map(|t| Site { t, rate: rate(lo / stroke.eval(t).1.abs()).min(1.0 - DEPTH) })
+        .collect();
+    let (min, max) = stroke.range();
+    let near_lo = min > lo && min < lo + NEAR * lo;
+    let near_hi = max < TAU - lo && max > TAU - lo - NEAR * lo;
+    if near_lo || near_hi {
+        if let Some((t_min, t_max)) = stroke.extreme_times() {
+            for (near, t, distance) in [(near_lo, t_min, min), (near_hi, t_max, TAU - max)] {
+                let curvature = stroke.acceleration(t).abs();
+                if near && curvature > 0.0 {
+                    let r = rate((2.0 * distance / curvature).sqrt());
+                    if r < EXTREME_RATE_MAX {
+                        out.push(Site { t, rate: r });
+                    }
+                }
+            }
+        }
+    }
+    out.sort_by(|a, b| a.t.total_cmp(&b.t));
+    out
+}
+
 /// (B(x), P(x) - 1) from sin x, cos x: P(x) - 1 = 2 (r cos x - r²)/(1 - 2r cos x + r²), whose
 /// periodic antiderivative with B(0) = 0 is B(x) = 2 Σ r^k sin(kx)/k = 2 atan(r sin x /
 /// (1 - r cos x)) (1 - r cos x > 0: no branch to track).
@@ -207,28 +270,34 @@ mod tests {
     #[test]
     fn kept_maps_are_the_maps() {
         // More sets than are kept, asked for twice over: every answer is the map computed
-        // anew, and different times give different maps.
+        // anew, and different times or rates give different maps.
         let sets = [vec![1.0], vec![3.3, 5.9], vec![0.2, 1.9, 4.0, 6.1], vec![2.0, 2.5], vec![4.4], vec![0.7, 3.1]];
         for _ in 0..2 {
             for times in &sets {
-                assert_eq!(TimeMap::clustered(times), TimeMap::clustered_anew(times));
+                let sites = at(times, 0.1);
+                assert_eq!(TimeMap::clustered(&sites), TimeMap::clustered_anew(&sites));
             }
         }
-        assert_ne!(TimeMap::clustered(&sets[0]), TimeMap::clustered(&[1.0 + 1e-12]));
+        assert_ne!(TimeMap::clustered(&at(&sets[0], 0.1)), TimeMap::clustered(&at(&[1.0 + 1e-12], 0.1)));
+        assert_ne!(TimeMap::clustered(&at(&sets[0], 0.1)), TimeMap::clustered(&at(&sets[0], 0.05)));
+    }
+
+    fn at(times: &[f64], rate: f64) -> Vec<Site> {
+        times.iter().map(|&t| Site { t, rate }).collect()
     }
 
     #[test]
     fn the_map_is_a_periodic_increasing_change_of_time_with_its_derivative() {
-        for times in [vec![1.0], vec![3.3, 5.9], vec![0.2, 1.9, 4.0, 6.1]] {
-            let m = TimeMap::clustered(&times);
-            assert!(!m.is_identity(), "{times:?}");
-            // φ(0) = 0, φ(2π) = 2π, φ(c_i) = t_i.
+        let mixed = [Site { t: 0.3, rate: 0.02 }, Site { t: 2.0, rate: 0.3 }, Site { t: 4.5, rate: 0.1 }];
+        for sites in [at(&[1.0], 0.1), at(&[3.3, 5.9], 0.1), at(&[0.2, 1.9, 4.0, 6.1], 0.1), mixed.to_vec()] {
+            let m = TimeMap::clustered(&sites);
+            assert!(!m.is_identity(), "{sites:?}");
+            // φ(0) = 0, φ(2π) = 2π, φ(c_i) = t_i, and φ' there as each site asks.
             assert!(m.at(0.0).0.abs() < 1e-14 && (m.at(TAU).0 - TAU).abs() < 1e-13);
-            for &t in &times {
-                let tau = m.inverse(t);
-                assert!((m.at(tau).0 - t).abs() < 1e-13, "{t}");
-                // Clustered there: φ' small.
-                assert!(m.at(tau).1 < 1.0 - 0.5 * DEPTH, "{t}: φ' = {}", m.at(tau).1);
+            for s in &sites {
+                let tau = m.inverse(s.t);
+                assert!((m.at(tau).0 - s.t).abs() < 1e-13, "{s:?}");
+                assert!((m.at(tau).1 - s.rate).abs() < 1e-12, "{s:?}: φ' = {}", m.at(tau).1);
             }
             // φ' is the derivative of φ (central differences), and φ is increasing.
             for j in 0..200 {
@@ -245,5 +314,47 @@ mod tests {
             assert!((mean - 1.0).abs() < 1e-12, "{mean}");
         }
         assert!(TimeMap::clustered(&[]).is_identity());
+    }
+
+    #[test]
+    fn sites_are_the_crossings_and_the_near_extremes_with_their_time_scales() {
+        use std::f64::consts::PI;
+        let lo = 0.012;
+        // The sinusoid α0/2 (1 + sin t) crosses lo where sin t = 2 lo/α0 - 1, at α̇ = ±α0/2 cos t:
+        // T = lo/|α̇|, φ' = T/2 within [RATE_MIN, 1 - DEPTH].
+        for alpha0 in [0.05, 0.5, 3.0] {
+            let got = sites(&Stroke::sinusoid(alpha0).unwrap(), lo);
+            assert_eq!(got.len(), 2, "α0 {alpha0}: {got:?}");
+            let s = 2.0 * lo / alpha0 - 1.0;
+            let rate = (0.5 * lo / (0.5 * alpha0 * (1.0 - s * s).sqrt())).clamp(0.02, 0.1);
+            let times = [PI - s.asin(), TAU + s.asin()];
+            for (site, t) in got.iter().zip(times) {
+                assert!((site.t - t).abs() < 1e-12 && (site.rate - rate).abs() < 1e-12, "α0 {alpha0}: {site:?}");
+            }
+        }
+        // One whose largest α, α0, comes within 8 lo of 2π - lo without crossing it: a site at
+        // t = π/2 too, with T = √(2 (2π - α0)/(α0/2)) (α̈ = -α0/2 there).
+        let alpha0 = TAU - 5.0 * lo;
+        let got = sites(&Stroke::sinusoid(alpha0).unwrap(), lo);
+        assert_eq!(got.len(), 3, "{got:?}");
+        let top = got.iter().find(|s| (s.t - 0.5 * PI).abs() < 1e-12).expect("a site at the top");
+        let want = 0.5 * (2.0 * (TAU - alpha0) / (0.5 * alpha0)).sqrt();
+        assert!((top.rate - want).abs() < 1e-12, "{top:?} vs {want}");
+        assert!(got.windows(2).all(|w| w[0].t < w[1].t));
+        // Further than 8 lo, or where it crosses: no site at the top.
+        for alpha0 in [TAU - 10.0 * lo, TAU - 0.5 * lo] {
+            let got = sites(&Stroke::sinusoid(alpha0).unwrap(), lo);
+            assert!(got.iter().all(|s| (s.t - 0.5 * PI).abs() > 1e-3), "α0 {alpha0}: {got:?}");
+        }
+        // A Fourier stroke whose smallest α, 3 lo at t = 0, stays inside: one site there, its
+        // curvature that of α = c0 - A cos t (α̈ = A at t = 0); none at the top, far from 2π.
+        let amp = 1.0;
+        let f = Stroke::fourier(3.0 * lo + amp, vec![-amp], vec![0.0]).unwrap();
+        let got = sites(&f, lo);
+        assert_eq!(got.len(), 1, "{got:?}");
+        let want = 0.5 * (2.0 * 3.0 * lo / amp).sqrt();
+        assert!(got[0].t.min(TAU - got[0].t) < 1e-9 && (got[0].rate - want).abs() < 1e-9, "{got:?} vs {want}");
+        // A gentle extreme (its φ' would reach EXTREME_RATE_MAX) is no site.
+        assert!(sites(&Stroke::fourier(3.0 * lo + 0.01, vec![-0.01], vec![0.0]).unwrap(), lo).is_empty());
     }
 }

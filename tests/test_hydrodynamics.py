@@ -345,8 +345,14 @@ def test_cli_fig2_fig3_optimize_with_hydrodynamics(tmp_path, capsys):
 
 def _contract_cases():
     cases = []
-    for model, aspect in (("sbt", 20.0), ("sbt", 100.0), ("rft", 100.0)):
-        for stroke in ("inside", "inside-wide", 2.0, 4.5):
+    # The strokes "near-lo" and "near-hi" stay inside but come within a few lo of an edge,
+    # where the points are clustered at their extremes; at L/R = 1000 the crossings of the
+    # sinusoid take the densest clustering (rust/time_map.rs, `sites`).
+    for model, aspect, strokes in (("sbt", 20.0, ("inside", "inside-wide", 2.0, 4.5)),
+                                   ("sbt", 100.0, ("inside", "inside-wide", 2.0, 4.5, "near-lo", "near-hi")),
+                                   ("rft", 100.0, ("inside", "inside-wide", 2.0, 4.5)),
+                                   ("sbt", 1000.0, (4.5, "near-lo", "near-hi"))):
+        for stroke in strokes:
             for gamma, rtol in ((0.05, 1e-6), (0.7, 1e-8), (6.0, 1e-10)):
                 cases.append((model, aspect, stroke, gamma, rtol))
     return cases
@@ -358,6 +364,11 @@ def _stroke(kind, h):
         return twolink.Fourier(lo + 0.8, [0.1, 0.0], [0.7, 0.05])
     if kind == "inside-wide":  # across π, up to the valid range's edges
         return twolink.Fourier(math.pi, [0.0], [0.98 * (math.pi - lo)])
+    # Sites with φ' = √(2 d/|α̈|)/2 of 0.27 and 0.28 at L/R = 100, 0.085 and 0.088 at 1000.
+    if kind == "near-lo":  # its least α 3 lo, at t = 0 (α̈ = 2.5 there)
+        return twolink.Fourier(3 * lo + 2.5, [-2.5], [0.0])
+    if kind == "near-hi":  # the sinusoid up to 3 lo short of 2π - lo
+        return hi - 3 * lo
     return kind  # the paper's sinusoid: it starts at α = 0, outside the valid range
 
 
