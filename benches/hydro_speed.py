@@ -3,6 +3,7 @@ each resistance model's table against RFT, by integrator, with the collocation p
 Dormand-Prince right-hand sides each needs.
 
     PYTHONPATH=python python benches/hydro_speed.py [--n-alpha 24] [--n-gamma 24] [--strokes 150]
+        [--aspect-ratios 20,100] [--auto-only]
 
 Two workloads, single-threaded, best of three:
 - maps of the paper's sinusoid over α0 in [0.05, 6], γ in [0.1, 10] (log): every such stroke
@@ -50,7 +51,11 @@ def main(argv=None):
     ap.add_argument("--n-alpha", type=int, default=24)
     ap.add_argument("--n-gamma", type=int, default=24)
     ap.add_argument("--strokes", type=int, default=150)
+    ap.add_argument("--aspect-ratios", default="20,100", help="comma-separated L/R (default 20,100)")
+    ap.add_argument("--auto-only", action="store_true", help="the auto path alone (no Dormand-Prince, no forced collocation)")
     args = ap.parse_args(argv)
+    aspects = [float(v) for v in args.aspect_ratios.split(",")]
+    integrators = ("auto",) if args.auto_only else ("auto", "dopri5", "collocation")
     warnings.simplefilter("ignore", HydrodynamicsWarning)
     a0 = np.linspace(0.05, 6.0, args.n_alpha)
     g = np.geomspace(0.1, 10.0, args.n_gamma)
@@ -58,10 +63,10 @@ def main(argv=None):
     print(f"## Maps of the paper's sinusoid, {a0.size} × {g.size}, one thread\n")
     print("| model | L/R | integrator | ms per point | converged | collocation points (mean) | right-hand sides (mean) |")
     print("|---|---|---|---|---|---|---|")
-    for aspect in (20.0, 100.0):
+    for aspect in aspects:
         for model in ("rft", "sbt"):
             h = Hydrodynamics(aspect, model, progress=False)
-            for integ in ("auto", "dopri5", "collocation"):
+            for integ in integrators:
                 if model == "rft" and integ != "auto":
                     continue
                 dt, m = best_of(1 if integ == "collocation" else 3, lambda: twolink.efficiency_map(
@@ -76,9 +81,9 @@ def main(argv=None):
     print(f"\n## {args.strokes} Fourier strokes inside the valid range, one thread\n")
     print("| model | L/R | integrator | ms per cycle | converged | by collocation | right-hand sides (mean) |")
     print("|---|---|---|---|---|---|---|")
-    for aspect in (20.0, 100.0):
+    for aspect in aspects:
         strokes = inside_strokes(Hydrodynamics(aspect, "sbt", progress=False), args.strokes, rng)
-        for model, integ in (("rft", "auto"), ("sbt", "auto"), ("sbt", "dopri5")):
+        for model, integ in (("rft", "auto"), ("sbt", "auto"), ("sbt", "dopri5"))[:2 if args.auto_only else 3]:
             h = Hydrodynamics(aspect, model, progress=False)
             dt, cs = best_of(3, lambda: [twolink.limit_cycle(s, y, hydrodynamics=h, integrator=integ)
                                          for s, y in zip(strokes, gam)])
