@@ -936,8 +936,7 @@ mod tests {
             k(&swimmers[0], &strokes[2], 32),
             k(&swimmers[0], &Stroke::fourier(2.0, vec![0.0], vec![0.8]).unwrap(), 32)
         );
-        let clustered =
-            TimeMap::clustered(&[time_map::Site { t: 1.0, rate: 0.1 }, time_map::Site { t: 4.0, rate: 0.1 }]);
+        let clustered = TimeMap::clustered(&[1.0, 4.0].map(|t| time_map::Site { t, rate: 0.1 }));
         assert!(!clustered.is_identity());
         assert_ne!(k(&swimmers[0], &strokes[0], 32), StrokeNodes::key(&swimmers[0], &strokes[0], &clustered, 32));
         assert_eq!(k(&Swimmer { gamma: 9.0, ..swimmers[0] }, &strokes[0], 32), k(&swimmers[0], &strokes[0], 32));
