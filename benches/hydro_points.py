@@ -7,9 +7,10 @@ ends: what a multi-domain discretisation made for a kink at known times would us
 
 For each stroke α(t) = α0 (1 - cos t)/2 the integrands are the rotation gain c(α), the power
 D(α) α̇² and the translation rate b(α) α̇ (Eq. 5), sampled exactly from the tables
-(`twolink.hydrodynamics.coefficients`). A Fourier series needs N points when its coefficients
-from N/2 on sum below tol times their total; a Chebyshev piece needs n + 1 points when its top
-eighth (at least two) does. The count printed is the largest over the three integrands.
+(`twolink.hydrodynamics.coefficients`). From a dense interpolant of each (4096 points in t, or
+1025 Chebyshev points on a piece), a series needs as many points as it keeps coefficients when
+those it leaves sum below tol times their total: N points keep N/2 Fourier modes, n points n
+Chebyshev coefficients. The count printed is the largest over the three integrands.
 """
 
 from __future__ import annotations
@@ -34,13 +35,18 @@ def fourier_points(f, tol, dense=4096):
     return next(n for n in range(8, dense // 2, 8) if spec[n // 2:].sum() <= tol * total)
 
 
-def chebyshev_points(f, a, b, tol):
-    for n in range(4, 600, 2):
-        x = np.cos(np.pi * np.arange(n + 1) / n)
-        c = np.polynomial.chebyshev.chebfit(x, f(a + (b - a) * (x + 1) / 2), n)
-        if np.abs(c[-max(2, n // 8):]).sum() <= tol * np.abs(c).sum():
-            return n + 1
-    raise RuntimeError("not resolved with 600 points")
+def chebyshev_points(f, a, b, tol, dense=1024):
+    # The Chebyshev coefficients of the interpolant at `dense` + 1 Chebyshev points (a DCT of
+    # the samples), then the same test as the Fourier one: the fewest kept, n + 1 points.
+    x = np.cos(np.pi * np.arange(dense + 1) / dense)
+    v = f(a + (b - a) * (x + 1) / 2)
+    c = np.real(np.fft.rfft(np.concatenate([v, v[-2:0:-1]])))[: dense + 1] / dense
+    c[0] /= 2
+    c[-1] /= 2
+    spec = np.abs(c)
+    total = spec.sum()
+    tails = np.cumsum(spec[::-1])[::-1]  # tails[n] = Σ_{k ≥ n} |c_k|
+    return next(n for n in range(2, dense) if tails[n] <= tol * total)
 
 
 def main(argv=None):

@@ -5,9 +5,10 @@ Dormand-Prince right-hand sides each needs.
     PYTHONPATH=python python benches/hydro_speed.py [--n-alpha 24] [--n-gamma 24] [--strokes 150]
         [--aspect-ratios 20,100] [--auto-only]
 
-Two workloads, single-threaded, best of three:
+Three workloads, single-threaded, best of three where timed:
 - maps of the paper's sinusoid over α0 in [0.05, 6], γ in [0.1, 10] (log): every such stroke
   starts at α = 0, so it reaches a slender-body table's continuation below the valid range;
+- sinusoids whose top comes within 3 lo of the valid range's upper edge without crossing it;
 - random two-harmonic Fourier strokes inside the valid range (what `optimize_stroke` evaluates
   under a `Hydrodynamics`), γ log-uniform in [0.1, 10].
 Prints Markdown tables (the README's "Hydrodynamic interactions" section quotes them).
@@ -75,6 +76,18 @@ def main(argv=None):
                                                    for x in a0[::4] for y in g[::4])])
                 print(f"| {model} | {aspect:g} | {integ} | {1e3 * dt / m.nfev.size:.3f} | {m.converged.mean():.0%} | "
                       f"{pts.mean():.0f} | {m.nfev.mean():.0f} |", flush=True)
+
+    print("\n## Sinusoids reaching within 3 lo of 2π - lo without crossing it (6 α0 × 4 γ), one thread\n")
+    print("| model | L/R | right-hand sides (mean) | converged |")
+    print("|---|---|---|---|")
+    for aspect in aspects:
+        lo, hi = Hydrodynamics(aspect, "sbt", progress=False).valid_alpha
+        for model in ("rft", "sbt"):
+            h = Hydrodynamics(aspect, model, progress=False)
+            cs = [twolink.limit_cycle(x, y, hydrodynamics=h) for x in np.linspace(hi - 3 * lo, hi - 1e-3, 6)
+                  for y in np.geomspace(0.1, 10.0, 4)]
+            print(f"| {model} | {aspect:g} | {np.mean([c.nfev for c in cs]):.0f} | "
+                  f"{np.mean([c.converged for c in cs]):.0%} |", flush=True)
 
     rng = np.random.default_rng(2010)
     gam = 10 ** rng.uniform(-1, 1, args.strokes)
