@@ -27,9 +27,10 @@ pub fn check_alpha0(alpha0: f64) -> Result<f64, Error> {
 pub enum Stroke {
     /// The paper's stroke α(t) = α0/2 · (1 + sin t): α sweeps [0, α0] once per period.
     Sinusoid { alpha0: f64 },
-    /// α(t) = c0 + Σ_{k=1..K} (a_k cos kt + b_k sin kt); `range` is its (min, max) of α,
-    /// found exactly once when the stroke is made (`Stroke::fourier`, `trig_extremes`).
-    Fourier { c0: f64, a: Vec<f64>, b: Vec<f64>, range: (f64, f64) },
+    /// α(t) = c0 + Σ_{k=1..K} (a_k cos kt + b_k sin kt); `extremes` are its least and largest
+    /// α and their times, found exactly once when the stroke is made (`Stroke::fourier`,
+    /// `trig_extremes`).
+    Fourier { c0: f64, a: Vec<f64>, b: Vec<f64>, extremes: Extremes },
 }
 
 impl Stroke {
@@ -57,12 +58,13 @@ impl Stroke {
             return Err(Error::invalid("stroke", "finite Fourier coefficients", "a non-finite value"));
         }
         let ex = trig_extremes(c0, &a, &b)?;
-        Self::fourier_in_range(c0, a, b, (ex.min, ex.max))
+        Self::fourier_in_range(c0, a, b, ex)
     }
 
-    /// The Fourier stroke with its (min, max) of α known, refused unless α stays within
-    /// [0, 2π) and swings by at least ALPHA0_MIN.
-    fn fourier_in_range(c0: f64, a: Vec<f64>, b: Vec<f64>, (lo, hi): (f64, f64)) -> Result<Self, Error> {
+    /// The Fourier stroke with its extremes known, refused unless α stays within [0, 2π) and
+    /// swings by at least ALPHA0_MIN.
+    fn fourier_in_range(c0: f64, a: Vec<f64>, b: Vec<f64>, extremes: Extremes) -> Result<Self, Error> {
+        let (lo, hi) = (extremes.min, extremes.max);
         if lo < -1e-12 || hi >= TAU {
             return Err(Error::invalid(
                 "stroke",
@@ -77,7 +79,7 @@ impl Stroke {
                 hi - lo,
             ));
         }
-        Ok(Stroke::Fourier { c0, a, b, range: (lo, hi) })
+        Ok(Stroke::Fourier { c0, a, b, extremes })
     }
 
     /// The stroke with every hinge angle times `factor` > 0 (its extremes scale with it, so
@@ -88,11 +90,11 @@ impl Stroke {
         }
         match self {
             Stroke::Sinusoid { alpha0 } => Stroke::sinusoid(alpha0 * factor),
-            Stroke::Fourier { c0, a, b, range } => Self::fourier_in_range(
+            Stroke::Fourier { c0, a, b, extremes: e } => Self::fourier_in_range(
                 c0 * factor,
                 a.iter().map(|v| v * factor).collect(),
                 b.iter().map(|v| v * factor).collect(),
-                (range.0 * factor, range.1 * factor),
+                Extremes { min: e.min * factor, max: e.max * factor, ..*e },
             ),
         }
     }
@@ -211,12 +213,11 @@ impl Stroke {
         }
     }
 
-    /// The times of the smallest and of the largest α over a period (None if they cannot be
-    /// located, which a stroke that could be made never gives).
-    pub fn extreme_times(&self) -> Option<(f64, f64)> {
+    /// The times of the smallest and of the largest α over a period.
+    pub fn extreme_times(&self) -> (f64, f64) {
         match self {
-            Stroke::Sinusoid { .. } => Some((1.5 * std::f64::consts::PI, 0.5 * std::f64::consts::PI)),
-            Stroke::Fourier { c0, a, b, .. } => trig_extremes(*c0, a, b).ok().map(|e| (e.t_min, e.t_max)),
+            Stroke::Sinusoid { .. } => (1.5 * std::f64::consts::PI, 0.5 * std::f64::consts::PI),
+            Stroke::Fourier { extremes, .. } => (extremes.t_min, extremes.t_max),
         }
     }
 
@@ -232,7 +233,7 @@ impl Stroke {
     pub fn range(&self) -> (f64, f64) {
         match self {
             Stroke::Sinusoid { alpha0 } => (0.0, *alpha0),
-            Stroke::Fourier { range, .. } => *range,
+            Stroke::Fourier { extremes, .. } => (extremes.min, extremes.max),
         }
     }
 
@@ -427,7 +428,7 @@ mod tests {
                 let fd = (s.eval(t + h).1 - s.eval(t - h).1) / (2.0 * h);
                 assert!((fd - s.acceleration(t)).abs() < 1e-8, "{s:?} at {t}: {fd} vs {}", s.acceleration(t));
             }
-            let (t_min, t_max) = s.extreme_times().unwrap();
+            let (t_min, t_max) = s.extreme_times();
             let (lo, hi) = s.range();
             assert!((s.eval(t_min).0 - lo).abs() < 1e-12 && (s.eval(t_max).0 - hi).abs() < 1e-12, "{s:?}");
             assert!(s.acceleration(t_min) > 0.0 && s.acceleration(t_max) < 0.0);

@@ -237,15 +237,14 @@ pub fn sites(stroke: &Stroke, lo: f64) -> Vec<Site> {
     let near_lo = min > lo && min < lo + NEAR * lo;
     let near_hi = max < TAU - lo && max > TAU - lo - NEAR * lo;
     if near_lo || near_hi {
-        if let Some((t_min, t_max)) = stroke.extreme_times() {
-            for (near, t, distance) in [(near_lo, t_min, min), (near_hi, t_max, TAU - max)] {
-                let curvature = stroke.acceleration(t).abs();
-                // Crossings first: extremes only while a map can take them.
-                if near && curvature > 0.0 && out.len() < MAX_CENTRES {
-                    let r = rate((2.0 * distance / curvature).sqrt());
-                    if r < EXTREME_RATE_MAX {
-                        out.push(Site { t, rate: r });
-                    }
+        let (t_min, t_max) = stroke.extreme_times();
+        for (near, t, distance) in [(near_lo, t_min, min), (near_hi, t_max, TAU - max)] {
+            let curvature = stroke.acceleration(t).abs();
+            // Crossings first: extremes only while a map can take them.
+            if near && curvature > 0.0 && out.len() < MAX_CENTRES {
+                let r = rate((2.0 * distance / curvature).sqrt());
+                if r < EXTREME_RATE_MAX {
+                    out.push(Site { t, rate: r });
                 }
             }
         }
