@@ -96,7 +96,9 @@ def main(argv=None):
     print("|---|---|---|---|---|---|---|")
     for aspect in aspects:
         strokes = inside_strokes(Hydrodynamics(aspect, "sbt", progress=False), args.strokes, rng)
-        for model, integ in (("rft", "auto"), ("sbt", "auto"), ("sbt", "dopri5"))[:2 if args.auto_only else 3]:
+        for model, integ in (("rft", "auto"), ("sbt", "auto"), ("sbt", "dopri5")):
+            if integ not in integrators:
+                continue
             h = Hydrodynamics(aspect, model, progress=False)
             dt, cs = best_of(3, lambda: [twolink.limit_cycle(s, y, hydrodynamics=h, integrator=integ)
                                          for s, y in zip(strokes, gam)])

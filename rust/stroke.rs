@@ -205,9 +205,7 @@ impl Stroke {
         match self {
             Stroke::Sinusoid { alpha0 } => -0.5 * alpha0 * sin_cos(t).0,
             Stroke::Fourier { a, b, .. } => {
-                // α̇ = Σ k (b_k cos kt - a_k sin kt), a series of its own.
-                let da: Vec<f64> = b.iter().enumerate().map(|(k, v)| (k + 1) as f64 * v).collect();
-                let db: Vec<f64> = a.iter().enumerate().map(|(k, v)| -((k + 1) as f64) * v).collect();
+                let (da, db) = rate_coefficients(a, b);
                 series(0.0, &da, &db, t).1
             }
         }
@@ -271,6 +269,13 @@ fn series(c0: f64, a: &[f64], b: &[f64], t: f64) -> (f64, f64) {
     (q, dq)
 }
 
+/// The coefficients of q'(t) = Σ_k (da_k cos kt + db_k sin kt) for q(t) = Σ_k (a_k cos kt +
+/// b_k sin kt): da_k = k b_k, db_k = -k a_k.
+fn rate_coefficients(a: &[f64], b: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let k = |i: usize| (i + 1) as f64;
+    (b.iter().enumerate().map(|(i, v)| k(i) * v).collect(), a.iter().enumerate().map(|(i, v)| -k(i) * v).collect())
+}
+
 /// The times in [0, 2π) of every critical point of q(t) = Σ_{k=1..K} (a_k cos kt + b_k sin kt)
 /// (with, possibly, some other times). Every critical point is a root on the unit circle of
 /// the degree-2n polynomial z^n q'(t), z = e^{it}, n the highest live harmonic (q' written with
@@ -280,9 +285,7 @@ pub fn critical_times(a: &[f64], b: &[f64]) -> Result<Vec<f64>, Error> {
     let Some(n) = a.iter().zip(b).rposition(|(x, y)| *x != 0.0 || *y != 0.0).map(|i| i + 1) else {
         return Ok(Vec::new());
     };
-    // q' = Σ da_k cos kt + db_k sin kt.
-    let da: Vec<f64> = (0..n).map(|k| (k + 1) as f64 * b[k]).collect();
-    let db: Vec<f64> = (0..n).map(|k| -((k + 1) as f64) * a[k]).collect();
+    let (da, db) = rate_coefficients(&a[..n], &b[..n]);
     // e_j: the coefficient of z^j in z^n q'.
     let mut e = vec![Complex::new(0.0, 0.0); 2 * n + 1];
     for k in 1..=n {
