@@ -4,6 +4,7 @@ closed forms by an independent path, and the tables inside limit cycles and maps
 
 import json
 import math
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -318,6 +319,32 @@ def test_fig2_and_fig3_under_slender_body_theory():
         connection(hydrodynamics=h, drag_ratio=0.3)
 
 
+def test_fig4_under_slender_body_theory_names_it_and_hatches_flagged_points():
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib.collections import PolyCollection
+    from twolink.plot import efficiency_map as draw
+    # α0 = 0.05 stays below lo = 0.12 (no crossing); every sinusoid starts at α = 0, so all flagged.
+    a0, g = np.array([0.05, 1.5, 2.5, 3.5]), np.geomspace(0.1, 10, 5)
+    for model, hatched in (("sbt", 20), ("rft", 0)):
+        h = Hydrodynamics(100.0, model)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", HydrodynamicsWarning)
+            m = twolink.efficiency_map(a0, g, hydrodynamics=h, progress=False)
+        fig = draw(m)
+        head = fig._suptitle.get_text()
+        assert f"{model.upper()} at L/R = 100 (drag ratio {h.drag_ratio:.4g})" in head
+        main = fig.axes[0]
+        polys = [c for c in main.collections if isinstance(c, PolyCollection) and c.get_hatch()]
+        assert len(polys) == (1 if hatched else 0)
+        if hatched:
+            assert len(polys[0].get_paths()) == int((~m.hydrodynamics_valid).sum()) == hatched
+            assert f"hatched: {hatched} of {hatched} points" in head
+        labels = [ln.get_label() for ax in fig.axes for ln in ax.get_lines()]
+        assert ("linearised area (scaled)" in labels) == (model != "sbt")  # Eq. 7 rests on RFT's k(0)
+        fig.savefig(os.devnull, format="png")
+
+
 def test_cli_fig2_fig3_optimize_with_hydrodynamics(tmp_path, capsys):
     from twolink.cli import main
     f2, f3 = tmp_path / "f2.png", tmp_path / "f3.png"
@@ -339,6 +366,11 @@ def test_cli_fig2_fig3_optimize_with_hydrodynamics(tmp_path, capsys):
                  ["optimize", "--hydrodynamics", "rft", "--aspect-ratio", "20", "--drag-ratio", "0.3"]):
         assert main(argv + ["--out", str(tmp_path / "x.png")]) == 2
         assert "--" in capsys.readouterr().err
+    # A drag ratio given beside the model is refused even at the paper's value (it is not used).
+    for cmd in ("map", "optimize"):
+        assert main([cmd, "--hydrodynamics", "rft", "--aspect-ratio", "20", "--drag-ratio", "0.5",
+                     "--out", str(tmp_path / "x.png")]) == 2
+        assert "--drag-ratio is set by --hydrodynamics" in capsys.readouterr().err
 
 
 # --- the accuracy contract under a resistance model's table -----------------------------------

@@ -211,6 +211,7 @@ ATOL_MIN, ATOL_MAX = _D["atol_range"]
 ALPHA0_MIN = _D["alpha0_min"]
 GAMMA_MIN, GAMMA_MAX = _D["gamma_range"]
 DRAG_RATIO_MIN = _D["drag_ratio_range"][0]
+PAPER_DRAG_RATIO = _D["paper_drag_ratio"]
 
 
 #: The ranges as keyword arguments of `real`/`reals`.

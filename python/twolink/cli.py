@@ -115,29 +115,35 @@ _alpha_list = _values("alpha0", lambda text: [_float(t) for t in text.split(",")
 
 
 def _common_tolerances(p):
-    p.add_argument("--drag-ratio", type=_drag_ratio, default=0.5, help="drag ratio η∥/η⊥ in (0, 1] (default 0.5)")
+    p.add_argument("--drag-ratio", type=_drag_ratio, default=None,
+                   help=f"drag ratio η∥/η⊥ in [{check.DRAG_RATIO_MIN:g}, 1] (default {check.PAPER_DRAG_RATIO:g}; set by "
+                   "--hydrodynamics when that is given)")
     p.add_argument("--rtol", type=_rtol, default=check.DEFAULTS["rtol"], help="relative tolerance, in [1e-13, 1e-3] (default 1e-8)")
     p.add_argument("--atol", type=_atol, default=check.DEFAULTS["atol"], help="absolute tolerance, in [1e-300, 1e-3] (default 1e-10)")
 
 
-def _hydrodynamics_options(p):
+def _hydrodynamics_options(p, default: str = "RFT at --drag-ratio"):
     p.add_argument("--hydrodynamics", choices=("sbt", "rft", "paper"), default=None,
                    help="resistance model: sbt (slender-body theory with the links' interactions), rft (RFT with "
-                   "slender-body coefficients) or paper (η⊥ = 1, η∥ = 1/2); sets the drag ratio (default: RFT at "
-                   "--drag-ratio)")
+                   "slender-body coefficients) or paper (η⊥ = 1, η∥ = 1/2); sets the drag ratio (default: "
+                   f"{default})")
     p.add_argument("--aspect-ratio", type=_checked("aspect_ratio", _float, lambda x: check.positive("aspect_ratio", x)), default=None, metavar="L/R",
                    help="link length over radius, for --hydrodynamics (required with it)")
 
 
 def _hydrodynamics(args):
-    """The `Hydrodynamics` of --hydrodynamics/--aspect-ratio, or None."""
+    """The `Hydrodynamics` of --hydrodynamics/--aspect-ratio, or None; sets ``args.drag_ratio``
+    (where the command has one) to its default when neither gives it."""
+    given = getattr(args, "drag_ratio", None) is not None
+    if hasattr(args, "drag_ratio") and not given:
+        args.drag_ratio = check.PAPER_DRAG_RATIO
     if args.hydrodynamics is None:
         if args.aspect_ratio is not None:
             raise ValueError("--aspect-ratio needs --hydrodynamics")
         return None
     if args.aspect_ratio is None:
         raise ValueError("--hydrodynamics needs --aspect-ratio")
-    if getattr(args, "drag_ratio", 0.5) != 0.5:
+    if given:
         raise ValueError("--drag-ratio is set by --hydrodynamics; give one of them")
     from .hydrodynamics import Hydrodynamics
 
@@ -178,7 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
     f2.add_argument("--out", type=Path, default=Path("fig2.png"), metavar="FIG", help="figure file (default fig2.png)")
     f2.add_argument("--resolution", type=_integer("resolution", 10, 4000), default=181,
                     help="grid points per axis of the colour maps (default 181)")
-    _hydrodynamics_options(f2)
+    _hydrodynamics_options(f2, default=f"the paper's RFT, drag ratio {check.PAPER_DRAG_RATIO:g}")
     f2.set_defaults(func=cmd_fig2)
 
     f3 = sub.add_parser("fig3", help="the paper's Fig. 3: exact limit cycles against linearised ellipses",
@@ -187,7 +193,7 @@ def build_parser() -> argparse.ArgumentParser:
     f3.add_argument("--alpha0", type=_alpha_list, default=None, metavar="A,B,...",
                     help="stroke amplitudes (default 1.2 to 3.1)")
     f3.add_argument("--out", type=Path, default=Path("fig3.png"), metavar="FIG", help="figure file (default fig3.png)")
-    _hydrodynamics_options(f3)
+    _hydrodynamics_options(f3, default=f"the paper's RFT, drag ratio {check.PAPER_DRAG_RATIO:g}")
     f3.set_defaults(func=cmd_fig3)
 
     for name, helptext in (("swimmer", "the swimmer drawn at n instants along its path"),
@@ -224,7 +230,9 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--alpha-range", type=_range, default=None, metavar="LO:HI",
                     help="the hinge's range, 0 <= LO < HI < 2π (default all of it)")
     op.add_argument("--max-rate", type=_checked("max_rate", _float, lambda x: check.positive("max_rate", x)), default=None, metavar="R", help="largest |dα/dt|, in units of σ")
-    op.add_argument("--drag-ratio", type=_drag_ratio, default=0.5, help="drag ratio, in [1e-3, 1) (default 0.5)")
+    op.add_argument("--drag-ratio", type=_drag_ratio, default=None,
+                    help=f"drag ratio, in [{check.DRAG_RATIO_MIN:g}, 1] (default {check.PAPER_DRAG_RATIO:g}; set by "
+                    "--hydrodynamics when that is given)")
     op.add_argument("--rtol", type=_rtol, default=check.DEFAULTS["rtol"], help="limit-cycle relative tolerance (default 1e-8)")
     op.add_argument("--atol", type=_atol, default=check.DEFAULTS["atol"], help="limit-cycle absolute tolerance (default 1e-10)")
     op.add_argument("--starts", type=_integer("starts", 1, 1000), default=8, help="local searches (default 8)")

@@ -115,6 +115,9 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
     and ŝ against γ at the α0 of the best efficiency, with the linearised enclosed area
     (`twolink.linearized.area`, the paper's Eq. 7; scaled to the E curve). Side panel: E
     and ŝ against α0 at the γ of the best efficiency. Non-converged points are masked (blank).
+    A map under a `twolink.Hydrodynamics` names its model in the title; under "sbt" the points
+    whose stroke leaves the valid α range are hatched (`EfficiencyMap.hydrodynamics_valid`) and
+    Eq. 7's curve, which rests on RFT's k(0) = 6 at α = 0, is left out.
 
     levels: contour levels of E in percent (default: about 8 chosen by matplotlib).
     """
@@ -137,6 +140,12 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
         ax.clabel(cs, fmt=_percent, fontsize=7, inline=True)
     cb = fig.colorbar(mesh, cax=f.cbar)
     cb.set_label("mean speed ŝ (L σ)")
+    hyd = m.settings.get("hydrodynamics") or None
+    sbt = hyd is not None and hyd["model"] == "sbt"
+    flagged = ~m.hydrodynamics_valid if sbt else np.zeros(e.shape, dtype=bool)
+    if flagged.any():
+        ax.pcolor(f.gamma_edges, f.alpha0_edges, np.ma.masked_where(~flagged, np.ones(e.shape)), hatch="///",
+                  facecolor="none", edgecolor=(1.0, 1.0, 1.0, 0.45), linewidth=0.0, zorder=2)
 
     best_e, best_a, best_g = m.best("efficiency")
     if np.isfinite(best_e):
@@ -152,23 +161,31 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
                             fontsize=8, color="w", fontweight="bold", path_effects=[patheffects.withStroke(linewidth=1.5, foreground="k")])
             if pk:
                 ax.legend(loc="lower right", fontsize=7, framealpha=0.6)
-        _top_panel(f.top, f.top_twin, g, e[i], s[i], best_a)
+        _top_panel(f.top, f.top_twin, g, e[i], s[i], best_a, linearised=not sbt)
         _side_panel(f.side, f.side_twin, a, e[:, j], s[:, j], best_g)
     else:  # no curves: no second scales
         f.top_twin.remove()
         f.side_twin.remove()
-    head = title if title is not None else (
-        f"Efficiency E (%, contours) and mean speed ŝ (colour), drag ratio {m.settings.get('drag_ratio', 0.5):g}")
+    ratio = m.settings.get("drag_ratio", 0.5)
+    model = f"drag ratio {ratio:g}" if hyd is None else (
+        f"{hyd['model'].upper()} at L/R = {hyd['aspect_ratio']:g} (drag ratio {ratio:.4g})")
+    head = title if title is not None else f"Efficiency E (%, contours) and mean speed ŝ (colour), {model}"
+    if flagged.any():
+        from ..hydrodynamics import Hydrodynamics
+
+        lo, hi = Hydrodynamics(hyd["aspect_ratio"], hyd["model"], progress=False).valid_alpha
+        head += (f"\nhatched: {int(flagged.sum())} of {flagged.size} points, whose stroke leaves the valid "
+                 f"α range [{lo:.3g}, {hi:.3g}] (indicative figures)")
     fig.suptitle(head, fontsize=10)
     return fig
 
 
-def _top_panel(ax, tw, g, e, s, alpha0):
+def _top_panel(ax, tw, g, e, s, alpha0, linearised: bool = True):
     """E (on ``ax``) and ŝ (on its twin ``tw``) against γ at one α0, with the linearised
-    enclosed area (Eq. 7) scaled to E."""
+    enclosed area (Eq. 7) scaled to E where ``linearised``."""
     ax.plot(g, e, "C3-", lw=1.4, label="E (%)")
     area = linearized.area(alpha0, g)
-    if e.count() and e.max() > 0:
+    if linearised and e.count() and e.max() > 0:
         ax.plot(g, area / area.max() * e.max(), "k--", lw=1.0, label="linearised area (scaled)")
     ax.set_ylabel("E (%)", color="C3")
     tw.plot(g, s, "C0-", lw=1.2, label="ŝ")
