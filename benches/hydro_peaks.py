@@ -96,7 +96,12 @@ def main(argv=None):
                     ax.plot(ra, rg, "r*", ms=10)
                     ax.annotate(f"{100 * re:.3f}%", (ra, rg), textcoords="offset points", xytext=(5, 5), color="w", fontsize=8)
             ax.set_yscale("log")
-            ax.set_title(f"{'RFT (slender-body η⊥, η∥)' if model == 'rft' else 'slender-body theory, interactions'}, L/R = {aspect:g}")
+            title = f"{'RFT (slender-body η⊥, η∥)' if model == 'rft' else 'slender-body theory, interactions'}, L/R = {aspect:g}"
+            flagged = int((~m.hydrodynamics_valid).sum())
+            if flagged:  # every sinusoid starts at α = 0: say so on the panel, not only in the README
+                lo = Hydrodynamics(aspect, model).valid_alpha[0]
+                title += f"\n{flagged} of {m.converged.size} points: their strokes leave α ∈ [{lo:.3g}, 2π − {lo:.3g}]: indicative"
+            ax.set_title(title, fontsize=10)
             if i == 1:
                 ax.set_xlabel("α0 (rad)")
             if j == 0:
