@@ -413,6 +413,18 @@ fn collocation(
         .collect()
 }
 
+/// M⁻¹ B by LU with partial pivoting (faer's blocked LU, sequential: 2.5-3× as fast as
+/// nalgebra's at the 336-816 unknowns of the tables' solves, most of their time); None unless
+/// every entry is finite (a singular M).
+fn dense_solve(m: &DMatrix<f64>, rhs: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    use faer::linalg::solvers::Solve;
+    let a = faer::MatRef::from_column_major_slice(m.as_slice(), m.nrows(), m.ncols());
+    let b = faer::MatRef::from_column_major_slice(rhs.as_slice(), rhs.nrows(), rhs.ncols());
+    let x = a.partial_piv_lu().solve(b);
+    let out = DMatrix::from_fn(x.nrows(), x.ncols(), |i, j| x[(i, j)]);
+    out.iter().all(|v| v.is_finite()).then_some(out)
+}
+
 /// ℛ of slender-body theory with interactions at (α, θ), link radius R (L = 1, μ = 1): the
 /// whole collocation system, for any θ (the reference for `sbt_resistance`).
 pub fn sbt_resistance_full(alpha: f64, theta: f64, radius: f64, res: Resolution) -> Matrix4<f64> {
@@ -435,7 +447,7 @@ pub fn sbt_resistance_full(alpha: f64, theta: f64, radius: f64, res: Resolution)
             rhs[(2 * i + 1, q)] = v[1];
         }
     }
-    let f = m.lu().solve(&rhs).expect("the collocation matrix is invertible");
+    let f = dense_solve(&m, &rhs).expect("the collocation matrix is invertible");
     let mut out = Matrix4::zeros();
     for i in 0..n {
         let (j, s) = (mesh.link[i], mesh.s[i]);
@@ -476,7 +488,7 @@ pub fn sbt_resistance(alpha: f64, radius: f64, res: Resolution) -> Matrix4<f64> 
                 rhs[(2 * i + 1, c)] = v[1];
             }
         }
-        let f = m.lu().solve(&rhs).expect("the collocation matrix is invertible");
+        let f = dense_solve(&m, &rhs).expect("the collocation matrix is invertible");
         for &qa in motions.iter() {
             for (cb, &qb) in motions.iter().enumerate() {
                 let mut sum = 0.0;

@@ -157,8 +157,8 @@ class Hydrodynamics:
 
     aspect_ratio: L/R of each link, finite, > e^{3/2} and <= 1e20 (1e6 for "sbt").
     model: "sbt", "rft" or "paper" (module docstring).
-    cache: keep the slender-body table in `cache_dir()` (computed once per L/R: 1.0 s at
-        L/R = 20, 1.3 s at 100, 5-11 s at 10⁴-10⁶ on two cores; Ctrl-C stops it).
+    cache: keep the slender-body table in `cache_dir()` (computed once per L/R: 0.75 s at
+        L/R = 20, 0.95 s at 100, 3-6 s at 10⁴-10⁶ on two cores; Ctrl-C stops it).
     progress: show a progress bar (tqdm, on stderr) while a slender-body table is computed.
 
     Pass it as ``hydrodynamics=`` to `twolink.limit_cycle` and `twolink.efficiency_map`.
