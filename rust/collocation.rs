@@ -321,11 +321,22 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     if !map.is_identity() {
         n = N_START_CLUSTERED;
     }
-    // Start from the linearised cycle (Eq. 7), shifted to a given θ(0).
-    let lin = |t: f64| linearised::theta(swimmer, stroke, t);
-    let shift = opts.theta_guess.map(|g| g - lin(0.0)).unwrap_or(0.0);
+    // Start from the linearised cycle (Eq. 7) corrected for the change of the rate k(α) over
+    // the stroke (`linearised::varying_rate_correction`; 7 % fewer right-hand sides over the
+    // maps of benches/hydro_speed.py with RFT, 10-15 % with slender-body tables), shifted to a
+    // given θ(0).
     let first = StrokeNodes::kept(swimmer, stroke, &map, n);
-    let mut theta: Vec<f64> = first.times.iter().map(|&t| lin(t) + shift).collect();
+    let mut theta: Vec<f64> = first.times.iter().map(|&t| linearised::theta(swimmer, stroke, t)).collect();
+    let rate = |k: f64, w: f64| w * swimmer.gamma * k;
+    let varying: Vec<f64> = first.weights.iter().zip(&first.terms).map(|(w, t)| rate(t.k(), *w)).collect();
+    let constant: Vec<f64> = first.weights.iter().map(|w| rate(linearised::KAPPA_PER_GAMMA, *w)).collect();
+    if let Some(d) = linearised::varying_rate_correction(&varying, &constant, &first.half_alpha) {
+        theta.iter_mut().zip(d).for_each(|(t, d)| *t += d);
+    }
+    if let Some(g) = opts.theta_guess {
+        let shift = g - theta[0];
+        theta.iter_mut().for_each(|v| *v += shift);
+    }
     let fail = |work: Work, status: Status, message: String, theta: &[f64]| {
         LimitCycle::failed(swimmer, stroke, opts.samples, Integrator::Collocation, work, status, message, theta[0])
     };

@@ -1,7 +1,8 @@
 //! The linearised cycle (the paper's Eq. 6-7): for small strokes C_θ ≈ κ (α/2 - θ) with
-//! κ = 6γ, so θ̇ + κθ = κα/2, solved harmonic by harmonic for any Fourier stroke. Both
-//! solvers start Newton from it, and Python's `twolink.linearized.theta` is `theta_of` for the
-//! paper's sinusoid.
+//! κ = 6γ, so θ̇ + κθ = κα/2, solved harmonic by harmonic for any Fourier stroke. Shooting
+//! starts Newton from it, collocation from it corrected for κ = γ k(α(t)) changing over the
+//! stroke (`varying_rate_correction`), and Python's `twolink.linearized.theta` is `theta_of`
+//! for the paper's sinusoid.
 
 use crate::model::Swimmer;
 use crate::stroke::Stroke;
@@ -18,6 +19,54 @@ pub fn theta(swimmer: &Swimmer, stroke: &Stroke, t: f64) -> f64 {
         Stroke::Sinusoid { alpha0 } => theta_of(kappa, 0.5 * alpha0, &[0.0], &[0.5 * alpha0], t),
         Stroke::Fourier { c0, a, b, .. } => theta_of(kappa, *c0, a, b, t),
     }
+}
+
+/// How much the change of the rate over the stroke moves the linearised cycle, at the nodes of
+/// a collocation grid: `varying_rate_cycle` at `rates` (φ' γ k(α) at the nodes) less the same at
+/// `constant` (φ' 6γ, Eq. 7's rate), so that the scheme's own O(h²) error cancels and a small
+/// stroke, where k(α) ≈ k(0) = 6, keeps Eq. 7's accuracy. None where either is None.
+pub fn varying_rate_correction(rates: &[f64], constant: &[f64], half_alpha: &[f64]) -> Option<Vec<f64>> {
+    let (v, c) = (varying_rate_cycle(rates, half_alpha)?, varying_rate_cycle(constant, half_alpha)?);
+    Some(v.iter().zip(&c).map(|(v, c)| v - c).collect())
+}
+
+/// The periodic solution of Eq. 6 with the rate taken at the stroke's α instead of α = 0,
+/// dθ/dτ = κ(τ) (α/2 - θ), on the nodes τ_j = 2π j/N of a collocation grid: `rates` κ_j (in τ:
+/// φ' γ k(α) at the nodes), `half_alpha` α_j/2, both held at their midpoint values between
+/// nodes, where the equation is solved exactly (θ_{j+1} = α̃/2 + (θ_j - α̃/2) e^{-κ̃ h}). Closer
+/// to the cycle than Eq. 7 where k(α) changes over the stroke (large strokes, resistance
+/// tables); None if the period's total relaxation ∫κ dτ is below 1e-6 (θ(0) is then not
+/// determined to this order).
+pub fn varying_rate_cycle(rates: &[f64], half_alpha: &[f64]) -> Option<Vec<f64>> {
+    let n = rates.len();
+    let h = std::f64::consts::TAU / n as f64;
+    // Each step as (e^{-κ̃h} - 1, α̃/2); the period's map is θ ↦ A θ + B, A = e^{-∫κ dτ}.
+    let mut relaxation = 0.0;
+    let steps: Vec<(f64, f64)> = (0..n)
+        .map(|j| {
+            let k = (j + 1) % n;
+            let kh = 0.5 * (rates[j] + rates[k]) * h;
+            relaxation += kh;
+            ((-kh).exp_m1(), 0.5 * (half_alpha[j] + half_alpha[k]))
+        })
+        .collect();
+    let b = steps.iter().fold(0.0, |b, &(q, ha)| b + q * (b - ha));
+    // 1 - A = -expm1(-∫κ dτ), accurate when the relaxation is slow.
+    let one_less_a = -(-relaxation).exp_m1();
+    if !(one_less_a > 1e-6) {
+        return None;
+    }
+    let mut theta = b / one_less_a;
+    Some(
+        steps
+            .iter()
+            .map(|&(q, ha)| {
+                let now = theta;
+                theta += q * (theta - ha);
+                now
+            })
+            .collect(),
+    )
 }
 
 /// θ(t) of the linearised cycle with relaxation rate κ (= 6γ) for the stroke
@@ -149,5 +198,59 @@ mod tests {
                 assert!((rate - k * (0.5 * al_e - theta(&sw, st, t))).abs() < 1e-13);
             }
         }
+    }
+
+    /// θ(0) of dθ/dt = κ(t) (α/2 - θ)'s periodic solution by RK4 from θ = 0 over enough
+    /// periods to forget the start (an independent integration).
+    fn relaxed_by_rk4(kappa: impl Fn(f64) -> f64, half_alpha: impl Fn(f64) -> f64, periods: usize) -> f64 {
+        let f = |t: f64, th: f64| kappa(t) * (half_alpha(t) - th);
+        let (steps, mut th) = (4000, 0.0);
+        let h = std::f64::consts::TAU / steps as f64;
+        for i in 0..steps * periods {
+            let t = h * i as f64;
+            let k1 = f(t, th);
+            let k2 = f(t + h / 2.0, th + h / 2.0 * k1);
+            let k3 = f(t + h / 2.0, th + h / 2.0 * k2);
+            let k4 = f(t + h, th + h * k3);
+            th += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+        }
+        th
+    }
+
+    #[test]
+    fn varying_rate_cycle_is_the_relaxations_periodic_solution() {
+        let a0 = 2.0;
+        // The paper's sinusoid, α = α0 (1 + sin t)/2.
+        let half_alpha = |t: f64| 0.25 * a0 * (1.0 + t.sin());
+        let at = |n: usize, kappa: &dyn Fn(f64) -> f64| {
+            let ts: Vec<f64> = (0..n).map(|j| std::f64::consts::TAU * j as f64 / n as f64).collect();
+            let r: Vec<f64> = ts.iter().map(|&t| kappa(t)).collect();
+            let h: Vec<f64> = ts.iter().map(|&t| half_alpha(t)).collect();
+            varying_rate_cycle(&r, &h).unwrap()
+        };
+        // A constant rate: Eq. 7 itself, to second order in the node spacing.
+        let k = 1.7;
+        let errors: Vec<f64> = [64, 128, 256]
+            .iter()
+            .map(|&n| {
+                let th = at(n, &|_| k);
+                (0..n)
+                    .map(|j| {
+                        let t = std::f64::consts::TAU * j as f64 / n as f64;
+                        (th[j] - theta_of(k, 0.5 * a0, &[0.0], &[0.5 * a0], t)).abs()
+                    })
+                    .fold(0.0, f64::max)
+            })
+            .collect();
+        assert!(errors[2] < 1e-4, "{errors:?}");
+        let order = (errors[0] / errors[2]).log2() / 2.0;
+        assert!((1.8..2.3).contains(&order), "observed order {order} ({errors:?})");
+        // A rate that changes over the stroke: against RK4 over 40 periods.
+        let kappa = |t: f64| 0.4 + 0.35 * (1.0 + t.cos()).powi(2);
+        let want = relaxed_by_rk4(kappa, half_alpha, 40);
+        let got = at(512, &kappa)[0];
+        assert!((got - want).abs() < 1e-4 * want.abs(), "{got} against {want}");
+        // No relaxation over the period: no cycle to this order.
+        assert!(varying_rate_cycle(&[1e-9; 16], &[0.3; 16]).is_none());
     }
 }
