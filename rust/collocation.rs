@@ -59,6 +59,10 @@ fn first_grid_of_large_stroke(rtol: f64) -> usize {
 /// benches/hydro_speed.py with the map's `WIDTH_R` and `DEPTH`; with the sites' time scales,
 /// 128 and 160 took 8 % and 14 % more in all over maps at L/R = 20 to 10⁴).
 pub const N_START_CLUSTERED: usize = 96;
+/// The range of α over which Newton's start is corrected for k(α) (`solve`): smaller strokes
+/// took as many right-hand sides with the correction as without (from α0 = 0.05 to 1.5 over
+/// γ in [0.1, 10]) at 4-6 % more instructions a cycle; from α0 = 2 on it saves 4-9 %.
+pub const CORRECTED_RANGE: f64 = 1.5;
 /// Newton iterations allowed per resolution.
 pub const MAX_NEWTON: usize = 30;
 
@@ -321,17 +325,19 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     if !map.is_identity() {
         n = N_START_CLUSTERED;
     }
-    // Start from the linearised cycle (Eq. 7) corrected for the change of the rate k(α) over
-    // the stroke (`linearised::varying_rate_correction`; 7 % fewer right-hand sides over the
-    // maps of benches/hydro_speed.py with RFT, 10-15 % with slender-body tables), shifted to a
-    // given θ(0).
+    // Start from the linearised cycle (Eq. 7), for a stroke over CORRECTED_RANGE or with a time
+    // map corrected for the change of the rate k(α) over it (`linearised::varying_rate_correction`;
+    // 7 % fewer right-hand sides over the maps of benches/hydro_speed.py with RFT, 10-15 % with
+    // slender-body tables), shifted to a given θ(0).
     let first = StrokeNodes::kept(swimmer, stroke, &map, n);
     let mut theta: Vec<f64> = first.times.iter().map(|&t| linearised::theta(swimmer, stroke, t)).collect();
-    let rate = |k: f64, w: f64| w * swimmer.gamma * k;
-    let varying: Vec<f64> = first.weights.iter().zip(&first.terms).map(|(w, t)| rate(t.k(), *w)).collect();
-    let constant: Vec<f64> = first.weights.iter().map(|w| rate(linearised::KAPPA_PER_GAMMA, *w)).collect();
-    if let Some(d) = linearised::varying_rate_correction(&varying, &constant, &first.half_alpha) {
-        theta.iter_mut().zip(d).for_each(|(t, d)| *t += d);
+    if hi - lo > CORRECTED_RANGE || !map.is_identity() {
+        let rate = |k: f64, w: f64| w * swimmer.gamma * k;
+        let varying: Vec<f64> = first.weights.iter().zip(&first.terms).map(|(w, t)| rate(t.k(), *w)).collect();
+        let constant: Vec<f64> = first.weights.iter().map(|w| rate(linearised::KAPPA_PER_GAMMA, *w)).collect();
+        if let Some(d) = linearised::varying_rate_correction(&varying, &constant, &first.half_alpha) {
+            theta.iter_mut().zip(d).for_each(|(t, d)| *t += d);
+        }
     }
     if let Some(g) = opts.theta_guess {
         let shift = g - theta[0];

@@ -41,13 +41,18 @@ pub fn varying_rate_cycle(rates: &[f64], half_alpha: &[f64]) -> Option<Vec<f64>>
     let n = rates.len();
     let h = std::f64::consts::TAU / n as f64;
     // Each step as (e^{-κ̃h} - 1, α̃/2); the period's map is θ ↦ A θ + B, A = e^{-∫κ dτ}.
-    let mut relaxation = 0.0;
+    // (A rate equal to the last step's reuses its exponential: one for a constant rate on
+    // equal steps.)
+    let (mut relaxation, mut last) = (0.0, (f64::NAN, 0.0));
     let steps: Vec<(f64, f64)> = (0..n)
         .map(|j| {
             let k = (j + 1) % n;
             let kh = 0.5 * (rates[j] + rates[k]) * h;
             relaxation += kh;
-            ((-kh).exp_m1(), 0.5 * (half_alpha[j] + half_alpha[k]))
+            if kh != last.0 {
+                last = (kh, (-kh).exp_m1());
+            }
+            (last.1, 0.5 * (half_alpha[j] + half_alpha[k]))
         })
         .collect();
     let b = steps.iter().fold(0.0, |b, &(q, ha)| b + q * (b - ha));
