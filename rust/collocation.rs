@@ -332,9 +332,10 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     let first = StrokeNodes::kept(swimmer, stroke, &map, n);
     let mut theta: Vec<f64> = first.times.iter().map(|&t| linearised::theta(swimmer, stroke, t)).collect();
     if hi - lo > CORRECTED_RANGE || !map.is_identity() {
-        let rate = |k: f64, w: f64| w * swimmer.gamma * k;
-        let varying: Vec<f64> = first.weights.iter().zip(&first.terms).map(|(w, t)| rate(t.k(), *w)).collect();
-        let constant: Vec<f64> = first.weights.iter().map(|w| rate(linearised::KAPPA_PER_GAMMA, *w)).collect();
+        // The rates in τ: φ' γ k(α) (the nodes' gain) and φ' 6γ.
+        let varying = Nodes::new(swimmer, stroke, &map, n).gain;
+        let constant: Vec<f64> =
+            first.weights.iter().map(|w| w * swimmer.gamma * linearised::KAPPA_PER_GAMMA).collect();
         if let Some(d) = linearised::varying_rate_correction(&varying, &constant, &first.half_alpha) {
             theta.iter_mut().zip(d).for_each(|(t, d)| *t += d);
         }
