@@ -18,7 +18,9 @@
 //! - Resolution: N grows, to where the geometric decay of the spectra predicts, until the top
 //!   eighth of the spectrum of θ and of every integrand summed (the net rates of Eq. 3 and 5,
 //!   the powers, ∂C_θ/∂θ, and the plain rates when samples are asked for) falls below that
-//!   figure's tolerance in the accuracy contract (`cycle`).
+//!   figure's tolerance in the accuracy contract (`cycle`). Where θ is resolved and only the
+//!   integrands are not, and θ's interpolant is right enough (`interpolable`), the integrands
+//!   alone move to the finer grid, with θ interpolated there: no Newton iterations on it.
 //! - Quadratures (Δx', Δy', hinge displacement, work, ln μ = ∫ ∂C_θ/∂θ dt) by the
 //!   trapezoidal rule, spectrally accurate for periodic integrands.
 
@@ -59,6 +61,9 @@ fn first_grid_of_large_stroke(rtol: f64) -> usize {
 /// benches/hydro_speed.py with the map's `WIDTH_R` and `DEPTH`; with the sites' time scales,
 /// 128 and 160 took 8 % and 14 % more in all over maps at L/R = 20 to 10⁴).
 pub const N_START_CLUSTERED: usize = 96;
+/// θ's share of its tolerance where it is interpolated to a finer grid for the figures
+/// (`interpolable`): a tenth, as Newton's stopping test takes.
+pub const THETA_SHARE: f64 = 0.1;
 /// The range of α over which Newton's start is corrected for k(α) (`solve`): smaller strokes
 /// took as many right-hand sides with the correction as without (from α0 = 0.05 to 1.5 over
 /// γ in [0.1, 10]) at 4-6 % more instructions a cycle; from α0 = 2 on it saves 4-9 %.
@@ -347,10 +352,13 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     let fail = |work: Work, status: Status, message: String, theta: &[f64]| {
         LimitCycle::failed(swimmer, stroke, opts.samples, Integrator::Collocation, work, status, message, theta[0])
     };
+    // The grid of the figures' quadratures, n_quad ≥ n: finer than the collocation grid where θ
+    // is resolved and only the integrands are not, with θ interpolated there.
+    let mut n_quad = n;
     let mut first_grid = true;
     // Newton's quadratic constant, |s_next| / |s|², carried from grid to grid.
     let mut curvature = 10.0f64;
-    loop {
+    'grids: loop {
         work.points = n;
         let mut ws = Workspace::take(n);
         // What depends on the stroke alone, once per grid (once per thread and stroke where
@@ -439,67 +447,112 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
                 &theta,
             );
         }
-        let strokes = nodes.strokes();
         let theta0 = theta[0];
-        let start = Heading::new(theta0);
-        let terms = nodes.terms();
-        let rates: Vec<Rates> = (0..n)
-            .map(|j| swimmer.rates_with(&terms[j], strokes[j].0, strokes[j].1, start, theta[j] - theta0))
-            .collect();
-        work.stats.nfev += n;
-
-        let totals = period_totals(&rates, nodes.weights(), theta0);
-        // Every integrand resolved to its figure's tolerance (the trapezoidal rule's error is
-        // about 2π times the first modes beyond the grid, below the top eighth's largest).
         let swing = spread(&theta);
+        let theta_tol = (rtol * swing + atol * swing.min(1.0)).min(opts.theta_tolerance(theta0));
         let theta_amp = ws.fft.amplitudes(&theta.iter().map(|v| v - theta0).collect::<Vec<_>>());
-        let mut checks = vec![Check {
-            name: "θ",
-            amp: theta_amp,
-            tol: (rtol * swing + atol * swing.min(1.0)).min(opts.theta_tolerance(theta0)),
-        }];
-        checks.extend(integrand_checks(&mut ws.fft, &rates, nodes.weights(), &totals, opts));
-        let unresolved: Vec<&Check> = checks.iter().filter(|c| !(tail(&c.amp, n) <= c.tol)).collect();
-        if let Some(worst) =
-            unresolved.iter().max_by(|a, b| (tail(&a.amp, n) / a.tol).total_cmp(&(tail(&b.amp, n) / b.tol)))
-        {
-            // Jump straight to the grid the spectra's geometric decay asks for.
-            let needed = unresolved.iter().map(|c| points_needed(&c.amp, n, c.tol)).max().unwrap_or(2 * n);
-            let finer = needed.clamp(n + n / 4, 2 * n).div_ceil(8) * 8;
-            // The last try is N_MAX itself, whichever grid the refinement started from.
-            let finer = if finer > N_MAX && n < N_MAX { N_MAX } else { finer };
-            if finer > N_MAX {
-                let m = format!(
-                    "not resolved with {n} points: the spectrum of {} ends at {:.1e}, above its tolerance {:.1e}",
-                    worst.name,
-                    tail(&worst.amp, n),
-                    worst.tol
-                );
-                return fail(work, Status::NotConverged, m, &theta);
+        let theta_tail = tail(&theta_amp, n);
+        let start = Heading::new(theta0);
+        // The rates at the figures' grid, θ interpolated there where it is finer (n_quad > n
+        // only where `interpolable` allowed it).
+        loop {
+            let quad_nodes = (n_quad != n).then(|| Nodes::new(swimmer, stroke, &map, n_quad));
+            let at = quad_nodes.as_ref().unwrap_or(&nodes);
+            let fine = if n_quad == n { theta.clone() } else { ws.fft.refine(&theta, n_quad) };
+            let strokes = at.strokes();
+            let terms = at.terms();
+            let rates: Vec<Rates> = (0..n_quad)
+                .map(|j| swimmer.rates_with(&terms[j], strokes[j].0, strokes[j].1, start, fine[j] - theta0))
+                .collect();
+            work.stats.nfev += n_quad;
+            work.quadrature_points = n_quad;
+            let totals = period_totals(&rates, at.weights(), theta0);
+            // Every integrand resolved to its figure's tolerance (the trapezoidal rule's error
+            // is about 2π times the first modes beyond the grid, below the top eighth's largest).
+            let mut quad_ws = (n_quad != n).then(|| Workspace::take(n_quad));
+            let mut checks = vec![Check { name: "θ", amp: theta_amp.clone(), tol: theta_tol }];
+            checks.extend(integrand_checks(
+                quad_ws.as_mut().map_or(&mut ws.fft, |w| &mut w.fft),
+                &rates,
+                at.weights(),
+                &totals,
+                opts,
+            ));
+            if let Some(w) = quad_ws {
+                w.give_back();
             }
-            // Refine: the current solution, interpolated, starts Newton on the finer grid.
-            theta = ws.fft.refine(&theta, finer);
+            // θ on its grid, the integrands on theirs.
+            let size = |i: usize| if i == 0 { n } else { n_quad };
+            let ratio = |i: usize| tail(&checks[i].amp, size(i)) / checks[i].tol;
+            let unresolved: Vec<usize> = (0..checks.len()).filter(|&i| !(ratio(i) <= 1.0)).collect();
+            if let Some(&worst) = unresolved.iter().max_by(|a, b| ratio(**a).total_cmp(&ratio(**b))) {
+                // Jump straight to the grid the spectra's geometric decay asks for.
+                let needed = unresolved
+                    .iter()
+                    .map(|&i| points_needed(&checks[i].amp, size(i), checks[i].tol))
+                    .max()
+                    .unwrap_or(2 * n_quad);
+                let finer = needed.clamp(n_quad + n_quad / 4, 2 * n_quad).div_ceil(8) * 8;
+                // The last try is N_MAX itself, whichever grid the refinement started from.
+                let finer = if finer > N_MAX && n_quad < N_MAX { N_MAX } else { finer };
+                if finer > N_MAX {
+                    let m = format!(
+                        "not resolved with {} points: the spectrum of {} ends at {:.1e}, above its tolerance {:.1e}",
+                        size(worst),
+                        checks[worst].name,
+                        tail(&checks[worst].amp, size(worst)),
+                        checks[worst].tol
+                    );
+                    return fail(work, Status::NotConverged, m, &theta);
+                }
+                if theta_tail <= theta_tol && interpolable(&mut ws, nodes.weights(), theta_tail, theta_tol, opts) {
+                    // θ holds: only the figures' grid is refined, without Newton's iterations.
+                    if cancel() {
+                        return fail(work, Status::NotConverged, "interrupted".into(), &theta);
+                    }
+                    n_quad = finer;
+                    continue;
+                }
+                // Refine: the current solution, interpolated, starts Newton on the finer grid.
+                theta = ws.fft.refine(&theta, finer);
+                ws.give_back();
+                (n, n_quad) = (finer, finer);
+                continue 'grids;
+            }
             ws.give_back();
-            n = finer;
-            continue;
+            // The cycle is defined up to whole turns: report the one within half a turn of the
+            // stroke's equilibrium, as shooting does.
+            let mut fine = fine;
+            let turned = normalise_theta(theta0, stroke) - theta0;
+            if turned != 0.0 {
+                fine.iter_mut().for_each(|v| *v += turned);
+            }
+            let totals = Totals { theta0: fine[0], residual: newton_error.max(theta_tail), ..totals };
+            let samples = sample(swimmer, stroke, &map, at.weights(), &fine, &rates, &totals, opts.samples, cancel);
+            let c = LimitCycle::from_totals(swimmer, totals, samples, Integrator::Collocation, work);
+            if totals.log_mu >= 0.0 {
+                let m = format!("the periodic solution found is not stable (ln μ = {:e} >= 0)", totals.log_mu);
+                return c.reject(Status::Unstable, m);
+            }
+            return c;
         }
-
-        ws.give_back();
-        // The cycle is defined up to whole turns: report the one within half a turn of the
-        // stroke's equilibrium, as shooting does.
-        let turned = normalise_theta(theta0, stroke) - theta0;
-        if turned != 0.0 {
-            theta.iter_mut().for_each(|v| *v += turned);
-        }
-        let totals = Totals { theta0: theta[0], residual: newton_error.max(tail(&checks[0].amp, n)), ..totals };
-        let samples = sample(swimmer, stroke, &map, nodes.weights(), &theta, &rates, &totals, opts.samples, cancel);
-        let c = LimitCycle::from_totals(swimmer, totals, samples, Integrator::Collocation, work);
-        if totals.log_mu >= 0.0 {
-            let m = format!("the periodic solution found is not stable (ln μ = {:e} >= 0)", totals.log_mu);
-            return c.reject(Status::Unstable, m);
-        }
-        return c;
     }
+}
+
+/// Whether θ, resolved on its collocation grid (`theta_tail` ≤ `theta_tol`), may stand
+/// interpolated on a finer grid of the figures' quadratures: its interpolant right there to
+/// `THETA_SHARE` of its tolerance, times the stiffest rate ∂C_θ/∂θ, which carries an error in
+/// θ into θ̇ and so into the rates (the nodes' own θ̇ is collocated, the interpolant's between
+/// them is not); and the collocated right-hand side resolved on the grid (∂C_θ/∂θ's spectrum,
+/// to the tolerance of ln μ, as the figures' checks ask of it), since what the grid misses of
+/// it aliases into every mode of θ. From Newton's last ∂C_θ/∂θ (`ws.diag`, in τ), a step
+/// within tolerance before θ.
+fn interpolable(ws: &mut Workspace, weights: &[f64], theta_tail: f64, theta_tol: f64, opts: &CycleOptions) -> bool {
+    let (rtol, atol) = (opts.integration.rtol, opts.integration.atol);
+    let stiffest = ws.diag.iter().zip(weights).fold(1.0f64, |m, (d, w)| m.max((d / w).abs()));
+    let log_mu = TAU / ws.diag.len() as f64 * ws.diag.iter().sum::<f64>();
+    let rate_tail = tail(&ws.fft.amplitudes(&ws.diag), ws.diag.len());
+    theta_tail * stiffest <= THETA_SHARE * theta_tol && rate_tail <= (rtol * log_mu.abs() + atol) / TAU
 }
 
 /// The buffers of one grid size (the FFTs, GMRES and Newton's vectors), kept per thread and
@@ -911,6 +964,33 @@ mod tests {
             let scale = d.dx.hypot(d.dy);
             assert!((c.dx - d.dx).abs() < 1e-8 * scale && (c.dy - d.dy).abs() < 1e-8 * scale, "α0 {alpha0}");
             assert!(rel(c.efficiency, d.efficiency) < 1e-7 && rel(c.work, d.work) < 1e-8, "α0 {alpha0}");
+        }
+    }
+
+    #[test]
+    fn integrands_alone_move_to_a_finer_grid_where_theta_is_resolved() {
+        // Under slender-body theory at L/R = 100 the powers of these sinusoids need 104-128
+        // points where θ is resolved on the first clustered grid (96): the figures' grid alone
+        // is refined, θ interpolated onto it, and the figures still agree with shooting at rtol
+        // 1e-12 within the contract at rtol 1e-8 (K = 10).
+        let t = crate::hydrodynamics::table(crate::hydrodynamics::Model::Sbt, 100.0).unwrap();
+        for (alpha0, gamma) in [(3.0, 0.3), (5.5, 3.0)] {
+            let sw = Swimmer::with_table(gamma, t).unwrap();
+            let st = Stroke::sinusoid(alpha0).unwrap();
+            let mut o = CycleOptions::new(1e-8, 1e-10).unwrap();
+            o.integrator = Integrator::Collocation;
+            let c = solve(&sw, &st, &o, &|| false);
+            let mut o = CycleOptions::new(1e-12, 1e-14).unwrap();
+            o.integrator = Integrator::Dopri5;
+            let d = crate::shooting::solve(&sw, &st, &o, &|| false);
+            assert!(c.converged() && d.converged(), "α0 {alpha0}: {} / {}", c.message, d.message);
+            assert!(c.quadrature_points > c.points, "α0 {alpha0}: {} and {}", c.points, c.quadrature_points);
+            let tol = 10.0 * 1e-8;
+            let rel = |x: f64, y: f64| (x - y).abs() / y.abs();
+            assert!((c.theta0 - d.theta0).abs() < tol, "α0 {alpha0}: θ0 {} vs {}", c.theta0, d.theta0);
+            let scale = d.dx.hypot(d.dy);
+            assert!((c.dx - d.dx).abs() < tol * scale && (c.dy - d.dy).abs() < tol * scale, "α0 {alpha0}");
+            assert!(rel(c.work, d.work) < tol && rel(c.efficiency, d.efficiency) < tol, "α0 {alpha0}");
         }
     }
 

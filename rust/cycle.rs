@@ -283,6 +283,10 @@ pub struct LimitCycle {
     pub periods: usize,
     /// Collocation points of the final grid (0 for Dormand-Prince).
     pub points: usize,
+    /// Points of the grid the figures' quadratures took (≥ `points`: finer where θ was
+    /// resolved and only the integrands were not, `collocation::interpolable`; 0 for
+    /// Dormand-Prince).
+    pub quadrature_points: usize,
     pub stats: Stats,
     pub status: Status,
     pub message: String,
@@ -298,6 +302,7 @@ pub struct Work {
     pub iterations: usize,
     pub periods: usize,
     pub points: usize,
+    pub quadrature_points: usize,
     pub stats: Stats,
 }
 
@@ -329,6 +334,7 @@ impl LimitCycle {
             iterations: work.iterations,
             periods: work.periods,
             points: work.points,
+            quadrature_points: work.quadrature_points,
             stats: work.stats,
             status: Status::Converged,
             message: String::new(),

@@ -77,6 +77,20 @@ def test_every_converged_result_meets_the_contract(case):
     assert_contract(c, p)
 
 
+@pytest.mark.parametrize("alpha0,gamma,ratio,rtol", [(6.273380005898297, 87.37413199967452, 0.025128712044352745, 8.3e-5),
+                                                     (3.7658308826501776, 38.503478367795516, 0.020462975992212196, 8.9e-5)])
+def test_stiff_cycles_refined_for_their_integrands_alone_meet_the_contract(alpha0, gamma, ratio, rtol):
+    """Collocation refines the figures' grid alone where θ is resolved and its interpolant is
+    right to a tenth of its tolerance times the stiffest rate ∂C_θ/∂θ (rust/collocation.rs,
+    `interpolable`). These stiff cycles' samples were 11-13 times their tolerance with that
+    factor left out."""
+    p = dict(stroke=alpha0, gamma=gamma, drag_ratio=ratio, rtol=rtol, atol=rtol * 1e-2)
+    c = twolink.limit_cycle(alpha0, gamma, drag_ratio=ratio, rtol=rtol, atol=rtol * 1e-2, samples=accuracy.SAMPLES,
+                            integrator="collocation")
+    assert c.converged, c.message
+    assert_contract(c, p)
+
+
 @pytest.mark.parametrize("alpha0,gamma", [(0.5, 0.1), (2.5, 0.5), (6.0, 0.1), (3.5, 3.0)])
 @pytest.mark.parametrize("integrator", ["dopri5", "collocation"])
 def test_contract_against_scipy_on_the_independent_model(alpha0, gamma, integrator):
