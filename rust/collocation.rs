@@ -330,6 +330,12 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     if !map.is_identity() {
         n = N_START_CLUSTERED;
     }
+    // Newton's first step, from the linearised start and solved loosely, is taken on half the
+    // first grid, whose points it does not need (it leaves an error far above the grid's): 6 %
+    // fewer right-hand sides over the maps of benches/vs_peers.py, 10 % under slender-body
+    // tables (benches/hydro_speed.py); a third or a quarter of the grid took more.
+    let first_grid_points = n;
+    n = (n / 2).div_ceil(8) * 8;
     // Start from the linearised cycle (Eq. 7), for a stroke over CORRECTED_RANGE or with a time
     // map corrected for the change of the rate k(α) over it (`linearised::varying_rate_correction`;
     // 7 % fewer right-hand sides over the maps of benches/hydro_speed.py with RFT, 10-15 % with
@@ -374,8 +380,8 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         // The last full step on this grid (steps on another grid are not comparable).
         let mut last_step: Option<f64> = None;
         // Only the first grid starts far from its solution (later ones from the last, refined):
-        // its first step is solved loosely.
-        let mut far = first_grid;
+        // its one step, on half the first grid's points, is solved loosely.
+        let loose = first_grid;
         first_grid = false;
         for _ in 0..MAX_NEWTON {
             if cancel() {
@@ -392,7 +398,6 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             }
             work.stats.nfev += n;
             // The step solves (D - diag(∂C_θ/∂θ)) s = -(D θ - C_θ).
-            let loose = far;
             if !ws.krylov.solve(&mut ws.fft, &ws.diag, &ws.residual, &mut ws.step, loose) {
                 let Some(s) = dense_step(n, &ws.diag, &ws.residual) else {
                     return fail(
@@ -437,7 +442,13 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
                 converged = true;
                 break;
             }
-            far = false;
+            if loose {
+                // On to the first grid itself.
+                theta = ws.fft.refine(&theta, first_grid_points);
+                ws.give_back();
+                (n, n_quad) = (first_grid_points, first_grid_points);
+                continue 'grids;
+            }
         }
         if !converged {
             return fail(
