@@ -463,56 +463,47 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         let theta_tol = (rtol * swing + atol * swing.min(1.0)).min(opts.theta_tolerance(theta0));
         let theta_amp = ws.fft.amplitudes(&theta.iter().map(|v| v - theta0).collect::<Vec<_>>());
         let theta_tail = tail(&theta_amp, n);
+        let theta_check = Check { name: "θ", amp: theta_amp, tol: theta_tol };
         let start = Heading::new(theta0);
         // The rates at the figures' grid, θ interpolated there where it is finer (n_quad > n
         // only where `interpolable` allowed it).
         loop {
-            let quad_nodes = (n_quad != n).then(|| Nodes::new(swimmer, stroke, &map, n_quad));
-            let at = quad_nodes.as_ref().unwrap_or(&nodes);
-            let fine = if n_quad == n { theta.clone() } else { ws.fft.refine(&theta, n_quad) };
-            let strokes = at.strokes();
-            let terms = at.terms();
+            let at =
+                if n_quad == n { Rc::clone(&nodes.stroke) } else { StrokeNodes::kept(swimmer, stroke, &map, n_quad) };
+            let mut fine = if n_quad == n { theta.clone() } else { ws.fft.refine(&theta, n_quad) };
             let rates: Vec<Rates> = (0..n_quad)
-                .map(|j| swimmer.rates_with(&terms[j], strokes[j].0, strokes[j].1, start, fine[j] - theta0))
+                .map(|j| swimmer.rates_with(&at.terms[j], at.strokes[j].0, at.strokes[j].1, start, fine[j] - theta0))
                 .collect();
             work.stats.nfev += n_quad;
             work.quadrature_points = n_quad;
-            let totals = period_totals(&rates, at.weights(), theta0);
+            let totals = period_totals(&rates, &at.weights, theta0);
             // Every integrand resolved to its figure's tolerance (the trapezoidal rule's error
             // is about 2π times the first modes beyond the grid, below the top eighth's largest).
             let mut quad_ws = (n_quad != n).then(|| Workspace::take(n_quad));
-            let mut checks = vec![Check { name: "θ", amp: theta_amp.clone(), tol: theta_tol }];
-            checks.extend(integrand_checks(
-                quad_ws.as_mut().map_or(&mut ws.fft, |w| &mut w.fft),
-                &rates,
-                at.weights(),
-                &totals,
-                opts,
-            ));
+            let fft = quad_ws.as_mut().map_or(&mut ws.fft, |w| &mut w.fft);
+            let integrands = integrand_checks(fft, &rates, &at.weights, &totals, opts);
             if let Some(w) = quad_ws {
                 w.give_back();
             }
             // θ on its grid, the integrands on theirs.
-            let size = |i: usize| if i == 0 { n } else { n_quad };
-            let ratio = |i: usize| tail(&checks[i].amp, size(i)) / checks[i].tol;
-            let unresolved: Vec<usize> = (0..checks.len()).filter(|&i| !(ratio(i) <= 1.0)).collect();
-            if let Some(&worst) = unresolved.iter().max_by(|a, b| ratio(**a).total_cmp(&ratio(**b))) {
+            let checks: Vec<(&Check, usize)> =
+                std::iter::once((&theta_check, n)).chain(integrands.iter().map(|c| (c, n_quad))).collect();
+            let ratio = |(c, size): &(&Check, usize)| tail(&c.amp, *size) / c.tol;
+            let unresolved: Vec<&(&Check, usize)> = checks.iter().filter(|c| !(ratio(c) <= 1.0)).collect();
+            if let Some(&&(worst, worst_size)) = unresolved.iter().max_by(|a, b| ratio(a).total_cmp(&ratio(b))) {
                 // Jump straight to the grid the spectra's geometric decay asks for.
-                let needed = unresolved
-                    .iter()
-                    .map(|&i| points_needed(&checks[i].amp, size(i), checks[i].tol))
-                    .max()
-                    .unwrap_or(2 * n_quad);
+                let needed =
+                    unresolved.iter().map(|(c, size)| points_needed(&c.amp, *size, c.tol)).max().unwrap_or(2 * n_quad);
                 let finer = needed.clamp(n_quad + n_quad / 4, 2 * n_quad).div_ceil(8) * 8;
                 // The last try is N_MAX itself, whichever grid the refinement started from.
                 let finer = if finer > N_MAX && n_quad < N_MAX { N_MAX } else { finer };
                 if finer > N_MAX {
                     let m = format!(
                         "not resolved with {} points: the spectrum of {} ends at {:.1e}, above its tolerance {:.1e}",
-                        size(worst),
-                        checks[worst].name,
-                        tail(&checks[worst].amp, size(worst)),
-                        checks[worst].tol
+                        worst_size,
+                        worst.name,
+                        tail(&worst.amp, worst_size),
+                        worst.tol
                     );
                     return fail(work, Status::NotConverged, m, &theta);
                 }
@@ -533,13 +524,12 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             ws.give_back();
             // The cycle is defined up to whole turns: report the one within half a turn of the
             // stroke's equilibrium, as shooting does.
-            let mut fine = fine;
             let turned = normalise_theta(theta0, stroke) - theta0;
             if turned != 0.0 {
                 fine.iter_mut().for_each(|v| *v += turned);
             }
             let totals = Totals { theta0: fine[0], residual: newton_error.max(theta_tail), ..totals };
-            let samples = sample(swimmer, stroke, &map, at.weights(), &fine, &rates, &totals, opts.samples, cancel);
+            let samples = sample(swimmer, stroke, &map, &at.weights, &fine, &rates, &totals, opts.samples, cancel);
             let c = LimitCycle::from_totals(swimmer, totals, samples, Integrator::Collocation, work);
             if totals.log_mu >= 0.0 {
                 let m = format!("the periodic solution found is not stable (ln μ = {:e} >= 0)", totals.log_mu);
@@ -632,14 +622,6 @@ impl Nodes {
 
     fn weights(&self) -> &[f64] {
         &self.stroke.weights
-    }
-
-    fn strokes(&self) -> &[(f64, f64)] {
-        &self.stroke.strokes
-    }
-
-    fn terms(&self) -> &[AlphaTerms] {
-        &self.stroke.terms
     }
 
     /// φ' C_θ and φ' ∂C_θ/∂θ at node j (`Swimmer::buoyant_rotation`'s, times the weight).
