@@ -36,7 +36,7 @@ use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use crate::cycle::{
     normalise_theta, sample_times, CycleOptions, Integrator, LimitCycle, Samples, Status, Totals, Work,
 };
-use crate::kept::{kept, Kept};
+use crate::kept::{kept, peek, Kept};
 use crate::linearised;
 use crate::model::{AlphaTerms, Heading, Kinematics, Rates, Swimmer};
 use crate::stroke::Stroke;
@@ -335,7 +335,9 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     // fewer right-hand sides over the maps of benches/vs_peers.py, 10 % under slender-body
     // tables (benches/hydro_speed.py); a third or a quarter of the grid took more.
     let first_grid_points = n;
-    n = (n / 2).div_ceil(8) * 8;
+    n /= 2;
+    // Its nodes are every other node of the first grid's (`StrokeNodes::kept`).
+    StrokeNodes::kept(swimmer, stroke, &map, first_grid_points);
     // Start from the linearised cycle (Eq. 7), for a stroke over CORRECTED_RANGE or with a time
     // map corrected for the change of the rate k(α) over it (`linearised::varying_rate_correction`;
     // 7 % fewer right-hand sides over the maps of benches/hydro_speed.py with RFT, 10-15 % with
@@ -673,11 +675,30 @@ impl StrokeNodes {
         key
     }
 
-    /// The kept entry for this grid, or a new one (`kept`).
+    /// The kept entry for this grid, or a new one (`kept`): every other node of a kept grid of
+    /// 2N points where there is one (Newton's first step on half the first grid), the same to
+    /// the bit (τ_j = 2π j/N and 2π (2j)/(2N) round alike), without evaluating the stroke and the
+    /// coefficients again.
     fn kept(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, n: usize) -> Rc<Self> {
         kept(&STROKE_NODES, STROKE_NODES_KEPT, Self::key(swimmer, stroke, map, n), || {
-            Rc::new(Self::compute(swimmer, stroke, map, n))
+            Rc::new(match peek(&STROKE_NODES, &Self::key(swimmer, stroke, map, 2 * n)) {
+                Some(fine) => fine.every_other(),
+                None => Self::compute(swimmer, stroke, map, n),
+            })
         })
+    }
+
+    fn every_other(&self) -> Self {
+        fn halve<T: Copy>(v: &[T]) -> Vec<T> {
+            v.iter().step_by(2).copied().collect()
+        }
+        StrokeNodes {
+            times: halve(&self.times),
+            weights: halve(&self.weights),
+            strokes: halve(&self.strokes),
+            half_alpha: halve(&self.half_alpha),
+            terms: halve(&self.terms),
+        }
     }
 
     fn compute(swimmer: &Swimmer, stroke: &Stroke, map: &TimeMap, n: usize) -> Self {
@@ -984,6 +1005,33 @@ mod tests {
             let scale = d.dx.hypot(d.dy);
             assert!((c.dx - d.dx).abs() < tol * scale && (c.dy - d.dy).abs() < tol * scale, "α0 {alpha0}");
             assert!(rel(c.work, d.work) < tol && rel(c.efficiency, d.efficiency) < tol, "α0 {alpha0}");
+        }
+    }
+
+    #[test]
+    fn every_other_node_of_a_grid_is_the_half_grids_node_to_the_bit() {
+        // Newton's first step on half the first grid takes its nodes from the first grid's.
+        let t = crate::hydrodynamics::table(crate::hydrodynamics::Model::Sbt, 20.0).unwrap();
+        let clustered = TimeMap::clustered(&[0.4, 5.9].map(|t| time_map::Site { t, rate: 0.05 }));
+        assert!(!clustered.is_identity());
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (sw, map) in
+            [(Swimmer::new(0.7, 0.5).unwrap(), TimeMap::identity()), (Swimmer::with_table(0.7, t).unwrap(), clustered)]
+        {
+            let st = Stroke::sinusoid(3.0).unwrap();
+            for n in [16, 24, 48] {
+                let (half, fine) = (
+                    StrokeNodes::compute(&sw, &st, &map, n),
+                    StrokeNodes::compute(&sw, &st, &map, 2 * n).every_other(),
+                );
+                assert_eq!(bits(&half.times), bits(&fine.times));
+                assert_eq!(bits(&half.weights), bits(&fine.weights));
+                assert_eq!(bits(&half.half_alpha), bits(&fine.half_alpha));
+                assert_eq!(
+                    format!("{:?} {:?}", half.strokes, half.terms),
+                    format!("{:?} {:?}", fine.strokes, fine.terms)
+                );
+            }
         }
     }
 

@@ -31,6 +31,11 @@ pub(crate) fn kept<K: PartialEq, V: Clone>(
     v
 }
 
+/// The value kept for `key` in this thread's `cache`, if any (nothing is kept anew).
+pub(crate) fn peek<K: PartialEq, V: Clone>(cache: &'static LocalKey<Kept<K, V>>, key: &K) -> Option<V> {
+    cache.with(|c| c.borrow().iter().find(|(k, _)| k == key).map(|(_, v)| v.clone()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
