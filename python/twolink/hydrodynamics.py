@@ -186,6 +186,15 @@ class Hydrodynamics:
         object.__setattr__(self, "drag_ratio", ratio)
         object.__setattr__(self, "towing", tow)
 
+    def record(self) -> dict:
+        """What a map's settings and a saved optimisation record of the model (`from_record`)."""
+        return {"model": self.model, "aspect_ratio": self.aspect_ratio}
+
+    @classmethod
+    def from_record(cls, record: dict, progress: bool = True) -> "Hydrodynamics":
+        """The model that `record` gave."""
+        return cls(record["aspect_ratio"], record["model"], progress=progress)
+
     @property
     def kinematics(self) -> str:
         """The core's name of this model's table."""
@@ -298,7 +307,7 @@ def map_outside(settings: dict, alpha0, n_gamma: int) -> np.ndarray:
     h = settings.get("hydrodynamics")
     if not h:
         return np.zeros((a.size, n_gamma))
-    hyd = Hydrodynamics(h["aspect_ratio"], h["model"])
+    hyd = Hydrodynamics.from_record(h)
     rows = np.array([hyd.outside(_settings_stroke(settings.get("stroke", {}), x)) for x in a])
     return np.repeat(rows[:, None], n_gamma, axis=1)
 
@@ -308,7 +317,7 @@ def warn_map(settings: dict, alpha0) -> None:
     out = map_outside(settings, alpha0, 1)[:, 0]
     if np.any(out > 0):
         h = settings["hydrodynamics"]
-        lo, hi = Hydrodynamics(h["aspect_ratio"], h["model"]).valid_alpha
+        lo, hi = Hydrodynamics.from_record(h).valid_alpha
         warnings.warn(
             f"{int(np.sum(out > 0))} of {out.size} strokes (alpha0 rows) spend up to {100 * out.max():.3g}% of the "
             f"period with α outside [{lo:.4g}, {hi:.4g}], where slender-body theory (L/R = {h['aspect_ratio']:g}) does "

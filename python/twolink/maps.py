@@ -293,7 +293,7 @@ def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = _cor
                 "integrator": integrator}
     if hydrodynamics is not None:
         from .hydrodynamics import warn_map
-        settings["hydrodynamics"] = {"model": hyd.model, "aspect_ratio": hyd.aspect_ratio}
+        settings["hydrodynamics"] = hyd.record()
         warn_map(settings, a)
 
     n = a.size * g.size

@@ -539,8 +539,7 @@ def _payload(r: OptimizeResult) -> dict:
             "success": r.success, "nit": r.nit, "nfev": r.nfev,
             "starts": [[lab, v, s] for lab, v, s in r.starts],
             # The resistance model: the cycles are recomputed under it on load.
-            "hydrodynamics": None if r.hydrodynamics is None else {
-                "model": r.hydrodynamics.model, "aspect_ratio": r.hydrodynamics.aspect_ratio}}
+            "hydrodynamics": None if r.hydrodynamics is None else r.hydrodynamics.record()}
 
 
 def _digest(payload: dict) -> str:
@@ -593,7 +592,7 @@ def _from_payload(p: dict, path: Path) -> OptimizeResult:
         if h is not None:
             from .hydrodynamics import Hydrodynamics
 
-            h = Hydrodynamics(h["aspect_ratio"], h["model"])
+            h = Hydrodynamics.from_record(h)
         options, in_force, _ = _cycle_options(h, ratio if h is None else 0.5)
         if in_force != ratio:
             raise ValueError(f"drag_ratio {ratio!r} is not the model's {in_force!r}")

@@ -173,7 +173,7 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
     if flagged.any():
         from ..hydrodynamics import Hydrodynamics
 
-        lo, hi = Hydrodynamics(hyd["aspect_ratio"], hyd["model"], progress=False).valid_alpha
+        lo, hi = Hydrodynamics.from_record(hyd, progress=False).valid_alpha
         head += (f"\nhatched: {int(flagged.sum())} of {flagged.size} points, whose stroke leaves the valid "
                  f"α range [{lo:.3g}, {hi:.3g}] (indicative figures)")
     fig.suptitle(head, fontsize=10)
