@@ -80,6 +80,12 @@ pub const MAX_ASPECT: f64 = 1e20;
 /// Largest aspect ratio of the slender-body model: its mesh grows as ln(L/R) and a table
 /// takes ~20 s at 1e6 (and the model is within a few per cent of RFT there anyway).
 pub const MAX_SBT_ASPECT: f64 = 1e6;
+/// Smallest aspect ratio of the slender-body model. Its valid range sin(α/2) ≥ 6R/L
+/// (`valid_alpha_min`) is empty at L/R = 6, and just above it the series cover a sliver on
+/// which the continuation is joined (at L/R = 6.00001, D(0) ≈ 3e169); from L/R = 7 on the
+/// continuation stays within the factors it has at L/R = 20 (D up to 7 times RFT's), and at
+/// 10 the valid range is α ∈ [1.29, 5.00], most of the stroke range.
+pub const MIN_SBT_ASPECT: f64 = 10.0;
 
 /// Checks L/R in (e^{3/2}, 1e20].
 pub fn check_aspect(aspect_ratio: f64) -> Result<f64, Error> {
@@ -90,11 +96,11 @@ pub fn check_aspect(aspect_ratio: f64) -> Result<f64, Error> {
     }
 }
 
-/// `check_aspect`, and at most `MAX_SBT_ASPECT` for slender-body theory.
+/// `check_aspect`, and within [`MIN_SBT_ASPECT`, `MAX_SBT_ASPECT`] for slender-body theory.
 pub fn check_aspect_for(model: Model, aspect_ratio: f64) -> Result<f64, Error> {
     check_aspect(aspect_ratio)?;
-    if model == Model::Sbt && aspect_ratio > MAX_SBT_ASPECT {
-        return Err(Error::invalid("aspect_ratio", "at most 1e6 for model 'sbt'", aspect_ratio));
+    if model == Model::Sbt && !(MIN_SBT_ASPECT..=MAX_SBT_ASPECT).contains(&aspect_ratio) {
+        return Err(Error::invalid("aspect_ratio", "in [10, 1e6] for model 'sbt'", aspect_ratio));
     }
     Ok(aspect_ratio)
 }

@@ -133,8 +133,31 @@ def test_bad_input_names_the_argument():
         hd.resistance(1.0, math.nan)
     with pytest.raises(ValueError, match="model"):
         Hydrodynamics(20.0, "stokes")
-    with pytest.raises(ValueError, match="aspect_ratio must be at most 1e6"):
+    with pytest.raises(ValueError, match=r"aspect_ratio must be in \[10, 1e6\] for model 'sbt'"):
         Hydrodynamics(1e7, "sbt")
+    # Below L/R = 10 slender-body theory's valid range shrinks to nothing (at 6): its tables
+    # were NaN there, and just above 6 absurd (D(0) ~ 1e169) with "converged" cycles.
+    for aspect in (5.0, 6.0, 6.0005, 9.99):
+        with pytest.raises(ValueError, match=r"aspect_ratio must be in \[10, 1e6\]"):
+            Hydrodynamics(aspect, "sbt")
+        with pytest.raises(ValueError, match="aspect_ratio"):
+            hd.coefficients(1.0, aspect, "sbt")
+        with pytest.raises(ValueError, match="aspect_ratio"):
+            _core.hydro_info(aspect, "sbt")
+        assert Hydrodynamics(aspect, "rft").valid_alpha == (0.0, 2 * math.pi)
+    ten = hd.coefficients(np.linspace(0.0, 2 * math.pi, 2001), 10.0, "sbt")
+    assert all(np.isfinite(ten[k]).all() for k in ("a", "r", "dr", "b", "c", "D"))
+    # Model names are strings (TypeError otherwise), alpha real numbers (as everywhere else).
+    for model in (1, None, np.array("sbt")):
+        with pytest.raises(TypeError, match="model must be one of 'sbt', 'rft', 'paper'"):
+            Hydrodynamics(20.0, model)
+    for alpha in ("1", ["1.0"], None, np.array([1 + 5j]), np.array([True]), [1.0, None]):
+        with pytest.raises(TypeError, match="alpha"):
+            hd.coefficients(alpha, 20.0, "rft")
+        with pytest.raises(TypeError, match="alpha"):
+            hd.resistance(alpha, 20.0, "rft")
+    with pytest.raises(ValueError, match="alpha"):
+        hd.coefficients(10**400, 20.0, "rft")
     assert Hydrodynamics(1e7, "rft").drag_ratio == pytest.approx(_slender_ratio(1e7))
     with pytest.raises(ValueError, match="alpha"):
         hd.resistance(0.0, 20.0)
@@ -475,3 +498,50 @@ def test_time_outside_the_valid_range_is_exact():
     t = np.linspace(0, 2 * np.pi, 2_000_001)
     alpha = c0 - amp * np.cos(t)
     assert h.outside(dip) == pytest.approx(np.mean(alpha < lo), abs=2e-6)
+
+
+def _tampered(path, out, change):
+    import json
+    d = dict(np.load(path))
+    s = json.loads(str(d["settings"]))
+    change(s)
+    d["settings"] = np.array(json.dumps(s))
+    np.savez(out, **d)
+    return out
+
+
+def test_a_saved_maps_settings_must_be_those_of_its_model(tmp_path):
+    # The per-point flags of a loaded map come from its hydrodynamics record: a file whose
+    # record is missing, altered or not the model of its kinematics and drag ratio is refused,
+    # as are settings out of their arguments' ranges (they loaded before, with the flags lost).
+    h = Hydrodynamics(100.0)
+    with pytest.warns(HydrodynamicsWarning):
+        m = twolink.efficiency_map(np.array([1.0, 5.0]), np.array([0.3]), hydrodynamics=h, progress=False)
+    path = m.save(tmp_path / "m.npz")
+    back = twolink.EfficiencyMap.load(path)
+    assert back.settings["hydrodynamics"] == h.record()
+    assert np.array_equal(back.hydrodynamics_valid, m.hydrodynamics_valid) and not back.hydrodynamics_valid.all()
+
+    def drop(s):
+        del s["hydrodynamics"]
+
+    def put(key, value):
+        return lambda s: s.__setitem__(key, value)
+
+    def record(key, value):
+        return lambda s: s["hydrodynamics"].__setitem__(key, value)
+
+    changes = {"no record": drop, "empty record": put("hydrodynamics", {}),
+               "other model": record("model", "rft"), "unknown model": record("model", "bogus"),
+               "other L/R": record("aspect_ratio", 20.0), "L/R as text": record("aspect_ratio", "100"),
+               "L/R below sbt's": record("aspect_ratio", 5.0), "extra key": record("level", 3),
+               "RFT kinematics": put("kinematics", "closed_form"), "drag ratio": put("drag_ratio", 0.5),
+               "NaN drag ratio": put("drag_ratio", math.nan), "rtol": put("rtol", -1.0),
+               "integrator": put("integrator", "euler"), "max_periods": put("max_periods", -5),
+               "stroke": put("stroke", {"kind": "fourier"})}
+    for name, change in changes.items():
+        bad = _tampered(path, tmp_path / "bad.npz", change)
+        with pytest.raises(ValueError, match="bad.npz is not a valid twolink efficiency map"):
+            twolink.EfficiencyMap.load(bad)
+    with pytest.raises(ValueError, match="hydrodynamics record"):
+        Hydrodynamics.from_record({})

@@ -23,7 +23,8 @@ TWO_PI = 2.0 * math.pi
 
 def _number(x) -> str:
     """A number as a reader wants it: 2π and π by name, otherwise up to 6 significant digits
-    (so -3e-09 stays -3e-09 instead of rounding to -0.000000)."""
+    (so -3e-09 stays -3e-09 instead of rounding to -0.000000), or all the digits it takes
+    where 6 would show another number (1.0000001e+20 beside a bound of 1e20)."""
     if isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_)):
         s = str(int(x))
         return s if len(s) <= 20 else f"{s[:8]}… ({len(s)} digits)"
@@ -31,7 +32,8 @@ def _number(x) -> str:
     for value, label in ((TWO_PI, "2π"), (math.pi, "π"), (-math.pi, "-π")):
         if x == value:
             return label
-    return f"{x:.6g}"
+    short = f"{x:.6g}"
+    return short if not math.isfinite(x) or float(short) == x else repr(x)
 
 
 def _shown(value) -> str:

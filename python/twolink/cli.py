@@ -127,8 +127,15 @@ def _hydrodynamics_options(p, default: str = "RFT at --drag-ratio"):
                    help="resistance model: sbt (slender-body theory with the links' interactions), rft (RFT with "
                    "slender-body coefficients) or paper (η⊥ = 1, η∥ = 1/2); sets the drag ratio (default: "
                    f"{default})")
-    p.add_argument("--aspect-ratio", type=_checked("aspect_ratio", _float, lambda x: check.positive("aspect_ratio", x)), default=None, metavar="L/R",
-                   help="link length over radius, for --hydrodynamics (required with it)")
+    p.add_argument("--aspect-ratio", type=_checked("aspect_ratio", _float, _aspect_ratio), default=None, metavar="L/R",
+                   help="link length over radius, for --hydrodynamics (required with it): > e^(3/2) ≈ 4.482 and "
+                   "<= 1e20, in [10, 1e6] for sbt")
+
+
+def _aspect_ratio(x: float) -> float:
+    from .hydrodynamics import _aspect
+
+    return _aspect(x)
 
 
 def _hydrodynamics(args):
@@ -147,7 +154,7 @@ def _hydrodynamics(args):
         raise ValueError("--drag-ratio is set by --hydrodynamics; give one of them")
     from .hydrodynamics import Hydrodynamics
 
-    return Hydrodynamics(args.aspect_ratio, args.hydrodynamics)
+    return Hydrodynamics(args.aspect_ratio, args.hydrodynamics, progress=not getattr(args, "no_progress", False))
 
 
 def build_parser() -> argparse.ArgumentParser:

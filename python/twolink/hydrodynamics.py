@@ -37,13 +37,15 @@ import numpy as np
 
 from . import _core
 from ._checkpoint import write_atomic
-from ._validate import TWO_PI, real
+from ._validate import TWO_PI, _number, choice, real, reals
 
 MODELS = ("sbt", "rft", "paper")
 #: L/R accepted: above e^{3/2} (so η∥ <= η⊥ with the slender-body coefficients), at most 1e20.
 MIN_ASPECT = math.exp(1.5)
 MAX_ASPECT = 1e20
-#: ... and at most 1e6 for "sbt".
+#: ... and within [10, 1e6] for "sbt" (below 10 its valid range shrinks to nothing at L/R = 6:
+#: rust/hydrodynamics.rs, MIN_SBT_ASPECT).
+MIN_SBT_ASPECT = 10.0
 MAX_SBT_ASPECT = 1e6
 
 _CACHE_FORMAT = "twolink.hydrodynamics-table"
@@ -54,17 +56,16 @@ class HydrodynamicsWarning(UserWarning):
 
 
 def _model(model) -> str:
-    if model not in MODELS:
-        raise ValueError(f"model must be one of {', '.join(repr(m) for m in MODELS)}, got {model!r}")
-    return model
+    return choice("model", model, MODELS)
 
 
 def _aspect(aspect_ratio, model: str = "rft") -> float:
     x = real("aspect_ratio", aspect_ratio, lo=MIN_ASPECT, hi=MAX_ASPECT, hi_open=False,
              allowed=f"finite, > e^(3/2) ≈ {MIN_ASPECT:.3f} and <= 1e20")
-    if model == "sbt" and x > MAX_SBT_ASPECT:
-        raise ValueError(f"aspect_ratio must be at most 1e6 for model 'sbt' (its tables grow with ln(L/R); RFT "
-                         f"is within a few per cent there), got {x:g}")
+    if model == "sbt" and not MIN_SBT_ASPECT <= x <= MAX_SBT_ASPECT:
+        raise ValueError(f"aspect_ratio must be in [10, 1e6] for model 'sbt' (below 10 its valid α range shrinks "
+                         f"to nothing, at L/R = 6; above 1e6 its tables grow with ln(L/R) and RFT is within a few "
+                         f"per cent), got {_number(x)}")
     return x
 
 
@@ -155,7 +156,7 @@ def _ensure_table(model: str, aspect: float, cache: bool, progress: bool) -> Non
 class Hydrodynamics:
     """The resistance model of a swimmer: ``Hydrodynamics(aspect_ratio, model="sbt")``.
 
-    aspect_ratio: L/R of each link, finite, > e^{3/2} and <= 1e20 (1e6 for "sbt").
+    aspect_ratio: L/R of each link, finite, > e^{3/2} and <= 1e20 (in [10, 1e6] for "sbt").
     model: "sbt", "rft" or "paper" (module docstring).
     cache: keep the slender-body table in `cache_dir()` (computed once per L/R: 0.75 s at
         L/R = 20, 0.95 s at 100, 3-6 s at 10⁴-10⁶ on two cores; Ctrl-C stops it).
@@ -192,8 +193,14 @@ class Hydrodynamics:
 
     @classmethod
     def from_record(cls, record: dict, progress: bool = True) -> "Hydrodynamics":
-        """The model that `record` gave."""
-        return cls(record["aspect_ratio"], record["model"], progress=progress)
+        """The model that `record` gave; ValueError where it is not one `record` writes."""
+        if not isinstance(record, dict) or set(record) != {"model", "aspect_ratio"}:
+            raise ValueError(f"a hydrodynamics record must be a dict with the keys 'aspect_ratio' and 'model', got "
+                             f"{record!r}"[:300])
+        try:
+            return cls(record["aspect_ratio"], record["model"], progress=progress)
+        except TypeError as e:
+            raise ValueError(f"hydrodynamics record {record!r}: {e}") from None
 
     @property
     def kinematics(self) -> str:
@@ -247,17 +254,8 @@ def as_hydrodynamics(value, aspect_ratio=None) -> Hydrodynamics | None:
 
 
 def _alpha(alpha, *, closed: bool) -> np.ndarray:
-    if isinstance(alpha, (bool, np.bool_)):
-        raise TypeError("alpha must be a real number or an array of them, got bool")
-    try:
-        a = np.asarray(alpha, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"alpha must be a real number or an array of them, got {type(alpha).__name__}") from None
-    ok = (a >= 0.0) & (a <= TWO_PI) if closed else (a > 0.0) & (a < TWO_PI)
-    if not np.all(np.isfinite(a) & ok):
-        bad = a[~(np.isfinite(a) & ok)].ravel()[0]
-        raise ValueError(f"alpha must be finite and in {'[0, 2π]' if closed else '(0, 2π)'}, got {bad}")
-    return a
+    return reals("alpha", alpha, lo=0.0, hi=TWO_PI, lo_open=not closed, hi_open=not closed,
+                 allowed="finite real numbers in [0, 2π]" if closed else "finite real numbers in (0, 2π)")
 
 
 def resistance(alpha, aspect_ratio, model: str = "sbt", *, theta: float = 0.0, level: int | None = None) -> np.ndarray:

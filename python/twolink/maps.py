@@ -206,6 +206,10 @@ _OPTIONAL_SETTINGS = {"hydrodynamics": dict}  # present for maps of a `twolink.H
 
 
 def _settings(s) -> dict:
+    """A stored map's settings, checked: the keys and types `efficiency_map` records, each value
+    within its argument's range, the stroke family one `efficiency_map` describes, and the
+    kinematics and drag ratio those of the hydrodynamics record (or of RFT without one), so that
+    the per-point flags (``hydrodynamics_valid``) come from the model the map was computed with."""
     if not isinstance(s, dict):
         raise ValueError(f"settings is a {type(s).__name__}, not a dict")
     if not set(_SETTINGS) <= set(s) <= set(_SETTINGS) | set(_OPTIONAL_SETTINGS):
@@ -214,7 +218,33 @@ def _settings(s) -> dict:
     for k, t in {**_SETTINGS, **_OPTIONAL_SETTINGS}.items():
         if k in s and (not isinstance(s[k], t) or isinstance(s[k], bool)):
             raise ValueError(f"settings[{k!r}] is {s[k]!r}, not a {t.__name__}")
+    _check_ratio(s["drag_ratio"])
+    tolerances(s["rtol"], s["atol"])
+    _check_integrator(s["integrator"])
+    integer("max_periods", s["max_periods"], lo=1)
+    if family(_stored_stroke(s["stroke"]))[2] != s["stroke"]:
+        raise ValueError(f"settings['stroke'] is {s['stroke']!r}, not a stroke family efficiency_map records")
+    record = s.get("hydrodynamics")
+    if record is None:
+        kinematics, ratio = _KINEMATICS, None
+    else:
+        from .hydrodynamics import Hydrodynamics
+        hyd = Hydrodynamics.from_record(record, progress=False)
+        kinematics, ratio = hyd.kinematics, hyd.drag_ratio
+    if s["kinematics"] != kinematics or (ratio is not None and s["drag_ratio"] != ratio):
+        raise ValueError(f"settings' kinematics {s['kinematics']!r} and drag_ratio {s['drag_ratio']!r} are not "
+                         f"those of its hydrodynamics record {record!r}")
     return s
+
+
+def _stored_stroke(described: dict):
+    """The stroke (family) a map's settings describe (`_engine.family`)."""
+    from .strokes import Fourier
+    if described == {"kind": "sinusoid"}:
+        return None
+    if set(described) == {"kind", "c0", "a", "b"} and described["kind"] == "fourier":
+        return Fourier(described["c0"], tuple(described["a"]), tuple(described["b"]))
+    raise ValueError(f"settings['stroke'] is {described!r}, not a stroke family efficiency_map records")
 
 
 #: A map's coordinates: each one's open range and how its check names it.

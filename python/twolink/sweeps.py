@@ -218,8 +218,17 @@ def _hydrodynamics(arguments) -> str | None:
     if isinstance(value, str):
         if "aspect_ratio" not in arguments:
             raise TypeError(f"hydrodynamics={value!r} needs aspect_ratio (a value or an axis)")
-        Hydrodynamics(float(np.ravel(arguments["aspect_ratio"])[0]), value)  # validates the model name
-        return value
+        from ._validate import reals
+        from .hydrodynamics import _aspect, _model
+
+        model = _model(value)
+        given = arguments["aspect_ratio"]
+        if isinstance(given, (list, tuple, np.ndarray)) and np.ndim(given) > 1:
+            raise ValueError(f"aspect_ratio must be a value or a 1-D axis, got an array of shape {np.shape(given)}")
+        # Every L/R against the model's range up front (its tables are built as the points need them).
+        for x in np.ravel(reals("aspect_ratio", given, allowed="a finite real number or a 1-D axis of them")):
+            _aspect(float(x), model)
+        return model
     raise TypeError(f"hydrodynamics must be None, a model name or a twolink.Hydrodynamics, got {type(value).__name__}")
 
 
