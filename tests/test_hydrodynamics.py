@@ -345,7 +345,6 @@ def test_fig2_and_fig3_under_slender_body_theory():
 def test_fig4_under_slender_body_theory_names_it_and_hatches_flagged_points():
     import matplotlib
     matplotlib.use("Agg")
-    from matplotlib.collections import PolyCollection
     from twolink.plot import efficiency_map as draw
     # α0 = 0.05 stays below lo = 0.12 (no crossing); every sinusoid starts at α = 0, so all flagged.
     a0, g = np.array([0.05, 1.5, 2.5, 3.5]), np.geomspace(0.1, 10, 5)
@@ -358,14 +357,44 @@ def test_fig4_under_slender_body_theory_names_it_and_hatches_flagged_points():
         head = fig._suptitle.get_text()
         assert f"{model.upper()} at L/R = 100 (drag ratio {h.drag_ratio:.4g})" in head
         main = fig.axes[0]
-        polys = [c for c in main.collections if isinstance(c, PolyCollection) and c.get_hatch()]
-        assert len(polys) == (1 if hatched else 0)
+        hatches = [c for c in main.collections if c.get_hatch()]
+        assert len(hatches) == (1 if hatched else 0)
         if hatched:
-            assert len(polys[0].get_paths()) == int((~m.hydrodynamics_valid).sum()) == hatched
+            assert int((~m.hydrodynamics_valid).sum()) == hatched
+            assert _hatched_cells(hatches[0], m.gamma, m.alpha0).all()
             assert f"hatched: {hatched} of {hatched} points" in head
         labels = [ln.get_label() for ax in fig.axes for ln in ax.get_lines()]
         assert ("linearised area (scaled)" in labels) == (model != "sbt")  # Eq. 7 rests on RFT's k(0)
         fig.savefig(os.devnull, format="png")
+
+
+def _hatched_cells(collection, gamma, alpha0):
+    """Whether each cell's centre (gamma × alpha0) lies in one of the collection's patches."""
+    inside = np.zeros((alpha0.size, gamma.size), dtype=bool)
+    for path in collection.get_paths():
+        (x0, y0), (x1, y1) = path.get_extents().get_points()
+        inside |= ((alpha0[:, None] > y0) & (alpha0[:, None] < y1) & (gamma[None, :] > x0) & (gamma[None, :] < x1))
+    return inside
+
+
+def test_fig4_hatches_exactly_the_flagged_cells_in_a_few_patches():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from twolink.plot.fig4 import _hatch
+    rng = np.random.default_rng(5)
+    a0, g = np.linspace(0.5, 6.0, 40), np.geomspace(0.1, 10, 30)
+    edges = lambda x: np.concatenate(([x[0] - (x[1] - x[0]) / 2], (x[1:] + x[:-1]) / 2, [x[-1] + (x[-1] - x[-2]) / 2]))
+    rows = rng.random(a0.size) < 0.5
+    for flagged in (np.repeat(rows[:, None], g.size, axis=1), rng.random((a0.size, g.size)) < 0.3):
+        fig, ax = plt.subplots()
+        _hatch(ax, edges(g), edges(a0), flagged)
+        (c,) = ax.collections
+        assert np.array_equal(_hatched_cells(c, g, a0), flagged)
+        if flagged[:, 0].tolist() == rows.tolist() and (flagged == flagged[:, :1]).all():
+            runs = int(np.sum(np.diff(np.concatenate(([0], rows.astype(int), [0]))) == 1))
+            assert len(c.get_paths()) == runs  # a map's rows: one rectangle per run of flagged rows
+        plt.close(fig)
 
 
 def test_cli_fig2_fig3_optimize_with_hydrodynamics(tmp_path, capsys):

@@ -144,8 +144,7 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
     sbt = hyd is not None and hyd["model"] == "sbt"
     flagged = ~m.hydrodynamics_valid if sbt else np.zeros(e.shape, dtype=bool)
     if flagged.any():
-        ax.pcolor(f.gamma_edges, f.alpha0_edges, np.ma.masked_where(~flagged, np.ones(e.shape)), hatch="///",
-                  facecolor="none", edgecolor=(1.0, 1.0, 1.0, 0.45), linewidth=0.0, zorder=2)
+        _hatch(ax, f.gamma_edges, f.alpha0_edges, flagged)
 
     best_e, best_a, best_g = m.best("efficiency")
     if np.isfinite(best_e):
@@ -178,6 +177,27 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
                  f"α range [{lo:.3g}, {hi:.3g}] (indicative figures)")
     fig.suptitle(head, fontsize=10)
     return fig
+
+
+def _hatch(ax, gamma_edges, alpha0_edges, flagged):
+    """Hatches the flagged cells, as one rectangle per run of flagged cells within each run of
+    equal rows (a map's flags depend on α0 alone, so a few rectangles, not one patch per cell:
+    that took 22 s for a 120 × 120 map)."""
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Rectangle
+
+    boxes, i, n = [], 0, flagged.shape[0]
+    while i < n:
+        k = i + 1
+        while k < n and np.array_equal(flagged[k], flagged[i]):
+            k += 1
+        cells = np.flatnonzero(np.diff(np.concatenate(([0], flagged[i].astype(np.int8), [0]))))
+        for j0, j1 in zip(cells[::2], cells[1::2]):
+            x0, y0 = gamma_edges[j0], alpha0_edges[i]
+            boxes.append(Rectangle((x0, y0), gamma_edges[j1] - x0, alpha0_edges[k] - y0))
+        i = k
+    ax.add_collection(PatchCollection(boxes, hatch="///", facecolor="none", edgecolor=(1.0, 1.0, 1.0, 0.45),
+                                      linewidth=0.0, zorder=2), autolim=False)
 
 
 def _top_panel(ax, tw, g, e, s, alpha0, linearised: bool = True):
