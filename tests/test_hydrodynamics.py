@@ -574,3 +574,19 @@ def test_a_saved_maps_settings_must_be_those_of_its_model(tmp_path):
             twolink.EfficiencyMap.load(bad)
     with pytest.raises(ValueError, match="hydrodynamics record"):
         Hydrodynamics.from_record({})
+
+
+def test_cli_warns_in_one_line_and_no_progress_silences_the_table(tmp_path):
+    # The command's warnings are one line each (not the source line that raised them), and
+    # --no-progress also silences the progress bar of the slender-body table it builds.
+    import subprocess
+    import sys
+    env = dict(os.environ, TWOLINK_CACHE_DIR=str(tmp_path / "cache"))
+    run = subprocess.run([sys.executable, "-m", "twolink", "map", "--alpha0", "1:2:2", "--gamma", "0.3:1:2",
+                          "--hydrodynamics", "sbt", "--aspect-ratio", "30", "--no-progress", "--out",
+                          str(tmp_path / "m.png"), "--data", str(tmp_path / "m.npz")],
+                         capture_output=True, text=True, env=env, timeout=300)
+    assert run.returncode == 0, run.stderr
+    lines = run.stderr.strip().splitlines()
+    assert lines and all(ln.startswith("twolink: HydrodynamicsWarning: ") for ln in lines), run.stderr
+    assert list((tmp_path / "cache").glob("*.json"))  # the table was built here, silently

@@ -2,6 +2,7 @@
 Fourier families, memory per point, scattered points, and Zarr stores (equal to memory,
 interrupted and resumed bitwise, damaged chunks detected and recomputed or refused)."""
 
+import math
 import concurrent.futures as cf
 import json
 import os
@@ -156,6 +157,73 @@ def test_limit_cycles_at_scattered_points():
 def test_bad_arguments_are_refused(kw, exc, match):
     with pytest.raises(exc, match=match):
         twolink.sweep(progress=False, **kw)
+
+
+def test_bad_aspect_ratios_are_refused_up_front():
+    # Every L/R is checked against the model's range, with the argument named (the first value
+    # alone was, by float(): 'abc', None and [] gave bare float/IndexError messages).
+    for value, exc, match in (("abc", TypeError, "aspect_ratio must be a finite real number or a 1-D axis"),
+                              (None, TypeError, "aspect_ratio must be"), (True, TypeError, "aspect_ratio must be"),
+                              ([], ValueError, "aspect_ratio must be a scalar or a non-empty 1-D array"),
+                              ([20.0, 5.0], ValueError, r"aspect_ratio must be in \[10, 1e6\] for model 'sbt'"),
+                              ([[20.0]], ValueError, "aspect_ratio must be a value or a 1-D axis")):
+        with pytest.raises(exc, match=match):
+            twolink.sweep(alpha0=2.0, gamma=0.3, hydrodynamics="sbt", aspect_ratio=value, progress=False)
+    with pytest.raises(TypeError, match="hydrodynamics must be"):
+        twolink.sweep(alpha0=2.0, gamma=0.3, hydrodynamics=np.array("sbt"), aspect_ratio=20.0, progress=False)
+    with pytest.raises(ValueError, match="hydrodynamics must be one of 'sbt', 'rft', 'paper', got 'stokes'"):
+        twolink.sweep(alpha0=2.0, gamma=0.3, hydrodynamics="stokes", aspect_ratio=20.0, progress=False)
+
+
+def test_a_slice_keeps_the_model_and_its_flags():
+    # A slice of a sweep under a model is the map under it: same figures, drag ratio,
+    # kinematics and per-point flags (it had RFT's settings and no flags, and a slice of an
+    # in-memory Sweep raised AttributeError).
+    import warnings
+    from twolink.hydrodynamics import Hydrodynamics, HydrodynamicsWarning
+    from twolink.sweeps import slice_map
+    a0, g, h = np.array([1.0, 3.0, 5.9]), np.array([0.3, 1.0]), Hydrodynamics(20.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HydrodynamicsWarning)
+        for stroke, kw in ((twolink.Fourier(3.0, [0.0], [1.0]), dict(stroke="fourier", c0=3.0, a1=0.0, b1=[0.5, 1.0])),
+                           (None, {})):
+            ref = twolink.efficiency_map(a0, g, stroke=stroke, hydrodynamics=h, progress=False)
+            s = twolink.sweep(alpha0=a0, gamma=g, hydrodynamics=h, progress=False, **kw)
+            m = slice_map(s, b1=1.0) if kw else slice_map(s)
+            for k in ("drag_ratio", "kinematics", "hydrodynamics", "stroke"):
+                assert m.settings[k] == ref.settings[k], k
+            assert same(m.efficiency, ref.efficiency)
+            assert np.array_equal(m.hydrodynamics_valid, ref.hydrodynamics_valid)
+    assert not slice_map(twolink.sweep(alpha0=a0, gamma=g, progress=False)).settings.get("hydrodynamics")
+    with pytest.warns(HydrodynamicsWarning):
+        f = twolink.sweep(alpha0=a0, gamma=g, stroke="fourier", c0=3.0, a1=0.0, b1=[0.5, 1.0], hydrodynamics=h,
+                          progress=False)
+    flags = slice_map(f, b1=1.0).hydrodynamics_valid[:, 0]
+    assert flags.tolist() == [False, True, False]
+    for bad, exc in ((math.nan, ValueError), ("abc", TypeError)):
+        with pytest.raises(exc, match="b1 must be a finite real number"):
+            slice_map(f, b1=bad)
+
+
+def test_a_sweep_warns_and_flags_each_point_as_its_limit_cycle():
+    import warnings
+    from twolink.hydrodynamics import Hydrodynamics, HydrodynamicsWarning
+    a0, b1, ratios = [1.0, 3.0, 5.9], [0.5, 1.0], [20.0, 100.0]
+    with pytest.warns(HydrodynamicsWarning, match="points have strokes that spend up to"):
+        s = twolink.sweep(alpha0=a0, gamma=[0.3, 1.0], stroke="fourier", c0=3.0, a1=0.0, b1=b1,
+                          hydrodynamics="sbt", aspect_ratio=ratios, progress=False)
+    assert s.hydrodynamics_outside.shape == s.shape == (3, 2, 2, 2)
+    for i, a in enumerate(a0):
+        for k, b in enumerate(b1):
+            for m, r in enumerate(ratios):
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", HydrodynamicsWarning)
+                    c = twolink.limit_cycle(twolink.Fourier(3.0, [0.0], [b]).scaled(a / (3.0 + b)), 1.0,
+                                            hydrodynamics=Hydrodynamics(r))
+                assert (s.hydrodynamics_outside[i, :, k, m] == c.hydrodynamics_outside).all()
+                assert (s.hydrodynamics_valid[i, :, k, m] == c.hydrodynamics_valid).all()
+    assert s.hydrodynamics_valid.any() and not s.hydrodynamics_valid.all()
+    assert twolink.sweep(alpha0=a0, gamma=0.3, progress=False).hydrodynamics_valid.all()
 
 
 # --------------------------------------------------------------------------------------------
@@ -344,14 +412,16 @@ def test_aspect_ratio_as_an_axis():
     from twolink.hydrodynamics import Hydrodynamics, HydrodynamicsWarning
 
     ratios = [20.0, 100.0]
-    s = twolink.sweep(alpha0=[2.0, 3.0], aspect_ratio=ratios, gamma=0.5, hydrodynamics="sbt", progress=False)
+    with pytest.warns(HydrodynamicsWarning, match="4 of 4 points"):
+        s = twolink.sweep(alpha0=[2.0, 3.0], aspect_ratio=ratios, gamma=0.5, hydrodynamics="sbt", progress=False)
     assert s.dims == ("alpha0", "aspect_ratio")
     for i, a0 in enumerate([2.0, 3.0]):
         for j, r in enumerate(ratios):
             with pytest.warns(HydrodynamicsWarning):  # α reaches 0: the arms touch, outside SBT's range
                 c = twolink.limit_cycle(a0, 0.5, hydrodynamics=Hydrodynamics(r))
             assert_point(s, (i, j), c)
-    h = twolink.sweep(alpha0=[2.0, 3.0], gamma=0.5, hydrodynamics=Hydrodynamics(100.0), progress=False)
+    with pytest.warns(HydrodynamicsWarning):
+        h = twolink.sweep(alpha0=[2.0, 3.0], gamma=0.5, hydrodynamics=Hydrodynamics(100.0), progress=False)
     assert same(h.efficiency, s.efficiency[:, 1])
     with pytest.raises(TypeError, match="drag_ratio is set by hydrodynamics"):
         twolink.sweep(alpha0=2.0, gamma=[0.5], hydrodynamics="sbt", aspect_ratio=20.0, drag_ratio=0.4)

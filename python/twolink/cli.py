@@ -610,6 +610,7 @@ def console() -> None:
 
     sys.meta_path.insert(0, _No3dAxes)
     warnings.filterwarnings("ignore", "Unable to import Axes3D", UserWarning)
+    warnings.formatwarning = _warning_line
     ended = []
     atexit.register(_end_process, ended)  # the first registered: the last to run
     status = main()
@@ -622,6 +623,12 @@ def console() -> None:
     gc.freeze()
     ended.append(status)
     sys.exit(status)
+
+
+def _warning_line(message, category, filename, lineno, line=None) -> str:
+    """A warning as the command shows it: one line naming its kind, not the source line that
+    raised it."""
+    return f"twolink: {category.__name__}: {' '.join(str(message).split())}\n"
 
 
 def _end_process(ended: list) -> None:

@@ -19,6 +19,7 @@ import concurrent.futures as cf
 import json
 import math
 import re
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -87,11 +88,44 @@ class Grid:
             return v.item() if isinstance(v, np.generic) else v
         return self.scalars.get(name, DEFAULTS.get(name))
 
+    def group_index(self, g: int) -> dict:
+        """The index along each group axis of group number ``g`` (C order over them)."""
+        gd = self.group_dims
+        return dict(zip(gd, np.unravel_index(g, self.shape[:len(gd)]))) if gd else {}
+
+    def outside(self) -> np.ndarray:
+        """Per point, in the order of ``dims``, the fraction of the period its stroke spends
+        outside the model's valid α range (`Hydrodynamics.outside`; zeros without a model): a
+        function of the group and alpha0, not of gamma."""
+        order = [self.layout.index(d) for d in self.dims]
+        out = np.zeros(self.shape)
+        if self.hydrodynamics is None:
+            return out.transpose(order)
+        from .hydrodynamics import Hydrodynamics
+
+        point = [d for d in self.layout if d in _POINT_AXES]
+        block = out.reshape(-1, *[self.coords[d].size for d in point])
+        for g in range(self.size // self.points):
+            (group, absolute), idx = self.group(g), self.group_index(g)
+            h = Hydrodynamics(self.value("aspect_ratio", idx), self.hydrodynamics, progress=False)
+            a0 = self.coords["alpha0"] if "alpha0" in self.coords else np.array([absolute or self.scalars["alpha0"]])
+            if group.kind == "sinusoid":
+                strokes = [Sinusoid(float(x)) for x in a0]
+            else:
+                k = (len(group.coeffs) - 1) // 2
+                shape = Fourier(group.coeffs[0], tuple(group.coeffs[1:1 + k]), tuple(group.coeffs[1 + k:]))
+                hi = shape.range()[1]
+                strokes = [shape if absolute is not None else shape.scaled(float(x) / hi) for x in a0]
+            frac = np.array([h.outside(st) for st in strokes])
+            if "alpha0" in point:
+                frac = frac.reshape([-1 if d == "alpha0" else 1 for d in point])
+            block[g] = frac if "alpha0" in point else frac[0]
+        return out.transpose(order)
+
     def group(self, g: int) -> tuple[Group, float | None]:
         """The `Group` of group number ``g`` (C order over the group axes), and for an absolute
         Fourier stroke its largest angle (the alpha0 of every point of the group)."""
-        gd = self.group_dims
-        idx = dict(zip(gd, np.unravel_index(g, self.shape[:len(gd)]))) if gd else {}
+        idx = self.group_index(g)
         v = {k: self.value(k, idx) for k in DEFAULTS}
         if self.hydrodynamics is not None:  # drag ratio and kinematics are the model's
             from .hydrodynamics import Hydrodynamics
@@ -140,6 +174,13 @@ class Grid:
             lo, hi = max(start, g * p), min(stop, (g + 1) * p)
             a, gam = self.point_arrays(lo - g * p, hi - g * p, override)
             yield Unit(np.arange(lo, hi, dtype=np.int64), a, gam, group)
+
+    @classmethod
+    def described(cls, d: dict) -> "Grid":
+        """The grid `describe` recorded."""
+        coords = {k: np.array(v["values"], dtype=v["dtype"]) for k, v in d["coords"].items()}
+        return cls(dims=tuple(d["dims"]), coords=coords, scalars=dict(d["scalars"]), stroke=d["stroke"],
+                   hydrodynamics=d.get("hydrodynamics"))
 
     def describe(self) -> dict:
         """JSON-able record of the grid (the fingerprint of a store)."""
@@ -218,10 +259,10 @@ def _hydrodynamics(arguments) -> str | None:
     if isinstance(value, str):
         if "aspect_ratio" not in arguments:
             raise TypeError(f"hydrodynamics={value!r} needs aspect_ratio (a value or an axis)")
-        from ._validate import reals
-        from .hydrodynamics import _aspect, _model
+        from ._validate import choice, reals
+        from .hydrodynamics import MODELS, _aspect
 
-        model = _model(value)
+        model = choice("hydrodynamics", value, MODELS)
         given = arguments["aspect_ratio"]
         if isinstance(given, (list, tuple, np.ndarray)) and np.ndim(given) > 1:
             raise ValueError(f"aspect_ratio must be a value or a 1-D axis, got an array of shape {np.shape(given)}")
@@ -319,6 +360,17 @@ class Sweep:
         return np.array(self.messages, dtype=object)[self.data["message_code"]]
 
     @property
+    def hydrodynamics_outside(self) -> np.ndarray:
+        """Per point, the fraction of the period its stroke spends outside the valid α range of
+        the sweep's resistance model (`twolink.hydrodynamics`; 0 for RFT), as `limit_cycle`'s."""
+        return Grid.described(self.settings["arguments"]).outside()
+
+    @property
+    def hydrodynamics_valid(self) -> np.ndarray:
+        """Per point, whether its stroke stays in the model's valid α range (`limit_cycle`'s flag)."""
+        return self.hydrodynamics_outside == 0.0
+
+    @property
     def nbytes(self) -> int:
         return sum(v.nbytes for v in self.data.values())
 
@@ -372,7 +424,8 @@ def sweep(*, threads: int | None = None, progress: bool = True, executor: cf.Exe
         the arguments are given. alpha0 and gamma are required.
         hydrodynamics: a `twolink.Hydrodynamics`, or a model name ("sbt", ...) with
         aspect_ratio (L/R) a value or an axis; drag ratio and kinematics are then the model's.
-        (The per-point validity flags of `limit_cycle` are not kept: `Hydrodynamics.valid`.)
+        Strokes outside the model's valid α range are warned about and flagged per point
+        (`Sweep.hydrodynamics_valid`, ``hydrodynamics_outside``; a store's slices by `slice_map`).
         stroke: None (the paper's sinusoid); a `twolink.Fourier` used as a shape scaled at
         each point to largest angle alpha0 (as `efficiency_map`); or "fourier", with the
         coefficients c0, a1, b1, a2, b2, ... as arguments (each a scalar or an axis; missing
@@ -400,6 +453,14 @@ def sweep(*, threads: int | None = None, progress: bool = True, executor: cf.Exe
     settings = {"arguments": grid.describe(), "quantities": list(floats), "version": _core.__version__}
     for g in range(grid.size // grid.points):  # every stroke and tolerance pair valid, before any work
         grid.group(g)
+    if grid.hydrodynamics is not None:
+        out = grid.outside()
+        if np.any(out > 0):
+            from .hydrodynamics import HydrodynamicsWarning
+            warnings.warn(f"{int(np.sum(out > 0))} of {out.size} points have strokes that spend up to "
+                          f"{100 * out.max():.3g}% of the period with α outside the valid range of slender-body "
+                          "theory; see Sweep.hydrodynamics_valid (or slice_map(...).hydrodynamics_valid)",
+                          HydrodynamicsWarning, stacklevel=2)
     if store is not None:
         from ._store import run_store
 
@@ -506,7 +567,7 @@ def slice_map(source, **selection):
     for d, v in selection.items():
         coord = ds[d].values
         if coord.dtype.kind in "fiu":
-            sel[d] = coord[int(np.argmin(np.abs(coord.astype(float) - float(v))))]
+            sel[d] = coord[int(np.argmin(np.abs(coord.astype(float) - real(d, v))))]
         else:
             if v not in list(coord):
                 raise ValueError(f"{d} has no value {v!r}; it has {', '.join(map(str, coord))}")
@@ -514,9 +575,23 @@ def slice_map(source, **selection):
     sub = ds.sel(sel).transpose("alpha0", "gamma")
     settings = json.loads(ds.attrs["settings"]) if isinstance(ds.attrs.get("settings"), str) else dict(ds.attrs)
     args = settings.get("arguments", {})
+    if isinstance(args, str):  # a `Sweep`'s own attributes hold it as JSON
+        args = json.loads(args)
     scalars = dict(args.get("scalars", {}))
     picked = {d: (v.item() if isinstance(v, np.generic) else v) for d, v in sel.items()}
     flat = {**{k: scalars.get(k, DEFAULTS[k]) for k in DEFAULTS}, **picked}
+    values = {**scalars, **picked}
+    if args.get("stroke", {}).get("kind") == "fourier":  # the slice's shape, scaled to each alpha0
+        k = args["stroke"]["harmonics"]
+        flat["stroke"] = {"kind": "fourier", "c0": float(values.get("c0", 0.0)),
+                          "a": [float(values.get(f"a{i}", 0.0)) for i in range(1, k + 1)],
+                          "b": [float(values.get(f"b{i}", 0.0)) for i in range(1, k + 1)]}
+    else:
+        flat["stroke"] = {"kind": "sinusoid"}
+    if args.get("hydrodynamics") is not None:  # the model's drag ratio, kinematics and record (its flags)
+        from .hydrodynamics import Hydrodynamics
+        hyd = Hydrodynamics(values["aspect_ratio"], args["hydrodynamics"], progress=False)
+        flat.update(drag_ratio=hyd.drag_ratio, kinematics=hyd.kinematics, hydrodynamics=hyd.record())
     messages = np.array(json.loads(ds.attrs["messages"]), dtype=object)
     shape = sub["status"].shape
     cols = {k: (sub[k].values if k in sub else np.full(shape, np.nan)) for k in FLOATS}
