@@ -655,6 +655,11 @@ fn clenshaw4(packed: &[[f64; 4]], x: f64) -> ([f64; 4], f64) {
 pub const SBT_NODES: usize = 41;
 pub const RFT_NODES: usize = 49;
 pub const MAX_NODES: usize = 321;
+/// Where a slender-body table read back is checked against a solve (`from_parts`): x = 0.3 of
+/// the series' variable (α ≈ 1.77 at L/R = 20, 1.00 at 100), between the nodes of every table, and to what
+/// share of each function's largest coefficient (its interpolation is to 1e-9).
+const CHECK_X: f64 = 0.3;
+const CHECK_TOL: f64 = 1e-7;
 
 /// Drops the trailing coefficients below 1e-16 of the largest (evaluation cost only).
 fn chop(mut s: Vec<f64>) -> Vec<f64> {
@@ -888,7 +893,32 @@ impl CoefficientTable {
                 "a damaged table",
             ));
         }
-        Ok(Self::assembled(model, aspect_ratio, series, tow))
+        let t = Self::assembled(model, aspect_ratio, series, tow);
+        if model == Model::Sbt {
+            // A table read back (from the cache) is the one of this model and L/R: its values
+            // at a point between the nodes, and its towing drag, against solves there.
+            let unit = unit_drag(model, aspect_ratio);
+            let al = Self::from_unit(t.lo, t.log_map, CHECK_X);
+            let r = reduce(&(resistance_at(model, al, 0.0, aspect_ratio, TABLE_RESOLUTION) / unit));
+            let [a, rr, _, k, d] = t.series_at(al);
+            let close = |x: f64, y: f64, scale: &[f64]| {
+                (x - y).abs() <= CHECK_TOL * scale.iter().fold(0.0f64, |m, c| m.max(c.abs()))
+            };
+            let towed = resistance_at(model, PI, 0.0, aspect_ratio, TABLE_RESOLUTION)[(0, 0)] / unit;
+            let agree = close(a, r.a, &t.series[0])
+                && close(rr, r.r, &t.series[1])
+                && close(k, r.k, &t.series[2])
+                && close(d, r.d, &t.series[3])
+                && (towed - tow).abs() <= CHECK_TOL * tow;
+            if !agree {
+                return Err(Error::invalid(
+                    "series",
+                    format!("the table of model 'sbt' at L/R = {aspect_ratio}"),
+                    format!("one that disagrees with a slender-body solve at α = {al}"),
+                ));
+            }
+        }
+        Ok(t)
     }
 
     /// The RFT functions a, r, k, D at drag ratio `rft_ratio`.

@@ -256,6 +256,36 @@ def test_cache_is_written_atomically_and_a_damaged_one_recomputed(tmp_path, monk
     files[0].write_text("{not json")
     with pytest.warns(UserWarning, match="damaged"):
         assert not hd._load_cached("sbt", 20.0)
+    files[0].write_text("[" * 200000)  # deeply nested JSON: RecursionError, not out of Hydrodynamics
+    with pytest.warns(UserWarning, match="damaged"):
+        assert not hd._load_cached("sbt", 20.0)
+
+
+def test_a_cached_table_with_a_sound_digest_is_checked_against_a_solve(tmp_path, monkeypatch):
+    # The digest guards against damage, not against a file made with a fresh digest: what it
+    # holds must still be numbers (not text read a character at a time) and the table of its
+    # model and L/R (checked in the core by a solve between the nodes and the towing drag).
+    monkeypatch.setenv("TWOLINK_CACHE_DIR", str(tmp_path))
+    version = _core.hydro_table_version()
+    _, s100, tow100 = _core.hydro_table_parts(100.0, "sbt")
+    _, s20, tow20 = _core.hydro_table_parts(20.0, "sbt")
+
+    def written(series, tow, raw=None):
+        d = hd._payload("sbt", 20.0, version, series, tow)
+        if raw is not None:
+            d["series"] = raw
+        d["sha256"] = hd._digest(d)
+        hd._cache_path("sbt", 20.0, version).write_text(json.dumps(d))
+
+    hd._cache_path("sbt", 20.0, version).parent.mkdir(parents=True, exist_ok=True)
+    for series, tow, raw in ((s100, tow100, None), (s20, 1.01 * tow20, None),
+                             ([list(s20[0][:-1]) + [s20[0][-1] + 1e-4]] + list(s20[1:]), tow20, None),
+                             (s20, tow20, ["abc", "def", "0x1p0", "0x1p1"])):
+        written(series, tow, raw)
+        with pytest.warns(UserWarning, match="damaged"):
+            assert not hd._load_cached("sbt", 20.0)
+    written(s20, tow20)
+    assert hd._load_cached("sbt", 20.0)
 
 
 def test_cli_map_with_hydrodynamics(tmp_path, capsys):

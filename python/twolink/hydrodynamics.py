@@ -107,12 +107,16 @@ def _load_cached(model: str, aspect: float) -> bool:
         if (digest != _digest(d) or d["format"] != _CACHE_FORMAT or d["version"] != version
                 or d["model"] != model or d["aspect_ratio"] != aspect.hex()):
             raise ValueError("mismatch")
+        if not (isinstance(d["series"], list) and all(isinstance(s, list) and all(isinstance(x, str) for x in s)
+                                                      for s in d["series"]) and isinstance(d["tow"], str)):
+            raise ValueError("not series of hex floats")
         series = [[float.fromhex(x) for x in s] for s in d["series"]]
+        # The core checks the values as well (a solve between the nodes and the towing drag).
         _core.hydro_register(aspect, model, version, series, float.fromhex(d["tow"]))
         return True
     except FileNotFoundError:
         return False
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError):
         warnings.warn(f"damaged hydrodynamics table cache {path} ignored (recomputed)", UserWarning, stacklevel=4)
         return False
 
