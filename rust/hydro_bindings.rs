@@ -162,6 +162,14 @@ fn hydro_info(py: Python<'_>, aspect_ratio: &Bound<'_, PyAny>, model_name: &str)
     Ok((t.valid_min, hydrodynamics::unit_drag(m, aspect_ratio), t.tow, t.rft_ratio))
 }
 
+/// The smallest valid α of (model, L/R) (`hydrodynamics::valid_alpha_min`; no table needed).
+#[pyfunction]
+fn hydro_valid_min(aspect_ratio: &Bound<'_, PyAny>, model_name: &str) -> PyResult<f64> {
+    let m = model(model_name)?;
+    let aspect_ratio = hydrodynamics::check_aspect_for(m, real("aspect_ratio", aspect_ratio)?)?;
+    Ok(hydrodynamics::valid_alpha_min(m, aspect_ratio))
+}
+
 /// The table format version (part of the cache key).
 #[pyfunction]
 fn hydro_table_version() -> u32 {
@@ -177,6 +185,7 @@ fn hydro_is_registered(aspect_ratio: &Bound<'_, PyAny>, model_name: &str) -> PyR
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(hydro_table_version, m)?)?;
+    m.add_function(wrap_pyfunction!(hydro_valid_min, m)?)?;
     m.add_function(wrap_pyfunction!(hydro_is_registered, m)?)?;
     m.add_function(wrap_pyfunction!(hydro_resistance, m)?)?;
     m.add_function(wrap_pyfunction!(hydro_table, m)?)?;

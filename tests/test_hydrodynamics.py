@@ -158,6 +158,22 @@ def test_bad_input_names_the_argument():
             hd.resistance(alpha, 20.0, "rft")
     with pytest.raises(ValueError, match="alpha"):
         hd.coefficients(10**400, 20.0, "rft")
+    h = Hydrodynamics(100.0)
+    with pytest.raises(TypeError, match="stroke must be a twolink.Sinusoid or twolink.Fourier, got float"):
+        h.outside(2.4)
+    for alpha in (None, "1"):
+        with pytest.raises(TypeError, match="alpha must be"):
+            h.valid(alpha)
+    with pytest.raises(TypeError, match="progress must be a bool"):
+        Hydrodynamics(100.0, progress="no")
+    with pytest.raises(TypeError, match="aspect_ratio must be .* got np.timedelta64"):
+        Hydrodynamics(np.timedelta64(100), "rft")
+    with pytest.raises(TypeError, match=r"level must be an integer in \[0, 6\], got 3.0 \(float\)"):
+        hd.resistance(1.0, 20.0, level=3.0)
+    with pytest.warns(HydrodynamicsWarning, match="alpha outside"):  # the tubes overlap there
+        hd.resistance(1e-3, 100.0, "sbt", level=0)
+    with pytest.raises(ValueError, match="radius: length/radius must be finite"):
+        twolink.physical(mu=1, length=1e300, radius=1e-300, mass=1, g=1, offset=1, frequency=1)
     assert Hydrodynamics(1e7, "rft").drag_ratio == pytest.approx(_slender_ratio(1e7))
     with pytest.raises(ValueError, match="alpha"):
         hd.resistance(0.0, 20.0)

@@ -40,6 +40,10 @@ def _shown(value) -> str:
     """VALUE in a message: numbers as `_number`, anything else by type and a short repr."""
     if isinstance(value, (bool, np.bool_)):
         return f"{value!r} (bool)"
+    if isinstance(value, (np.timedelta64, np.datetime64)):
+        return f"{value!r} ({type(value).__name__})"
+    if isinstance(value, (float, np.floating)) and math.isfinite(value) and float(value).is_integer():
+        return f"{float(value)!r} (float)"  # 3.0 where an integer is asked, not "3"
     if isinstance(value, (int, float, np.integer, np.floating)):
         return _number(value)
     if isinstance(value, np.ndarray):
@@ -85,7 +89,7 @@ def real(name: str, value, *, lo: float | None = None, hi: float | None = None,
     v = _scalar(value)
     kind = type(v)
     if kind is not float and kind is not int:  # the common cases skip the ABC checks
-        if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+        if isinstance(v, (bool, np.bool_, np.timedelta64, np.datetime64)) or not isinstance(v, numbers.Real):
             raise TypeError(f"{name} must be {desc}, got {_shown(value)}")
     try:
         x = float(v)
@@ -112,7 +116,7 @@ def integer(name: str, value, *, lo: int = 0, hi: int | None = None) -> int:
     desc = f"an integer {interval(lo, hi, False, False)}"
     v = _scalar(value)
     if type(v) is not int:
-        if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Integral):
+        if isinstance(v, (bool, np.bool_, np.timedelta64, np.datetime64)) or not isinstance(v, numbers.Integral):
             raise TypeError(f"{name} must be {desc}, got {_shown(value)}")
     n = int(v)
     if n < lo or (hi is not None and n > hi):

@@ -181,8 +181,9 @@ class Hydrodynamics:
     def __post_init__(self):
         model = _model(self.model)
         aspect = _aspect(self.aspect_ratio, model)
-        if not isinstance(self.cache, (bool, np.bool_)):
-            raise TypeError(f"cache must be a bool, got {type(self.cache).__name__}")
+        for name in ("cache", "progress"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise TypeError(f"{name} must be a bool, got {type(getattr(self, name)).__name__}")
         _ensure_table(model, aspect, bool(self.cache), bool(self.progress))
         lo, unit, tow, ratio = _core.hydro_info(aspect, model)
         object.__setattr__(self, "aspect_ratio", aspect)
@@ -214,13 +215,16 @@ class Hydrodynamics:
     def valid(self, alpha) -> np.ndarray:
         """Whether each α lies in the model's valid range."""
         lo, hi = self.valid_alpha
-        a = np.asarray(alpha, dtype=float)
+        a = reals("alpha", alpha)
         return (a >= lo - 1e-12) & (a <= hi + 1e-12)
 
     def outside(self, stroke) -> float:
         """The fraction of the stroke's period spent outside the valid range (with `valid`'s
         1e-12 slack), exactly: from the times α crosses the range's ends (`_core.stroke_outside`,
         which finds every crossing between the stroke's critical points, however brief)."""
+        from .strokes import Fourier, Sinusoid
+        if not isinstance(stroke, (Sinusoid, Fourier)):
+            raise TypeError(f"stroke must be a twolink.Sinusoid or twolink.Fourier, got {type(stroke).__name__}")
         lo, hi = self.valid_alpha
         return _core.stroke_outside(stroke.kind, stroke.coefficients(), lo - 1e-12, hi + 1e-12)
 
@@ -277,6 +281,11 @@ def resistance(alpha, aspect_ratio, model: str = "sbt", *, theta: float = 0.0, l
         from ._validate import integer
         level = integer("level", level, lo=0, hi=6)
     flat = np.ascontiguousarray(a.ravel())
+    lo = _core.hydro_valid_min(aspect, model)
+    if np.any((flat < lo - 1e-12) | (flat > TWO_PI - lo + 1e-12)):
+        warnings.warn(f"alpha outside [{lo:.4g}, {TWO_PI - lo:.4g}]: the arms come within a few radii, where "
+                      f"slender-body theory (L/R = {aspect:g}) does not hold (the solve's figures are not physical "
+                      "there)", HydrodynamicsWarning, stacklevel=2)
     r = _core.hydro_resistance(flat, aspect, model, theta=th, level=level)
     return np.asarray(r).reshape(a.shape + (4, 4))
 

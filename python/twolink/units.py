@@ -20,10 +20,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._validate import TWO_PI, choice, positive, reals
-
-#: L/R at and below which the slender-body drag ratio η∥/η⊥ exceeds 1 (ln(L/R) <= 3/2):
-#: refused, since the model takes η∥ <= η⊥ (and below e^{1/2}, η∥ would be negative).
-MIN_ASPECT = math.exp(1.5)
+# L/R at and below MIN_ASPECT the slender-body drag ratio η∥/η⊥ exceeds 1 (ln(L/R) <= 3/2):
+# refused, since the model takes η∥ <= η⊥ (and below e^{1/2}, η∥ would be negative).
+from .hydrodynamics import MIN_ASPECT
 #: L/R below which slender-body theory is poor (its error is O(1/ln(L/R)) and the ends, ignored
 #: by it, matter): accepted with a warning.
 WARN_ASPECT = 10.0
@@ -99,6 +98,9 @@ class Physical:
             raise ValueError(
                 f"radius: slender-body drag needs length/radius > e^(3/2) ≈ {MIN_ASPECT:.3f} for a drag ratio "
                 f"η∥/η⊥ <= 1 (the model's range), got length/radius = {aspect:.4g}")
+        if not math.isfinite(aspect):  # an overflow of length/radius
+            raise ValueError(f"radius: length/radius must be finite, got length/radius = {aspect:.4g} "
+                             f"(length {self.length:g}, radius {self.radius:g})")
         if aspect < WARN_ASPECT:
             warnings.warn(f"length/radius = {aspect:.3g} < {WARN_ASPECT:g}: slender-body drag coefficients are "
                           "poor for such stubby links (errors of order 1/ln(L/R))", UserWarning, stacklevel=3)
