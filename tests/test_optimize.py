@@ -252,6 +252,7 @@ def test_isotropic_drag_is_refused_since_nothing_swims():
     (dict(alpha_range=(0.0, 7.0)), ValueError, "alpha_range"),
     (dict(alpha_range=3.0), TypeError, "alpha_range"),
     (dict(max_rate=0.0), ValueError, "max_rate"),
+    (dict(max_rate=1e-9), ValueError, r"max_rate must be .* >= 0.0001"),  # no stroke swings that little
     (dict(fd_step=0.1), ValueError, "fd_step"),
     (dict(start=twolink.Fourier(2.0, [0, 0, 0], [1.0, 0, 0]), harmonics=2), ValueError, "start"),
     (dict(start=7.0), ValueError, "alpha0"),
@@ -338,6 +339,13 @@ def test_save_load_round_trip_under_hydrodynamics(up_sbt, tmp_path):
     (tmp_path / "bad.json").write_text(json.dumps(body))
     with pytest.raises(ValueError, match="bad.json"):
         OptimizeResult.load(tmp_path / "bad.json")
+    # A stored hinge range outside the model's valid α range is not one optimize_stroke imposes.
+    body = json.loads(path.read_text())
+    body["result"]["alpha_range"] = [0.001, 6.2]
+    body["sha256"] = opt._digest(body["result"])
+    (tmp_path / "range.json").write_text(json.dumps(body))
+    with pytest.raises(ValueError, match=r"range.json' is not a valid twolink gait file \(alpha_range"):
+        OptimizeResult.load(tmp_path / "range.json")
 
 
 def test_gait_plot_under_hydrodynamics_shows_the_tables_curls(up_sbt, sbt):

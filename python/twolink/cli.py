@@ -132,6 +132,12 @@ def _hydrodynamics_options(p, default: str = "RFT at --drag-ratio"):
                    "<= 1e20, in [10, 1e6] for sbt")
 
 
+def _max_rate(x: float) -> float:
+    from .optimize import _check_max_rate
+
+    return _check_max_rate(x)
+
+
 def _aspect_ratio(x: float) -> float:
     from .hydrodynamics import _aspect
 
@@ -236,7 +242,8 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--harmonics", type=_integer("harmonics", 1, 16), default=3, help="Fourier harmonics K (default 3)")
     op.add_argument("--alpha-range", type=_range, default=None, metavar="LO:HI",
                     help="the hinge's range, 0 <= LO < HI < 2π (default all of it)")
-    op.add_argument("--max-rate", type=_checked("max_rate", _float, lambda x: check.positive("max_rate", x)), default=None, metavar="R", help="largest |dα/dt|, in units of σ")
+    op.add_argument("--max-rate", type=_checked("max_rate", _float, _max_rate), default=None, metavar="R",
+                    help="largest |dα/dt|, in units of σ, at least 1e-4")
     op.add_argument("--drag-ratio", type=_drag_ratio, default=None,
                     help=f"drag ratio, in [{check.DRAG_RATIO_MIN:g}, 1] (default {check.PAPER_DRAG_RATIO:g}; set by "
                     "--hydrodynamics when that is given)")

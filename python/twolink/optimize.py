@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ._checkpoint import write_atomic
-from ._validate import DEFAULTS, GAMMA_RANGE, TWO_PI, choice, drag_ratio as _check_ratio, gamma as _check_gamma, integer, positive, real, tolerances
+from ._validate import ALPHA0_MIN, DEFAULTS, GAMMA_RANGE, TWO_PI, choice, drag_ratio as _check_ratio, gamma as _check_gamma, integer, real, tolerances
 from .cycle import LimitCycle, limit_cycle
 from .strokes import critical_times, trig_extremes
 from .strokes import Fourier, Sinusoid, Stroke
@@ -100,6 +100,16 @@ def unit_direction(direction) -> tuple[float, float] | None:
     if not norm > 0:
         raise ValueError("direction must be a non-zero vector (dx, dy), got (0, 0)")
     return (v[0] / norm, v[1] / norm)
+
+
+def _check_max_rate(max_rate) -> float | None:
+    """None, or a bound on |α̇| at least ALPHA0_MIN: a stroke's swing of α is at least that
+    (as the sinusoid's α0), and the one-harmonic strokes the search starts from swing twice
+    their largest rate."""
+    if max_rate is None:
+        return None
+    return real("max_rate", max_rate, lo=ALPHA0_MIN, lo_open=False,
+                allowed=f"None or a finite real number >= {ALPHA0_MIN:g} (a stroke swings α by at least that)")
 
 
 def _check_range(alpha_range, valid=(0.0, TWO_PI)) -> tuple[float, float]:
@@ -580,7 +590,7 @@ def _from_payload(p: dict, path: Path) -> OptimizeResult:
         ratio = _check_ratio_swims(p["drag_ratio"])
         k = integer("harmonics", p["harmonics"], lo=1, hi=16)
         lo, hi = (real("alpha_range", v) for v in p["alpha_range"])
-        max_rate = None if p["max_rate"] is None else positive("max_rate", p["max_rate"])
+        max_rate = _check_max_rate(p["max_rate"])
         r, a = tolerances(p["rtol"], p["atol"])
         stroke = Fourier(p["stroke"]["c0"], p["stroke"]["a"], p["stroke"]["b"])
         sine = Fourier(p["sinusoid"]["c0"], p["sinusoid"]["a"], p["sinusoid"]["b"])
@@ -596,6 +606,9 @@ def _from_payload(p: dict, path: Path) -> OptimizeResult:
         options, in_force, _ = _cycle_options(h, ratio if h is None else 0.5)
         if in_force != ratio:
             raise ValueError(f"drag_ratio {ratio!r} is not the model's {in_force!r}")
+        if _check_range((lo, hi), (0.0, TWO_PI) if h is None else h.valid_alpha) != (lo, hi):
+            raise ValueError(f"alpha_range {(lo, hi)!r} is not a range optimize_stroke imposes (within the "
+                             "model's valid α range, 1e-3 from its ends)")
     except (KeyError, TypeError, ValueError) as e:
         raise ValueError(f"{where} is not a valid twolink gait file ({e})") from None
     if objective not in OBJECTIVES or stroke.harmonics != k or sine.harmonics != 1:
@@ -636,7 +649,7 @@ def _setup(gamma, objective, direction, harmonics, alpha_range, max_rate, drag_r
     valid = (0.0, TWO_PI) if hyd is None else hyd.valid_alpha
     lo, hi = _check_range(alpha_range, valid)
     domain = (0.0, _TOP) if hyd is None else (valid[0], min(valid[1], _TOP))
-    rate = None if max_rate is None else positive("max_rate", max_rate)
+    rate = _check_max_rate(max_rate)
     r, a = tolerances(rtol, atol)
     w = _default_workers() if workers is None else integer("workers", workers, lo=1, hi=256)
     h = min(0.1 * r ** (1 / 3), _EDGE / 2) if fd_step is None else real("fd_step", fd_step, lo=0.0, hi=_EDGE / 2,
