@@ -636,3 +636,16 @@ def test_cli_warns_in_one_line_and_no_progress_silences_the_table(tmp_path):
     lines = run.stderr.strip().splitlines()
     assert lines and all(ln.startswith("twolink: HydrodynamicsWarning: ") for ln in lines), run.stderr
     assert list((tmp_path / "cache").glob("*.json"))  # the table was built here, silently
+
+
+def test_resistance_over_many_angles_shows_progress_in_blocks(capsys):
+    alpha = np.linspace(0.5, 5.5, 20)  # two blocks of the core's solves
+    quiet = hd.resistance(alpha, 100.0, "sbt", level=0, progress=False)
+    assert capsys.readouterr().err == ""
+    shown = hd.resistance(alpha, 100.0, "sbt", level=0)
+    assert "slender-body solves L/R = 100" in capsys.readouterr().err
+    assert np.array_equal(quiet, shown)
+    for i in (0, 7, 19):  # each α's solve on its own, to the bit
+        assert np.array_equal(hd.resistance(alpha[i], 100.0, "sbt", level=0), shown[i])
+    with pytest.raises(TypeError, match="progress must be a bool"):
+        hd.resistance(alpha, 100.0, progress="no")

@@ -266,13 +266,22 @@ def _alpha(alpha, *, closed: bool) -> np.ndarray:
                  allowed="finite real numbers in [0, 2π]" if closed else "finite real numbers in (0, 2π)")
 
 
-def resistance(alpha, aspect_ratio, model: str = "sbt", *, theta: float = 0.0, level: int | None = None) -> np.ndarray:
+#: α solved per call of the core by `resistance` (a progress step, and where Ctrl-C stops it).
+_RESISTANCE_BLOCK = 16
+
+
+def resistance(alpha, aspect_ratio, model: str = "sbt", *, theta: float = 0.0, level: int | None = None,
+               progress: bool = True) -> np.ndarray:
     """ℛ(α), shape alpha.shape + (4, 4): Q = -ℛ q for q = (ẋ, ẏ, θ̇, α̇), at orientation θ.
 
     L = 1, μ = 1 ("sbt", "rft"); η⊥ = 1 ("paper"). alpha finite in (0, 2π). ``level`` sets the
     slender-body refinement (0-6; None: the tables' resolution). Solved in parallel, ~0.05 s
-    per α for "sbt" (no table: use `coefficients` for many α).
+    per α for "sbt" (no table: use `coefficients` for many α), in blocks of 16 α: a progress
+    bar (tqdm, stderr) over more than one block for "sbt" where ``progress``, and Ctrl-C stops
+    it between blocks.
     """
+    if not isinstance(progress, (bool, np.bool_)):
+        raise TypeError(f"progress must be a bool, got {type(progress).__name__}")
     a = _alpha(alpha, closed=False)
     model = _model(model)
     aspect = _aspect(aspect_ratio, model)
@@ -286,8 +295,22 @@ def resistance(alpha, aspect_ratio, model: str = "sbt", *, theta: float = 0.0, l
         warnings.warn(f"alpha outside [{lo:.4g}, {TWO_PI - lo:.4g}]: the arms come within a few radii, where "
                       f"slender-body theory (L/R = {aspect:g}) does not hold (the solve's figures are not physical "
                       "there)", HydrodynamicsWarning, stacklevel=2)
-    r = _core.hydro_resistance(flat, aspect, model, theta=th, level=level)
-    return np.asarray(r).reshape(a.shape + (4, 4))
+    blocks = [flat[i:i + _RESISTANCE_BLOCK] for i in range(0, flat.size, _RESISTANCE_BLOCK)] or [flat]
+    bar = None
+    if progress and model == "sbt" and len(blocks) > 1:
+        from tqdm import tqdm
+        bar = tqdm(total=flat.size, desc=f"slender-body solves L/R = {aspect:g}", unit="α", dynamic_ncols=True)
+    try:
+        parts = []
+        for b in blocks:
+            parts.append(np.asarray(_core.hydro_resistance(np.ascontiguousarray(b), aspect, model, theta=th,
+                                                           level=level)).reshape(-1, 4, 4))
+            if bar is not None:
+                bar.update(b.size)
+    finally:
+        if bar is not None:
+            bar.close()
+    return np.concatenate(parts).reshape(a.shape + (4, 4))
 
 
 def coefficients(alpha, aspect_ratio, model: str = "sbt") -> dict[str, np.ndarray]:
