@@ -427,3 +427,25 @@ def test_aspect_ratio_as_an_axis():
         twolink.sweep(alpha0=2.0, gamma=[0.5], hydrodynamics="sbt", aspect_ratio=20.0, drag_ratio=0.4)
     with pytest.raises(TypeError, match="aspect_ratio needs hydrodynamics"):
         twolink.sweep(alpha0=2.0, gamma=[0.5], aspect_ratio=20.0)
+
+
+def test_flags_stay_within_the_memory_of_the_axes_they_depend_on(capsys, tmp_path, monkeypatch):
+    # A store sweep under a model runs in bounded memory: the flags are computed over alpha0,
+    # the aspect ratio and the stroke's coefficients, not per point (a 10⁹-point grid allocated
+    # 7.5 GiB before any chunk was written).
+    from twolink.sweeps import _grid
+    grid = _grid(dict(alpha0=np.linspace(0.5, 6.0, 1000), gamma=np.geomspace(0.1, 10, 1000),
+                      rtol=np.geomspace(1e-10, 1e-6, 1000), hydrodynamics="sbt", aspect_ratio=100.0))
+    compact = grid.outside_compact()
+    assert compact.size == 1000 and grid.size == 10**9
+    view = grid.outside()
+    assert view.shape == (1000, 1000, 1000) and not view.flags.writeable and view.base is not None
+    # progress=False silences the tables the sweep builds; scattered points have no model.
+    monkeypatch.setenv("TWOLINK_CACHE_DIR", str(tmp_path))
+    import warnings
+    from twolink.hydrodynamics import HydrodynamicsWarning
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HydrodynamicsWarning)
+        twolink.sweep(alpha0=[1.0, 2.0], gamma=0.3, hydrodynamics="sbt", aspect_ratio=27.5, progress=False)
+    assert capsys.readouterr().err == ""
+    assert twolink.limit_cycles([1.0, 2.0], 0.3).hydrodynamics_valid.tolist() == [True, True]

@@ -96,16 +96,28 @@ class Grid:
     def outside(self) -> np.ndarray:
         """Per point, in the order of ``dims``, the fraction of the period its stroke spends
         outside the model's valid α range (`Hydrodynamics.outside`; zeros without a model): a
-        function of the group and alpha0, not of gamma."""
+        function of alpha0, the aspect ratio and the stroke's coefficients alone, computed over
+        those axes and broadcast (a read-only view) over the others, so that memory stays that
+        of those axes whatever the sweep's size."""
         order = [self.layout.index(d) for d in self.dims]
-        out = np.zeros(self.shape)
+        return np.broadcast_to(self.outside_compact(), self.shape).transpose(order)
+
+    def outside_compact(self) -> np.ndarray:
+        """`outside` in layout order over the axes it depends on (size 1 along the others)."""
         if self.hydrodynamics is None:
-            return out.transpose(order)
+            return np.zeros((1,) * len(self.layout))
         from .hydrodynamics import Hydrodynamics
 
-        point = [d for d in self.layout if d in _POINT_AXES]
-        block = out.reshape(-1, *[self.coords[d].size for d in point])
-        for g in range(self.size // self.points):
+        gd = self.group_dims
+        gshape = self.shape[:len(gd)]
+        stroke_axes = [i for i, d in enumerate(gd) if d == "aspect_ratio" or _COEFFICIENT.match(d)]
+        compact = np.zeros(tuple(gshape[i] if i in stroke_axes else 1 for i in range(len(gd)))
+                           + tuple(self.coords[d].size if d == "alpha0" else 1 for d in self.layout[len(gd):]))
+        for sub in np.ndindex(*[gshape[i] for i in stroke_axes]):
+            full = [0] * len(gd)
+            for i, j in zip(stroke_axes, sub):
+                full[i] = j
+            g = int(np.ravel_multi_index(full, gshape)) if gd else 0
             (group, absolute), idx = self.group(g), self.group_index(g)
             h = Hydrodynamics(self.value("aspect_ratio", idx), self.hydrodynamics, progress=False)
             a0 = self.coords["alpha0"] if "alpha0" in self.coords else np.array([absolute or self.scalars["alpha0"]])
@@ -117,10 +129,9 @@ class Grid:
                 hi = shape.range()[1]
                 strokes = [shape if absolute is not None else shape.scaled(float(x) / hi) for x in a0]
             frac = np.array([h.outside(st) for st in strokes])
-            if "alpha0" in point:
-                frac = frac.reshape([-1 if d == "alpha0" else 1 for d in point])
-            block[g] = frac if "alpha0" in point else frac[0]
-        return out.transpose(order)
+            where = tuple(full[i] if i in stroke_axes else 0 for i in range(len(gd)))
+            compact[where] = frac.reshape(compact.shape[len(gd):])
+        return compact
 
     def group(self, g: int) -> tuple[Group, float | None]:
         """The `Group` of group number ``g`` (C order over the group axes), and for an absolute
@@ -130,7 +141,7 @@ class Grid:
         if self.hydrodynamics is not None:  # drag ratio and kinematics are the model's
             from .hydrodynamics import Hydrodynamics
 
-            h = Hydrodynamics(self.value("aspect_ratio", idx), self.hydrodynamics)
+            h = Hydrodynamics(self.value("aspect_ratio", idx), self.hydrodynamics, progress=False)
             v["drag_ratio"], v["kinematics"] = h.drag_ratio, h.kinematics
         rtol, atol = tolerances(v["rtol"], v["atol"])
         kw = dict(drag_ratio=v["drag_ratio"], kinematics_name=v["kinematics"], rtol=rtol, atol=atol,
@@ -363,7 +374,10 @@ class Sweep:
     def hydrodynamics_outside(self) -> np.ndarray:
         """Per point, the fraction of the period its stroke spends outside the valid α range of
         the sweep's resistance model (`twolink.hydrodynamics`; 0 for RFT), as `limit_cycle`'s."""
-        return Grid.described(self.settings["arguments"]).outside()
+        args = self.settings.get("arguments", {})
+        if "coords" not in args:  # `limit_cycles`: scattered points of RFT, no model
+            return np.zeros(self.shape)
+        return Grid.described(args).outside()
 
     @property
     def hydrodynamics_valid(self) -> np.ndarray:
@@ -451,13 +465,18 @@ def sweep(*, threads: int | None = None, progress: bool = True, executor: cf.Exe
         raise TypeError(f"executor must be a concurrent.futures.Executor or None, got {type(executor).__name__}")
     size = integer("chunk", chunk, lo=1, hi=1 << 24) if chunk is not None else None
     settings = {"arguments": grid.describe(), "quantities": list(floats), "version": _core.__version__}
+    if grid.hydrodynamics is not None:  # the tables first, with the progress asked for
+        from .hydrodynamics import Hydrodynamics, HydrodynamicsWarning
+
+        for x in grid.coords.get("aspect_ratio", np.array([grid.scalars.get("aspect_ratio", 0.0)])):
+            Hydrodynamics(float(x), grid.hydrodynamics, progress=bool(progress))
     for g in range(grid.size // grid.points):  # every stroke and tolerance pair valid, before any work
         grid.group(g)
     if grid.hydrodynamics is not None:
-        out = grid.outside()
+        out = grid.outside_compact()  # over the axes it depends on: memory stays bounded
         if np.any(out > 0):
-            from .hydrodynamics import HydrodynamicsWarning
-            warnings.warn(f"{int(np.sum(out > 0))} of {out.size} points have strokes that spend up to "
+            flagged = int(np.sum(out > 0)) * (grid.size // out.size)
+            warnings.warn(f"{flagged} of {grid.size} points have strokes that spend up to "
                           f"{100 * out.max():.3g}% of the period with α outside the valid range of slender-body "
                           "theory; see Sweep.hydrodynamics_valid (or slice_map(...).hydrodynamics_valid)",
                           HydrodynamicsWarning, stacklevel=2)
