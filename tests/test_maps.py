@@ -723,3 +723,24 @@ def test_fig4_plot_masks_non_converged(small):
         assert np.ma.is_masked(arr) and np.ma.getmaskarray(arr).reshape(m.shape)[2, 1]
     finally:
         plt.close(fig)
+
+
+def test_deeply_nested_or_huge_json_is_refused_by_name(small, tmp_path):
+    from twolink.optimize import OptimizeResult
+    d = dict(np.load(small.save(tmp_path / "m.npz")))
+    d["settings"] = np.array("[" * 100000)
+    np.savez(tmp_path / "deep.npz", **d)
+    with pytest.raises(ValueError, match="deep.npz is not a valid twolink efficiency map"):
+        twolink.EfficiencyMap.load(tmp_path / "deep.npz")
+    (tmp_path / "deep.json").write_text("[" * 100000)
+    (tmp_path / "digits.json").write_text('{"format": 1, "x": ' + "1" * 5000 + "}")
+    for name in ("deep.json", "digits.json"):
+        with pytest.raises(ValueError, match=f"{name}' is not a twolink gait file"):
+            OptimizeResult.load(tmp_path / name)
+    ck = tmp_path / "run.npz"
+    twolink.efficiency_map(A0, G, progress=False, checkpoint=ck)
+    d = dict(np.load(ck))
+    d["settings"] = np.array("[" * 100000)
+    np.savez(ck, **d)
+    with pytest.raises(ValueError, match="is not a valid twolink checkpoint"):
+        twolink.efficiency_map(A0, G, progress=False, checkpoint=ck)

@@ -339,6 +339,14 @@ def test_save_load_round_trip_under_hydrodynamics(up_sbt, tmp_path):
     (tmp_path / "bad.json").write_text(json.dumps(body))
     with pytest.raises(ValueError, match="bad.json"):
         OptimizeResult.load(tmp_path / "bad.json")
+    # The result's metadata are checked, not coerced ("no" was True, 1.9 iterations 1).
+    for key, value in (("success", "no"), ("nit", 1.9), ("status", 10**400), ("message", 3)):
+        body = json.loads(path.read_text())
+        body["result"][key] = value
+        body["sha256"] = opt._digest(body["result"])
+        (tmp_path / "meta.json").write_text(json.dumps(body))
+        with pytest.raises(ValueError, match="meta.json' is not a valid twolink gait file"):
+            OptimizeResult.load(tmp_path / "meta.json")
     # A stored hinge range outside the model's valid α range is not one optimize_stroke imposes.
     body = json.loads(path.read_text())
     body["result"]["alpha_range"] = [0.001, 6.2]

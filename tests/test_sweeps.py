@@ -449,3 +449,23 @@ def test_flags_stay_within_the_memory_of_the_axes_they_depend_on(capsys, tmp_pat
         twolink.sweep(alpha0=[1.0, 2.0], gamma=0.3, hydrodynamics="sbt", aspect_ratio=27.5, progress=False)
     assert capsys.readouterr().err == ""
     assert twolink.limit_cycles([1.0, 2.0], 0.3).hydrodynamics_valid.tolist() == [True, True]
+
+
+def test_a_slice_saves_and_loads_as_a_map(tmp_path):
+    import warnings
+    from twolink.hydrodynamics import HydrodynamicsWarning
+    from twolink.sweeps import slice_map
+    a0, g = [1.0, 3.0, 5.0], [0.3, 1.0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HydrodynamicsWarning)
+        cases = [(twolink.sweep(alpha0=a0, gamma=g, drag_ratio=[0.3, 0.5], progress=False), dict(drag_ratio=0.3)),
+                 (twolink.sweep(alpha0=a0, gamma=g, hydrodynamics="sbt", aspect_ratio=[20.0, 100.0], progress=False),
+                  dict(aspect_ratio=100.0)),
+                 (twolink.sweep(alpha0=a0, gamma=g, stroke="fourier", c0=3.0, b1=[0.5, 1.0], progress=False),
+                  dict(b1=1.0))]
+    for s, sel in cases:
+        m = slice_map(s, **sel)
+        back = twolink.EfficiencyMap.load(m.save(tmp_path / "slice.npz"))
+        assert back.settings == m.settings and back.settings["selection"] == sel
+        assert same(back.efficiency, m.efficiency)
+        assert np.array_equal(back.hydrodynamics_valid, m.hydrodynamics_valid)

@@ -187,8 +187,9 @@ def _check_same(path, d: dict, settings: dict, a: np.ndarray, g: np.ndarray) -> 
     try:
         old = json.loads(str(d["settings"]))
         oa, og = d["alpha0"], d["gamma"]
-    except (KeyError, ValueError) as e:
-        raise ValueError(f"checkpoint {path} is not a valid twolink checkpoint ({e}); delete it to start again") from None
+    except (KeyError, ValueError, RecursionError) as e:
+        raise ValueError(f"checkpoint {path} is not a valid twolink checkpoint ({type(e).__name__}: {e}); delete it "
+                         "to start again") from None
     diffs = []
     for name, old_x, new_x in (("alpha0", oa, a), ("gamma", og, g)):
         if old_x.shape != new_x.shape or not np.array_equal(old_x, new_x):

@@ -160,7 +160,7 @@ class EfficiencyMap:
             settings = _settings(json.loads(str(d["settings"])))
             a, g = (_stored_coordinate(name, d[name]) for name in ("alpha0", "gamma"))
             cols = decode(d, (a.size, g.size))
-        except (KeyError, ValueError, TypeError) as e:
+        except (KeyError, ValueError, TypeError, RecursionError) as e:
             raise ValueError(f"{path} is not a valid twolink efficiency map ({e})") from None
         return cls(alpha0=a, gamma=g, settings=settings, **cols)
 
@@ -202,7 +202,8 @@ _SETTINGS = {"drag_ratio": float, "rtol": float, "atol": float, "kinematics": st
              "stroke": dict, "version": str, "integrator": str}
 
 
-_OPTIONAL_SETTINGS = {"hydrodynamics": dict}  # present for maps of a `twolink.Hydrodynamics`
+# present for maps of a `twolink.Hydrodynamics`, and for slices of a sweep (`sweeps.slice_map`)
+_OPTIONAL_SETTINGS = {"hydrodynamics": dict, "selection": dict}
 
 
 def _settings(s) -> dict:
@@ -221,7 +222,7 @@ def _settings(s) -> dict:
     _check_ratio(s["drag_ratio"])
     tolerances(s["rtol"], s["atol"])
     _check_integrator(s["integrator"])
-    integer("max_periods", s["max_periods"], lo=1)
+    integer("max_periods", s["max_periods"], lo=2, hi=100_000)  # as limit_cycle's
     if family(_stored_stroke(s["stroke"]))[2] != s["stroke"]:
         raise ValueError(f"settings['stroke'] is {s['stroke']!r}, not a stroke family efficiency_map records")
     record = s.get("hydrodynamics")
@@ -242,7 +243,8 @@ def _stored_stroke(described: dict):
     from .strokes import Fourier
     if described == {"kind": "sinusoid"}:
         return None
-    if set(described) == {"kind", "c0", "a", "b"} and described["kind"] == "fourier":
+    if (set(described) == {"kind", "c0", "a", "b"} and described["kind"] == "fourier"
+            and isinstance(described["a"], list) and isinstance(described["b"], list)):
         return Fourier(described["c0"], tuple(described["a"]), tuple(described["b"]))
     raise ValueError(f"settings['stroke'] is {described!r}, not a stroke family efficiency_map records")
 

@@ -567,8 +567,8 @@ def _read(path: Path, kind: str) -> dict:
         body = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise ValueError(f"{str(path)!r} is not a twolink gait file (unreadable JSON: {e})") from None
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as e:  # JSONDecodeError is a ValueError
+        raise ValueError(f"{str(path)!r} is not a twolink gait file (unreadable JSON: {type(e).__name__}: {e})") from None
     if not isinstance(body, dict) or body.get("format") != _FORMAT:
         raise ValueError(f"{str(path)!r} is not a twolink gait file (no format {_FORMAT!r})")
     if body.get("version") != _VERSION:
@@ -596,8 +596,12 @@ def _from_payload(p: dict, path: Path) -> OptimizeResult:
         sine = Fourier(p["sinusoid"]["c0"], p["sinusoid"]["a"], p["sinusoid"]["b"])
         value, sine_value = float(p["value"]), float(p["sinusoid_value"])
         starts = tuple((str(lab), float(v), int(s)) for lab, v, s in p["starts"])
-        status, message, success = int(p["status"]), str(p["message"]), bool(p["success"])
-        nit, nfev = int(p["nit"]), int(p["nfev"])
+        status, nit, nfev = (integer(k, p[k], lo=lo, hi=hi) for k, lo, hi in
+                             (("status", -10, 100), ("nit", 0, None), ("nfev", 0, None)))
+        message, success = p["message"], p["success"]
+        if not isinstance(message, str) or not isinstance(success, bool):
+            raise TypeError(f"message must be a str and success a bool, got {type(message).__name__} and "
+                            f"{type(success).__name__}")
         h = p.get("hydrodynamics")  # absent in files written before issue 13
         if h is not None:
             from .hydrodynamics import Hydrodynamics
@@ -609,7 +613,7 @@ def _from_payload(p: dict, path: Path) -> OptimizeResult:
         if _check_range((lo, hi), (0.0, TWO_PI) if h is None else h.valid_alpha) != (lo, hi):
             raise ValueError(f"alpha_range {(lo, hi)!r} is not a range optimize_stroke imposes (within the "
                              "model's valid α range, 1e-3 from its ends)")
-    except (KeyError, TypeError, ValueError) as e:
+    except (KeyError, TypeError, ValueError, RecursionError) as e:
         raise ValueError(f"{where} is not a valid twolink gait file ({e})") from None
     if objective not in OBJECTIVES or stroke.harmonics != k or sine.harmonics != 1:
         raise ValueError(f"{where} is not a valid twolink gait file (objective or harmonics)")

@@ -598,8 +598,8 @@ def slice_map(source, **selection):
         args = json.loads(args)
     scalars = dict(args.get("scalars", {}))
     picked = {d: (v.item() if isinstance(v, np.generic) else v) for d, v in sel.items()}
-    flat = {**{k: scalars.get(k, DEFAULTS[k]) for k in DEFAULTS}, **picked}
     values = {**scalars, **picked}
+    flat = {k: values.get(k, DEFAULTS[k]) for k in DEFAULTS}  # the map's settings; the rest in "selection"
     if args.get("stroke", {}).get("kind") == "fourier":  # the slice's shape, scaled to each alpha0
         k = args["stroke"]["harmonics"]
         flat["stroke"] = {"kind": "fourier", "c0": float(values.get("c0", 0.0)),
@@ -618,4 +618,5 @@ def slice_map(source, **selection):
                          periods=sub["periods"].values, nfev=sub["nfev"].values, status=sub["status"].values,
                          integrator=sub["integrator_used"].values,
                          message=messages[sub["message_code"].values],
-                         settings={**flat, "selection": picked, "version": settings.get("version")}, **cols)
+                         settings={**flat, "selection": picked, "version": settings.get("version") or _core.__version__},
+                         **cols)
