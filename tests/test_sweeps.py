@@ -203,6 +203,11 @@ def test_a_slice_keeps_the_model_and_its_flags():
     for bad, exc in ((math.nan, ValueError), ("abc", TypeError)):
         with pytest.raises(exc, match="b1 must be a finite real number"):
             slice_map(f, b1=bad)
+    with pytest.raises(ValueError, match="cannot select gamma: alpha0 and gamma are the map's own axes"):
+        slice_map(f, b1=1.0, gamma=1.0)
+    for source in ("store.zarr", None, ref):
+        with pytest.raises(TypeError, match="source must be a twolink Sweep or a dataset from twolink.open_sweep"):
+            slice_map(source)
 
 
 def test_a_sweep_warns_and_flags_each_point_as_its_limit_cycle():
@@ -469,3 +474,35 @@ def test_a_slice_saves_and_loads_as_a_map(tmp_path):
         assert back.settings == m.settings and back.settings["selection"] == sel
         assert same(back.efficiency, m.efficiency)
         assert np.array_equal(back.hydrodynamics_valid, m.hydrodynamics_valid)
+
+
+def test_a_stores_settings_edited_by_hand_are_refused(tmp_path):
+    # The settings a store records are its arguments: dropped or altered, the store is refused
+    # (a store whose model was dropped read back as RFT's, with no points flagged).
+    import json
+    import shutil
+    import warnings
+    from twolink.hydrodynamics import HydrodynamicsWarning
+    store = tmp_path / "h.zarr"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HydrodynamicsWarning)
+        twolink.sweep(alpha0=[1.0, 3.0, 5.0], gamma=[0.3, 1.0], hydrodynamics="sbt", aspect_ratio=[20.0, 100.0],
+                      progress=False, store=store)
+    assert twolink.open_sweep(store)["efficiency"].shape == (3, 2, 2)
+
+    def edited(change):
+        copy = tmp_path / "edited.zarr"
+        shutil.rmtree(copy, ignore_errors=True)
+        shutil.copytree(store, copy)
+        meta = json.loads((copy / "zarr.json").read_text())
+        settings = json.loads(meta["attributes"]["settings"])
+        change(settings["arguments"])
+        meta["attributes"]["settings"] = json.dumps(settings, sort_keys=True)
+        (copy / "zarr.json").write_text(json.dumps(meta))
+        return copy
+
+    for change in (lambda a: a.__setitem__("hydrodynamics", None), lambda a: a.__setitem__("hydrodynamics", "rft9"),
+                   lambda a: a["coords"]["aspect_ratio"].__setitem__("values", [5.0, 100.0]),
+                   lambda a: a["scalars"].__setitem__("drag_ratio", 0.3)):
+        with pytest.raises(ValueError, match="edited.zarr does not record a sweep this twolink makes"):
+            twolink.open_sweep(edited(change))

@@ -522,7 +522,30 @@ def open_sweep(path):
     is not complete is refused (run the same `sweep` again to finish it)."""
     from ._store import open_store
 
-    return open_store(path)
+    ds = open_store(path)
+    try:
+        _checked_description(json.loads(ds.attrs["settings"])["arguments"])
+    except (KeyError, TypeError, ValueError, RecursionError) as e:
+        raise ValueError(f"sweep store {path} does not record a sweep this twolink makes ({e})") from None
+    return ds
+
+
+def _checked_description(d: dict) -> Grid:
+    """The grid a store records (`Grid.describe`), checked as `sweep` checks its arguments: the
+    arguments it describes go through `_grid` again and must describe the same grid (a store's
+    settings edited by hand, e.g. its model dropped, are refused rather than read with another
+    model's flags)."""
+    grid = Grid.described(d)
+    arguments = {name: grid.coords[name] for name in grid.dims}
+    arguments.update(grid.scalars)
+    if grid.stroke.get("kind") == "fourier":
+        arguments["stroke"] = "fourier"
+    if grid.hydrodynamics is not None:
+        arguments["hydrodynamics"] = grid.hydrodynamics
+    again = json.loads(json.dumps(_grid(arguments).describe(), sort_keys=True))
+    if again != json.loads(json.dumps(d, sort_keys=True)):
+        raise ValueError("its arguments do not describe the grid it records")
+    return grid
 
 
 def limit_cycles(alpha0, gamma, *, threads: int | None = None, progress: bool = False,
@@ -573,8 +596,18 @@ def slice_map(source, **selection):
     did not keep are NaN."""
     from .maps import EfficiencyMap
 
-    ds = source.to_xarray() if isinstance(source, Sweep) else source
+    if isinstance(source, Sweep):
+        ds = source.to_xarray()
+    elif hasattr(source, "attrs") and hasattr(source, "sel") and "status" in getattr(source, "variables", {}):
+        ds = source
+    else:
+        raise TypeError(f"source must be a twolink Sweep or a dataset from twolink.open_sweep, got "
+                        f"{type(source).__name__}")
     other = [d for d in ds["status"].dims if d not in _POINT_AXES]
+    fixed = sorted(set(selection) & set(_POINT_AXES))
+    if fixed:
+        raise ValueError(f"cannot select {', '.join(fixed)}: alpha0 and gamma are the map's own axes (select one "
+                         "value of each other axis)")
     unknown = sorted(set(selection) - set(ds["status"].dims))
     if unknown:
         raise ValueError(f"cannot slice along {', '.join(unknown)}: the axes are {', '.join(ds['status'].dims)}")
