@@ -330,8 +330,7 @@ def _settings_stroke(described: dict, alpha0: float):
     from .strokes import Fourier, Sinusoid
     if described.get("kind", "sinusoid") == "sinusoid":
         return Sinusoid(alpha0)
-    shape = Fourier(described["c0"], tuple(described["a"]), tuple(described["b"]))
-    return shape.scaled(alpha0 / shape.range()[1])
+    return Fourier(described["c0"], tuple(described["a"]), tuple(described["b"])).to_largest(alpha0)
 
 
 def map_outside(settings: dict, alpha0, n_gamma: int) -> np.ndarray:

@@ -88,6 +88,16 @@ class Fourier(Stroke):
         f = real("factor", factor, lo=0.0)
         return Fourier(self.c0 * f, [v * f for v in self.a], [v * f for v in self.b])
 
+    def to_largest(self, alpha0: float) -> "Fourier":
+        """The shape scaled to largest angle ``alpha0`` (how maps and sweeps use a shape)."""
+        return self.scaled(alpha0 / self.range()[1])
+
+    @classmethod
+    def from_coefficients(cls, coefficients) -> "Fourier":
+        """The stroke of `coefficients` (c0, a_1..a_K, b_1..b_K)."""
+        k = (len(coefficients) - 1) // 2
+        return cls(coefficients[0], tuple(coefficients[1:1 + k]), tuple(coefficients[1 + k:]))
+
 
 def _coefficients(name: str, value) -> np.ndarray:
     """Fourier coefficients: a real number or a 1-D sequence of them."""

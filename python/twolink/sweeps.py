@@ -26,7 +26,7 @@ import numpy as np
 
 from . import _core
 from ._columns import FLOATS
-from ._engine import BLOCK, CHUNK, TILE, Group, State, Unit, bar, check_memory, run, threads_arg
+from ._engine import BLOCK, CHUNK, TILE, Group, State, Unit, bar, check_memory, family, run, threads_arg
 from . import _validate as v_
 from ._validate import integer, real, tolerances
 from .strokes import Fourier, Sinusoid
@@ -124,10 +124,8 @@ class Grid:
             if group.kind == "sinusoid":
                 strokes = [Sinusoid(float(x)) for x in a0]
             else:
-                k = (len(group.coeffs) - 1) // 2
-                shape = Fourier(group.coeffs[0], tuple(group.coeffs[1:1 + k]), tuple(group.coeffs[1 + k:]))
-                hi = shape.range()[1]
-                strokes = [shape if absolute is not None else shape.scaled(float(x) / hi) for x in a0]
+                shape = Fourier.from_coefficients(group.coeffs)
+                strokes = [shape if absolute is not None else shape.to_largest(float(x)) for x in a0]
             frac = np.array([h.outside(st) for st in strokes])
             where = tuple(full[i] if i in stroke_axes else 0 for i in range(len(gd)))
             compact[where] = frac.reshape(compact.shape[len(gd):])
@@ -151,7 +149,7 @@ class Grid:
         k = self.stroke["harmonics"]
         c = lambda name: float(self.value(name, idx)) if (name in self.coords or name in self.scalars) else 0.0  # noqa: E731
         coeffs = [c("c0")] + [c(f"a{i}") for i in range(1, k + 1)] + [c(f"b{i}") for i in range(1, k + 1)]
-        shape = Fourier(coeffs[0], coeffs[1:1 + k], coeffs[1 + k:])  # validates it
+        shape = Fourier.from_coefficients(coeffs)  # validates it
         hi = shape.range()[1]
         if not hi > 0:
             raise ValueError(f"stroke: the Fourier shape at {idx} has largest angle {hi}, not > 0")
@@ -633,13 +631,12 @@ def slice_map(source, **selection):
     picked = {d: (v.item() if isinstance(v, np.generic) else v) for d, v in sel.items()}
     values = {**scalars, **picked}
     flat = {k: values.get(k, DEFAULTS[k]) for k in DEFAULTS}  # the map's settings; the rest in "selection"
+    shape = None
     if args.get("stroke", {}).get("kind") == "fourier":  # the slice's shape, scaled to each alpha0
         k = args["stroke"]["harmonics"]
-        flat["stroke"] = {"kind": "fourier", "c0": float(values.get("c0", 0.0)),
-                          "a": [float(values.get(f"a{i}", 0.0)) for i in range(1, k + 1)],
-                          "b": [float(values.get(f"b{i}", 0.0)) for i in range(1, k + 1)]}
-    else:
-        flat["stroke"] = {"kind": "sinusoid"}
+        shape = Fourier.from_coefficients([float(values.get(n, 0.0)) for n in
+                                           ["c0", *(f"a{i}" for i in range(1, k + 1)), *(f"b{i}" for i in range(1, k + 1))]])
+    flat["stroke"] = family(shape)[2]  # as efficiency_map describes it
     if args.get("hydrodynamics") is not None:  # the model's drag ratio, kinematics and record (its flags)
         from .hydrodynamics import Hydrodynamics
         hyd = Hydrodynamics(values["aspect_ratio"], args["hydrodynamics"], progress=False)
