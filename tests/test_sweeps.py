@@ -467,7 +467,9 @@ def test_a_slice_saves_and_loads_as_a_map(tmp_path):
                  (twolink.sweep(alpha0=a0, gamma=g, hydrodynamics="sbt", aspect_ratio=[20.0, 100.0], progress=False),
                   dict(aspect_ratio=100.0)),
                  (twolink.sweep(alpha0=a0, gamma=g, stroke="fourier", c0=3.0, b1=[0.5, 1.0], progress=False),
-                  dict(b1=1.0))]
+                  dict(b1=1.0)),
+                 (twolink.sweep(alpha0=a0, gamma=g, kinematics=["closed_form", "rft"], progress=False),
+                  dict(kinematics="rft"))]
     for s, sel in cases:
         m = slice_map(s, **sel)
         back = twolink.EfficiencyMap.load(m.save(tmp_path / "slice.npz"))

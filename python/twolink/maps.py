@@ -24,7 +24,7 @@ from ._columns import COLUMNS, FLOATS
 from ._engine import (BLOCK, CHUNK, TILE, Group, State, bar, check_memory, coordinate, family, run, split,
                       threads_arg)
 from ._engine import tile as _tile  # noqa: F401  (the executors' task function; its old home)
-from ._validate import TWO_PI, drag_ratio as _check_ratio, integer, integrator as _check_integrator, tolerances
+from ._validate import KINEMATICS, TWO_PI, drag_ratio as _check_ratio, integer, integrator as _check_integrator, tolerances
 
 __all__ = ["EfficiencyMap", "Peak", "efficiency_map", "checkpoint_status"]
 
@@ -226,8 +226,9 @@ def _settings(s) -> dict:
     if family(_stored_stroke(s["stroke"]))[2] != s["stroke"]:
         raise ValueError(f"settings['stroke'] is {s['stroke']!r}, not a stroke family efficiency_map records")
     record = s.get("hydrodynamics")
-    if record is None:
-        kinematics, ratio = _KINEMATICS, None
+    if record is None:  # RFT's kinematics (a slice of a sweep may hold the general solve's)
+        kinematics = s["kinematics"] if s["kinematics"] in KINEMATICS else _KINEMATICS
+        ratio = None
     else:
         from .hydrodynamics import Hydrodynamics
         hyd = Hydrodynamics.from_record(record, progress=False)
