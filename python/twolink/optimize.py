@@ -596,7 +596,7 @@ def _from_payload(p: dict, path: Path) -> OptimizeResult:
         sine = Fourier(p["sinusoid"]["c0"], p["sinusoid"]["a"], p["sinusoid"]["b"])
         value, sine_value = float(p["value"]), float(p["sinusoid_value"])
         starts = tuple((str(lab), float(v), int(s)) for lab, v, s in p["starts"])
-        status, nit, nfev = (integer(k, p[k], lo=lo, hi=hi) for k, lo, hi in
+        status, nit, nfev = (integer(name, p[name], lo=least, hi=most) for name, least, most in
                              (("status", -10, 100), ("nit", 0, None), ("nfev", 0, None)))
         message, success = p["message"], p["success"]
         if not isinstance(message, str) or not isinstance(success, bool):
