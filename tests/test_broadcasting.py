@@ -81,7 +81,7 @@ def test_linearized_shapes_that_do_not_broadcast_name_the_arguments():
 
 
 def test_bad_elements_are_named_with_their_index():
-    with pytest.raises(ValueError, match=r"^gamma must be finite real numbers > 0, got -1 at index 2"):
+    with pytest.raises(ValueError, match=r"^gamma must be finite real numbers in \[1e-06, 1000\], got -1 at index 2"):
         linearized.area(1.0, [0.1, 0.2, -1.0])
     with pytest.raises(ValueError, match=r"^alpha0 must be finite real numbers in \(0, 2π\), got 7 at index \(1, 0\)"):
         linearized.area([[1.0], [7.0]], 0.3)

@@ -649,3 +649,23 @@ def test_resistance_over_many_angles_shows_progress_in_blocks(capsys):
         assert np.array_equal(hd.resistance(alpha[i], 100.0, "sbt", level=0), shown[i])
     with pytest.raises(TypeError, match="progress must be a bool"):
         hd.resistance(alpha, 100.0, progress="no")
+
+
+def test_fields_warn_outside_the_valid_range_and_other_ranges_match_limit_cycles():
+    h = Hydrodynamics(20.0)
+    for field in (lambda: twolink.connection(0.1, 0.0, hydrodynamics=h), lambda: twolink.curl(0.01, 0.0, hydrodynamics=h),
+                  lambda: twolink.buoyant_rotation(6.2, 0.0, 1.0, hydrodynamics=h)):
+        with pytest.warns(HydrodynamicsWarning, match="alpha outside"):
+            field()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", HydrodynamicsWarning)
+        twolink.curl(2.0, 0.0, hydrodynamics=h)  # inside: silent
+    from twolink import linearized
+    with pytest.raises(ValueError, match=r"gamma must be finite real numbers in \[1e-06, 1000\]"):
+        linearized.area(1.0, 1e308)  # was NaN
+    with pytest.raises(ValueError, match=r"drag_ratio must be finite real numbers in \[0.001, 1\]"):
+        linearized.b1(1e-320)  # was inf
+    with pytest.raises(ValueError, match=r"tile must be an integer in \[1, 1048576\]"):
+        twolink.efficiency_map([1.0, 2.0], [0.5], tile=10**9, progress=False)
+    with pytest.raises(ValueError, match="mu: the drag per length"):
+        twolink.physical(mu=1e308, length=0.01, radius=1e-4, mass=1e-5, g=9.81, offset=1e-3, frequency=0.1)

@@ -255,7 +255,8 @@ def test_isotropic_drag_is_refused_since_nothing_swims():
     (dict(max_rate=1e-9), ValueError, r"max_rate must be .* >= 0.0001"),  # no stroke swings that little
     (dict(fd_step=0.1), ValueError, "fd_step"),
     (dict(start=twolink.Fourier(2.0, [0, 0, 0], [1.0, 0, 0]), harmonics=2), ValueError, "start"),
-    (dict(start=7.0), ValueError, "alpha0"),
+    (dict(start=7.0), ValueError, r"start must be a Sinusoid, a Fourier stroke or a number α0 in \[1e-4, 2π\), got 7"),
+    (dict(start=[]), TypeError, "start must be"),
 ])
 def test_bad_arguments(kw, err, match):
     with pytest.raises(err, match=match):

@@ -378,3 +378,22 @@ def test_a_render_in_two_that_fails_here_does_not_wait_for_its_child(monkeypatch
     (child,) = children
     with pytest.raises(ChildProcessError):  # ended, and reaped
         os.waitpid(child, os.WNOHANG)
+
+
+def test_levels_and_figure_sizes_are_checked():
+    # levels=10**6 ran for minutes (a million contour levels); other values gave raw errors.
+    import twolink
+    from twolink.plot import efficiency_map as draw
+    m = twolink.efficiency_map([1.0, 2.0, 3.0], [0.5, 1.0], progress=False)
+    for levels, exc in ((10**6, ValueError), (-1, ValueError), (1.5, ValueError), ("x", TypeError),
+                        ([float("nan")], ValueError), ([0.2, 0.1], ValueError), (True, TypeError)):
+        with pytest.raises(exc, match="levels must be"):
+            draw(m, levels=levels)
+    draw(m, levels=5)
+    draw(m, levels=[0.05, 0.1, 0.2])
+    c = twolink.limit_cycle(2.0, 0.5)
+    for figsize, exc in (((0, 0), ValueError), ((1e6, 1e6), ValueError), (3.0, TypeError), (("a", 2), TypeError)):
+        for plot in (lambda: draw(m, figsize=figsize), lambda: twolink.plot.connection(figsize=figsize, resolution=10),
+                     lambda: twolink.plot.swimmer(c, figsize=figsize)):
+            with pytest.raises(exc, match="figsize must be a pair"):
+                plot()

@@ -128,6 +128,16 @@ def optional_integer(name: str, value, **bounds) -> int | None:
     return None if value is None else integer(name, value, **bounds)
 
 
+def figure_size(value, name: str = "figsize") -> tuple[float, float]:
+    """A figure's (width, height) in inches, each finite and in (0, 100]."""
+    desc = "a pair (width, height) of finite real numbers in (0, 100] (inches)"
+    try:
+        w, h = value
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be {desc}, got {_shown(value)}") from None
+    return tuple(real(name, v, lo=0.0, hi=100.0, hi_open=False, allowed=desc) for v in (w, h))
+
+
 def choice(name: str, value, options: tuple[str, ...]) -> str:
     """One of the strings ``options``."""
     desc = "one of " + ", ".join(repr(o) for o in options)

@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from . import _core, geometry
-from ._validate import TWO_PI, broadcast, reals, shaped
+from ._validate import DRAG_RATIO_RANGE, GAMMA_RANGE, TWO_PI, broadcast, reals, shaped
 from .strokes import Sinusoid
 
 #: The small-stroke rotation rate per unit γ, C_θ ≈ 6γ (α/2 - θ) (Eq. 6), from the core.
@@ -37,11 +37,11 @@ def _alpha0(value) -> np.ndarray:
 
 
 def _gamma(value) -> np.ndarray:
-    return reals("gamma", value, lo=0.0)
+    return reals("gamma", value, **GAMMA_RANGE)  # as limit_cycle's (beyond 1e3 the closed forms overflowed)
 
 
 def _ratio(value) -> np.ndarray:
-    return reals("drag_ratio", value, lo=0.0, hi=1.0, hi_open=False)
+    return reals("drag_ratio", value, **DRAG_RATIO_RANGE)  # as limit_cycle's
 
 
 def _times(value) -> np.ndarray:

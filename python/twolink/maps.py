@@ -311,7 +311,7 @@ def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = _cor
     nthreads = threads_arg(threads)
     if executor is not None and not isinstance(executor, cf.Executor):
         raise TypeError(f"executor must be a concurrent.futures.Executor or None, got {type(executor).__name__}")
-    size = integer("tile", tile, lo=1) if tile is not None else None
+    size = integer("tile", tile, lo=1, hi=1 << 20) if tile is not None else None  # the core's largest chunk
     kind, coeffs, described = family(stroke)
     integrator = _check_integrator(integrator)
     kin = _KINEMATICS

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ._checkpoint import write_atomic
-from ._validate import ALPHA0_MIN, DEFAULTS, GAMMA_RANGE, TWO_PI, choice, drag_ratio as _check_ratio, gamma as _check_gamma, integer, real, tolerances
+from ._validate import ALPHA0_MIN, ALPHA0_RANGE, DEFAULTS, GAMMA_RANGE, TWO_PI, choice, drag_ratio as _check_ratio, gamma as _check_gamma, integer, real, tolerances
 from .cycle import LimitCycle, limit_cycle
 from .strokes import critical_times, trig_extremes
 from .strokes import Fourier, Sinusoid, Stroke
@@ -1023,7 +1023,8 @@ def _as_fourier(start, k: int) -> Fourier:
     elif isinstance(start, Stroke):
         raise TypeError(f"start must be a number α0, a Sinusoid or a Fourier stroke, got {type(start).__name__}")
     else:
-        s = Sinusoid(start).as_fourier()
+        s = Sinusoid(real("start", start, **ALPHA0_RANGE,
+                          allowed="a Sinusoid, a Fourier stroke or a number α0 in [1e-4, 2π)")).as_fourier()
     if s.harmonics > k:
         raise ValueError(f"start: a stroke with at most harmonics={k} harmonics, got {s.harmonics}")
     return s

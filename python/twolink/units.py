@@ -107,6 +107,9 @@ class Physical:
         ln = math.log(aspect)
         eta_perp = 4.0 * math.pi * self.mu / (ln + 0.5)
         eta_par = 2.0 * math.pi * self.mu / (ln - 0.5)
+        if not (math.isfinite(eta_perp) and math.isfinite(eta_par) and eta_par > 0.0):
+            raise ValueError(f"mu: the drag per length 4πμ/(ln(L/R) + 1/2) must be finite and > 0, got "
+                             f"{eta_perp:.4g} from mu = {self.mu:g}")
         ratio = eta_par / eta_perp
         if not 0.0 < ratio <= 1.0:  # guaranteed by the aspect check; kept as the model's contract
             raise ValueError(f"radius: the drag ratio η∥/η⊥ must be in (0, 1], got {ratio}")

@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from .. import _core
-from .._validate import integer, positive
+from .._validate import integer, positive, figure_size
 from ..cycle import LimitCycle
 
 BUOYANT = "tab:blue"
@@ -99,7 +99,7 @@ def swimmer(cycle: LimitCycle, n: int = 8, *, periods: int = 1, samples: int = 4
     path = _states(c, np.linspace(0.0, end, m * p))
     snap = _states(c, np.linspace(0.0, end, k) if k > 1 else np.zeros(1))
 
-    fig = Figure(figsize=figsize, layout="constrained")
+    fig = Figure(figsize=figure_size(figsize), layout="constrained")
     ax = fig.subplots()
     ax.plot(path["hinge_x"], path["hinge_y"], color=PATH, lw=1)
     ax.plot(path["centre_x"], path["centre_y"], color="k", lw=1, ls=":")
@@ -160,7 +160,7 @@ def animate(cycle: LimitCycle, path, periods: int = 2, fps: int = 20, *, seconds
     d = integer("dpi", dpi, lo=10, hi=1000)
 
     s = _states(c, np.linspace(0.0, 2 * math.pi * p, f * p + 1))
-    fig = Figure(figsize=figsize, dpi=d, layout="constrained")
+    fig = Figure(figsize=figure_size(figsize), dpi=d, layout="constrained")
     ax = fig.subplots()
     _frame(ax, s, _title(c), fontsize=8)
     static = [ax.patch, ax.title, ax.get_legend(), *ax.texts]

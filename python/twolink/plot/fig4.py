@@ -8,6 +8,7 @@ another thread while its sweep runs).
 
 from __future__ import annotations
 
+import numbers
 from typing import NamedTuple
 
 import numpy as np
@@ -17,6 +18,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import LogFormatterSciNotation, LogLocator, MaxNLocator
 
 from .. import linearized
+from .._validate import figure_size, integer, reals
 
 #: The figure's size in inches.
 FIGSIZE = (8.5, 7.0)
@@ -119,9 +121,14 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
     whose stroke leaves the valid α range are hatched (`EfficiencyMap.hydrodynamics_valid`) and
     Eq. 7's curve, which rests on RFT's k(0) = 6 at α = 0, is left out.
 
-    levels: contour levels of E in percent (default: about 8 chosen by matplotlib).
+    levels: contour levels of E in percent: their number (an integer in [1, 100], placed by
+        matplotlib's MaxNLocator; default about 8) or the levels themselves (a 1-D increasing
+        sequence of finite numbers, at most 1000).
     """
     from ..maps import EfficiencyMap
+
+    figsize = figure_size(figsize)
+    levels = _levels(levels)
 
     if not isinstance(m, EfficiencyMap):
         raise TypeError(f"m must be a twolink.EfficiencyMap (from twolink.efficiency_map or EfficiencyMap.load), "
@@ -135,7 +142,7 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
     fig, ax = f.fig, f.main
     mesh = ax.pcolormesh(f.gamma_edges, f.alpha0_edges, s, cmap=cmap, shading="flat")
     if a.size >= 2 and g.size >= 2 and e.count() >= 4 and np.ptp(e.compressed()) > 0:
-        cs = ax.contour(g, a, e, levels=levels if levels is not None else MaxNLocator(8).tick_values(0, e.max()),
+        cs = ax.contour(g, a, e, levels=levels if not isinstance(levels, int) else MaxNLocator(levels).tick_values(0, e.max()),
                         colors="white", linewidths=0.8)
         ax.clabel(cs, fmt=_percent, fontsize=7, inline=True)
     cb = fig.colorbar(mesh, cax=f.cbar)
@@ -177,6 +184,19 @@ def efficiency_map(m, *, levels=None, cmap: str = "viridis", peaks: bool = True,
                  f"α range [{lo:.3g}, {hi:.3g}] (indicative figures)")
     fig.suptitle(head, fontsize=10)
     return fig
+
+
+def _levels(levels):
+    """`efficiency_map`'s ``levels``: a number of levels (8 for None) or an increasing array."""
+    if levels is None:
+        return 8
+    if isinstance(levels, (numbers.Integral, np.integer)) and not isinstance(levels, (bool, np.bool_)):
+        return integer("levels", levels, lo=1, hi=100)
+    x = reals("levels", levels, ndim=1, allowed="an integer in [1, 100] or increasing finite real numbers")
+    if not 1 <= x.size <= 1000 or np.any(np.diff(x) <= 0):
+        raise ValueError(f"levels must be 1 to 1000 increasing finite real numbers, got {x.size} values"
+                         f"{'' if x.size <= 1 else ', not increasing' if np.any(np.diff(x) <= 0) else ''}")
+    return x
 
 
 def _hatch(ax, gamma_edges, alpha0_edges, flagged):

@@ -6,14 +6,16 @@ the path of the swimmer against that of the best sinusoid."""
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
 
-from .._validate import integer, real
+from .._validate import figure_size, integer, real
 from ..cycle import LimitCycle
 from ..fields import curl as _curl
+from ..hydrodynamics import HydrodynamicsWarning
 
 _ALPHA = "hinge angle α (rad)"
 _THETA = "orientation θ (rad)"
@@ -58,7 +60,7 @@ def gait(cycle, ax=None, *, samples: int = 400, resolution: int = 200, margin: f
     want = 2 if result is None else 3
     what = "a pair" if want == 2 else "a triple"
     if ax is None:
-        size = figsize or ((11.0, 4.4) if want == 2 else (16.0, 4.6))
+        size = figure_size(figsize) if figsize is not None else ((11.0, 4.4) if want == 2 else (16.0, 4.6))
         fig = Figure(figsize=size, layout="constrained")
         axes = list(fig.subplots(1, want))
     else:
@@ -85,7 +87,9 @@ def gait(cycle, ax=None, *, samples: int = 400, resolution: int = 200, margin: f
     from ..hydrodynamics import of_kinematics
 
     hyd = of_kinematics(cycle.kinematics)  # the curls of the cycle's own resistance model
-    cx, cy = _curl(al, th, cycle.drag_ratio) if hyd is None else _curl(al, th, hydrodynamics=hyd)
+    with warnings.catch_warnings():  # the padded plane may reach past the valid range: the cycle is flagged itself
+        warnings.simplefilter("ignore", HydrodynamicsWarning)
+        cx, cy = _curl(al, th, cycle.drag_ratio) if hyd is None else _curl(al, th, hydrodynamics=hyd)
     top = max(float(np.max(np.abs(cx))), float(np.max(np.abs(cy))), 1e-300)
     norm = TwoSlopeNorm(0.0, -top, top)
 

@@ -14,9 +14,10 @@ from matplotlib.lines import Line2D
 
 from ..strokes import Stroke
 from .. import linearized
-from .._validate import ALPHA0_RANGE, DEFAULTS, alpha0 as _alpha0, drag_ratio as _check_ratio, gamma as check_gamma, integer, real, reals
+from .._validate import ALPHA0_RANGE, DEFAULTS, alpha0 as _alpha0, drag_ratio as _check_ratio, gamma as check_gamma, integer, real, reals, figure_size
 from ..cycle import limit_cycle as _limit_cycle
 from ..fields import buoyant_rotation, connection as _connection, curl as _curl
+from ..hydrodynamics import HydrodynamicsWarning
 
 #: The paper's Fig. 3 amplitudes: 1.2 < α0 < 3.1.
 FIG3_ALPHA0 = tuple(np.linspace(1.2, 3.1, 6))
@@ -84,14 +85,16 @@ def connection(gamma: float = 1.0, *, drag_ratio: float = 0.5, hydrodynamics=Non
 
     al, th = np.meshgrid(np.linspace(a_lo, a_hi, n), np.linspace(t_lo, t_hi, n))
     fields = {"drag_ratio": ratio} if hyd is None else {"hydrodynamics": hyd}
-    cx, cy = _curl(al, th, **fields)
     qa, qt = np.meshgrid(np.linspace(a_lo, a_hi, m + 2)[1:-1], np.linspace(t_lo, t_hi, m + 2)[1:-1])
-    ax_, ay_ = _connection(qa, qt, "rotation", **fields)
-    c_theta = buoyant_rotation(al, th, g, **fields)
+    with warnings.catch_warnings():  # the figure shades α outside the model's valid range itself
+        warnings.simplefilter("ignore", HydrodynamicsWarning)
+        cx, cy = _curl(al, th, **fields)
+        ax_, ay_ = _connection(qa, qt, "rotation", **fields)
+        c_theta = buoyant_rotation(al, th, g, **fields)
     top = max(np.max(np.abs(cx)), np.max(np.abs(cy)))
     scale = 1.1 * max(np.max(np.abs(ax_)), np.max(np.abs(ay_))) * (m + 1)  # longest arrow ≈ a cell
 
-    fig = Figure(figsize=figsize, layout="constrained")
+    fig = Figure(figsize=figure_size(figsize), layout="constrained")
     axes = fig.subplots(1, 3)
     for ax, c, a, name, label in ((axes[0], cx, ax_, "x'", "cos θ · b(α)"), (axes[1], cy, ay_, "y'", "sin θ · b(α)")):
         mesh = ax.pcolormesh(al, th, c, cmap="RdBu_r", norm=TwoSlopeNorm(0.0, -top, top), shading="auto",
@@ -154,7 +157,7 @@ def limit_cycles(gamma: float = 1 / 6, alpha0=FIG3_ALPHA0, *, drag_ratio: float 
         raise ValueError("alpha0 must hold at least one amplitude")
     n = integer("samples", samples, lo=8, hi=1_000_000)
 
-    fig = Figure(figsize=figsize, layout="constrained")
+    fig = Figure(figsize=figure_size(figsize), layout="constrained")
     ax = fig.subplots()
     colours = colormaps["viridis"](np.linspace(0.0, 0.9, len(amps)))
     t = np.linspace(0.0, 2 * math.pi, n)
