@@ -18,8 +18,6 @@ k(α) (the table's c) for C_θ; α must then lie in [0, 2π].
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
 from . import _core
@@ -72,11 +70,9 @@ def _table_fields(hydrodynamics, drag_ratio, alpha, theta, gamma=None):
     shape, scalar, arrays = broadcast(**named)
     table = _core.hydro_coefficients(arrays[0], hyd.aspect_ratio, hyd.model)
     if not np.all(table["valid"]):
-        from .hydrodynamics import HydrodynamicsWarning
-        lo, hi = hyd.valid_alpha
-        warnings.warn(f"alpha outside [{lo:.4g}, {hi:.4g}], where slender-body theory (L/R = {hyd.aspect_ratio:g}) "
-                      "does not hold: the values there are the continuation (Hydrodynamics.valid)",
-                      HydrodynamicsWarning, stacklevel=3)
+        from .hydrodynamics import warn_outside
+        warn_outside(hyd.valid_alpha[0], hyd.aspect_ratio, "the values there are the continuation; "
+                     "Hydrodynamics.valid", stacklevel=3)
     return shape, scalar, arrays, table
 
 

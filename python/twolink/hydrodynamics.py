@@ -214,9 +214,7 @@ class Hydrodynamics:
 
     def valid(self, alpha) -> np.ndarray:
         """Whether each α lies in the model's valid range."""
-        lo, hi = self.valid_alpha
-        a = reals("alpha", alpha)
-        return (a >= lo - 1e-12) & (a <= hi + 1e-12)
+        return _inside(reals("alpha", alpha), self.valid_alpha[0])
 
     def outside(self, stroke) -> float:
         """The fraction of the stroke's period spent outside the valid range (with `valid`'s
@@ -239,6 +237,18 @@ class Hydrodynamics:
                 "there the coefficients are RFT's scaled to join continuously", HydrodynamicsWarning,
                 stacklevel=stacklevel)
         return out == 0.0, out
+
+
+def _inside(alpha: np.ndarray, lo: float) -> np.ndarray:
+    """Whether each α lies in the valid range [lo, 2π - lo], with a slack of 1e-12."""
+    return (alpha >= lo - 1e-12) & (alpha <= TWO_PI - lo + 1e-12)
+
+
+def warn_outside(lo: float, aspect_ratio: float, what: str, stacklevel: int) -> None:
+    """The `HydrodynamicsWarning` of values at α outside [lo, 2π - lo] (``what`` says which)."""
+    warnings.warn(f"alpha outside [{lo:.4g}, {TWO_PI - lo:.4g}]: the arms come within a few radii, where "
+                  f"slender-body theory (L/R = {aspect_ratio:g}) does not hold ({what})", HydrodynamicsWarning,
+                  stacklevel=stacklevel + 1)
 
 
 def of_kinematics(kinematics: str) -> Hydrodynamics | None:
@@ -291,10 +301,8 @@ def resistance(alpha, aspect_ratio, model: str = "sbt", *, theta: float = 0.0, l
         level = integer("level", level, lo=0, hi=6)
     flat = np.ascontiguousarray(a.ravel())
     lo = _core.hydro_valid_min(aspect, model)
-    if np.any((flat < lo - 1e-12) | (flat > TWO_PI - lo + 1e-12)):
-        warnings.warn(f"alpha outside [{lo:.4g}, {TWO_PI - lo:.4g}]: the arms come within a few radii, where "
-                      f"slender-body theory (L/R = {aspect:g}) does not hold (the solve's figures are not physical "
-                      "there)", HydrodynamicsWarning, stacklevel=2)
+    if not np.all(_inside(flat, lo)):
+        warn_outside(lo, aspect, "the solve's figures are not physical there", stacklevel=2)
     blocks = [flat[i:i + _RESISTANCE_BLOCK] for i in range(0, flat.size, _RESISTANCE_BLOCK)] or [flat]
     bar = None
     if progress and model == "sbt" and len(blocks) > 1:
