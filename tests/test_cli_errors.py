@@ -123,6 +123,16 @@ def test_negative_grid_parses_and_gets_the_range_error(capsys, argv):
     ("animate", ["--fps", "0"], "fps must be an integer in [1, 100], got 0"),
     ("optimize", ["--harmonics", "99"], "harmonics must be an integer in [1, 16], got 99"),
     ("optimize", ["--objective", "nope"], "invalid choice"),
+    # An empty field was skipped ("1,,2" drew α0 = 1 and 2).
+    ("fig3", ["--alpha0", "1,,2"], "expected numbers separated by commas (A,B,...), got '1,,2'"),
+    ("fig3", ["--alpha0", "1,"], "expected numbers separated by commas"),
+    # The direction and the hinge range go through optimize_stroke's own checks.
+    ("optimize", ["--direction", "1,nan"], "direction must be a finite real number, got nan"),
+    ("optimize", ["--direction", "inf"], "direction must be a finite real number, got inf"),
+    ("optimize", ["--alpha-range", "1:1"], "alpha_range must be (lo, hi) with 0 <= lo < hi < 2π"),
+    ("optimize", ["--alpha-range", "0:1e-7"], "at least 1e-6 of it within [0.001,"),
+    # The API's bound (it said 1000 where optimize_stroke takes 10000).
+    ("optimize", ["--starts", "10001"], "starts must be an integer in [1, 10000], got 10001"),
 ])
 def test_bad_values_get_the_librarys_wording(capsys, sub, argv, says):
     rc, _, err = run([sub, *argv], capsys)

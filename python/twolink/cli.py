@@ -17,6 +17,7 @@ import threading
 from pathlib import Path
 
 from . import _validate as check
+from .optimize import MAX_HARMONICS, MAX_ITERATIONS, MAX_STARTS
 
 #: The default map of `twolink map`: the paper's Fig. 4 ranges, but α0 up to 2π - 1e-3, since E
 #: and ŝ rise all the way to the model's edge α0 = 2π (where the links fold onto each other);
@@ -96,6 +97,14 @@ def grid(text: str, *, allow_log: bool = True):
     return np.linspace(start, stop, n)
 
 
+def _numbers(text: str) -> list[float]:
+    """A,B,...: numbers separated by commas, none empty."""
+    parts = text.split(",")
+    if not all(t.strip() for t in parts):
+        raise argparse.ArgumentTypeError(f"expected numbers separated by commas (A,B,...), got {text!r}")
+    return [_float(t) for t in parts]
+
+
 def _values(name: str, parse, **bounds):
     """An argparse type for a grid or list of values of ``name``, each checked by `reals`."""
     def convert(text: str):
@@ -110,8 +119,7 @@ def _values(name: str, parse, **bounds):
 
 _alpha_grid = _values("alpha0", lambda text: grid(text, allow_log=False), **check.ALPHA0_RANGE)
 _gamma_grid = _values("gamma", grid, **check.GAMMA_RANGE)
-_alpha_list = _values("alpha0", lambda text: [_float(t) for t in text.split(",") if t.strip()],
-                      **check.ALPHA0_RANGE)
+_alpha_list = _values("alpha0", lambda text: _numbers(text), **check.ALPHA0_RANGE)
 
 
 def _common_tolerances(p):
@@ -239,7 +247,7 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--direction", type=_direction, default=None, metavar="DIR",
                     help="up, down, left, right, an angle in radians from +x counter-clockwise, or DX,DY "
                     "(default: the size of the displacement, as the paper)")
-    op.add_argument("--harmonics", type=_integer("harmonics", 1, 16), default=3, help="Fourier harmonics K (default 3)")
+    op.add_argument("--harmonics", type=_integer("harmonics", 1, MAX_HARMONICS), default=3, help="Fourier harmonics K (default 3)")
     op.add_argument("--alpha-range", type=_range, default=None, metavar="LO:HI",
                     help="the hinge's range, 0 <= LO < HI < 2π (default all of it)")
     op.add_argument("--max-rate", type=_checked("max_rate", _float, _max_rate), default=None, metavar="R",
@@ -249,8 +257,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "--hydrodynamics when that is given)")
     op.add_argument("--rtol", type=_rtol, default=check.DEFAULTS["rtol"], help="limit-cycle relative tolerance (default 1e-8)")
     op.add_argument("--atol", type=_atol, default=check.DEFAULTS["atol"], help="limit-cycle absolute tolerance (default 1e-10)")
-    op.add_argument("--starts", type=_integer("starts", 1, 1000), default=8, help="local searches (default 8)")
-    op.add_argument("--maxiter", type=_integer("maxiter", 1, 100_000), default=100, help="SLSQP iterations per search (default 100)")
+    op.add_argument("--starts", type=_integer("starts", 1, MAX_STARTS), default=8, help="local searches (default 8)")
+    op.add_argument("--maxiter", type=_integer("maxiter", 1, MAX_ITERATIONS), default=100, help="SLSQP iterations per search (default 100)")
     op.add_argument("--threads", type=_threads, default=None, help="worker threads (default: up to 4 cores)")
     op.add_argument("--out", type=Path, default=None, metavar="FIG", help="also draw the gait here (.png, .pdf, .svg)")
     op.add_argument("--save", type=Path, default=None, metavar="FILE", help="also save the result here (.json)")
@@ -458,35 +466,40 @@ def cmd_figures(args) -> int:
 
 
 def _direction(text: str):
-    """up/down/left/right, an angle in radians (from +x, counter-clockwise) or DX,DY."""
+    """up/down/left/right, an angle in radians (from +x, counter-clockwise) or DX,DY, checked by
+    `optimize.unit_direction` (the library's own check)."""
+    from .optimize import unit_direction
+
     if text in ("up", "down", "left", "right"):
         return text
-    if "," in text:
-        parts = text.split(",")
-        if len(parts) != 2:
-            raise argparse.ArgumentTypeError(f"expected up, down, left, right, an angle or DX,DY, got {text!r}")
-        v = (_float(parts[0]), _float(parts[1]))
-        if not all(math.isfinite(x) for x in v) or v == (0.0, 0.0):
-            raise argparse.ArgumentTypeError(f"DX,DY must be finite and not both zero, got {text!r}")
-        return v
+    parts = text.split(",")
+    if len(parts) > 2:
+        raise argparse.ArgumentTypeError(f"expected up, down, left, right, an angle or DX,DY, got {text!r}")
     try:
-        x = _float(text)
+        value = tuple(_float(t) for t in parts) if len(parts) == 2 else _float(text)
     except argparse.ArgumentTypeError:
         raise argparse.ArgumentTypeError(f"expected up, down, left, right, an angle or DX,DY, got {text!r}") from None
-    if not math.isfinite(x):
-        raise argparse.ArgumentTypeError(f"the angle must be finite, got {text!r}")
-    return x
+    try:
+        unit_direction(value)
+    except (ValueError, TypeError) as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return value
 
 
 def _range(text: str):
-    """LO:HI, hinge angles with 0 <= LO < HI < 2π."""
+    """LO:HI, hinge angles with 0 <= LO < HI < 2π, checked by `optimize_stroke`'s own check
+    (which also keeps them within the resistance model's valid range, once that is known)."""
+    from .optimize import _check_range
+
     parts = text.split(":")
     if len(parts) != 2:
         raise argparse.ArgumentTypeError(f"expected LO:HI, got {text!r}")
-    lo, hi = _float(parts[0]), _float(parts[1])
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi < 2 * math.pi):
-        raise argparse.ArgumentTypeError(f"expected 0 <= LO < HI < 2π, got {text!r}")
-    return (lo, hi)
+    value = (_float(parts[0]), _float(parts[1]))
+    try:
+        _check_range(value)
+    except (ValueError, TypeError) as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return value
 
 
 def cmd_optimize(args) -> int:

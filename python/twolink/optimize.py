@@ -48,6 +48,11 @@ _TOP = TWO_PI - 1e-9
 # Hinge angles are kept this far (rad) from 0 and 2π, where the links overlap, so that the
 # finite differences of a stroke on its bounds (steps <= _EDGE / 2) stay inside the model.
 _EDGE = 1e-3
+#: The largest number of Fourier harmonics K, of local searches and of SLSQP iterations per
+#: search that `optimize_stroke` takes (the CLI's bounds too).
+MAX_HARMONICS = 16
+MAX_STARTS = 10_000
+MAX_ITERATIONS = 100_000
 # Points per side of the (c, A) scan that seeds the search for the best sinusoid, and of the
 # (c, β) scans that seed the single-higher-harmonic starts.
 _SCAN = 14
@@ -588,7 +593,7 @@ def _from_payload(p: dict, path: Path) -> OptimizeResult:
         direction = None if p["direction"] is None else unit_direction(tuple(p["direction"]))
         g = _check_gamma(p["gamma"])
         ratio = _check_ratio_swims(p["drag_ratio"])
-        k = integer("harmonics", p["harmonics"], lo=1, hi=16)
+        k = integer("harmonics", p["harmonics"], lo=1, hi=MAX_HARMONICS)
         lo, hi = (real("alpha_range", v) for v in p["alpha_range"])
         max_rate = _check_max_rate(p["max_rate"])
         r, a = tolerances(p["rtol"], p["atol"])
@@ -648,7 +653,7 @@ def _setup(gamma, objective, direction, harmonics, alpha_range, max_rate, drag_r
     objective = choice("objective", objective, OBJECTIVES)
     g = _check_gamma(gamma)
     d = unit_direction(direction)
-    k = integer("harmonics", harmonics, lo=1, hi=16)
+    k = integer("harmonics", harmonics, lo=1, hi=MAX_HARMONICS)
     options, ratio, hyd = _cycle_options(hydrodynamics, _check_ratio_swims(drag_ratio))
     valid = (0.0, TWO_PI) if hyd is None else hyd.valid_alpha
     lo, hi = _check_range(alpha_range, valid)
@@ -774,9 +779,9 @@ def optimize_stroke(gamma, *, objective: str = "efficiency", direction=None, har
     p = _setup(gamma, objective, direction, harmonics, alpha_range, max_rate, drag_ratio, rtol, atol,
                hydrodynamics, workers, fd_step)
     try:
-        return _optimize(p, hydrodynamics, integer("starts", starts, lo=1, hi=10_000),
+        return _optimize(p, hydrodynamics, integer("starts", starts, lo=1, hi=MAX_STARTS),
                          integer("restarts", restarts, lo=0, hi=1000),
-                         integer("maxiter", maxiter, lo=1, hi=100_000), real("ftol", ftol, lo=0.0), start,
+                         integer("maxiter", maxiter, lo=1, hi=MAX_ITERATIONS), real("ftol", ftol, lo=0.0), start,
                          integer("seed", seed, lo=0), progress)
     finally:
         p.close()
@@ -883,7 +888,7 @@ def best_sinusoid(gamma, *, objective: str = "efficiency", direction=None, alpha
     p = _setup(gamma, objective, direction, 1, alpha_range, max_rate, drag_ratio, rtol, atol,
                hydrodynamics, workers, fd_step)
     try:
-        x, v, _ = _best_sinusoid(p, integer("maxiter", maxiter, lo=1, hi=100_000), real("ftol", ftol, lo=0.0))
+        x, v, _ = _best_sinusoid(p, integer("maxiter", maxiter, lo=1, hi=MAX_ITERATIONS), real("ftol", ftol, lo=0.0))
         return Fourier(x[0], [0.0], [x[1]]), p.best[3], v
     finally:
         p.close()
