@@ -68,6 +68,46 @@ def test_map_progress_bar_and_resume(tmp_path, capsys, monkeypatch):
     assert m.settings["rtol"] == 1e-6
 
 
+def test_ctrl_c_while_the_figure_is_drawn_keeps_the_checkpoint(tmp_path, capsys, monkeypatch):
+    # The checkpoint was deleted once the data file was written, so Ctrl-C while the figure was
+    # drawn lost it: the same command again recomputed every point.
+    from twolink import cli
+
+    data = tmp_path / "map.npz"
+    argv = ["map", *SMALL, "--out", str(tmp_path / "map.png"), "--data", str(data), "--resume", "--no-progress"]
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as mp:
+        mp.setattr(cli, "_save", interrupted)
+        rc, out, err = run(argv, capsys)
+    assert rc == 130 and err.count("\n") == 1, err
+    assert err.startswith("interrupted: every point is kept in") and "map.npz.partial" in err
+    assert (tmp_path / "map.npz.partial").exists() and not (tmp_path / "map.png").exists()
+    rc, out, err = run(argv, capsys)
+    assert rc == 0, err
+    assert (tmp_path / "map.png").exists() and not (tmp_path / "map.npz.partial").exists()
+    ref = twolink.efficiency_map(np.linspace(0.5, 6, 6), np.geomspace(0.1, 10, 5), progress=False)
+    assert np.array_equal(twolink.EfficiencyMap.load(data).efficiency, ref.efficiency, equal_nan=True)
+
+
+def test_ctrl_c_during_the_map_is_one_line_with_what_is_kept(tmp_path, capsys, monkeypatch):
+    from twolink import maps
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(maps, "efficiency_map", interrupted)
+    data = tmp_path / "map.npz"
+    rc, out, err = run(["map", *SMALL, "--out", str(tmp_path / "m.png"), "--data", str(data), "--resume",
+                        "--no-progress"], capsys)
+    assert rc == 130 and err.count("\n") == 1, err
+    assert err == f"interrupted: finished points are kept in {data}.partial; run the same command again to resume\n"
+    rc, out, err = run(["map", *SMALL, "--out", str(tmp_path / "m.png"), "--data", str(data), "--no-progress"], capsys)
+    assert rc == 130 and err == "interrupted\n"
+
+
 def test_resume_refuses_a_checkpoint_from_other_arguments(tmp_path, capsys):
     data = tmp_path / "map.npz"
     twolink.efficiency_map([1.0, 2.0], [0.5], progress=False, checkpoint=tmp_path / "map.npz.partial")

@@ -65,3 +65,18 @@ def test_sweep_over_the_aspect_ratio(tmp_path, capsys):
     assert ds["efficiency"].dims == ("alpha0", "aspect_ratio")
     s = twolink.sweep(alpha0=[1.0, 2.0], gamma=0.5, hydrodynamics="sbt", aspect_ratio=[20.0, 100.0], progress=False)
     assert np.array_equal(ds["efficiency"].values, s.efficiency)
+
+
+def test_ctrl_c_is_one_line_saying_what_is_kept(tmp_path, capsys, monkeypatch):
+    # It was two lines: the hint, then "interrupted".
+    from twolink import sweeps
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweeps, "sweep", interrupted)
+    store = tmp_path / "s.zarr"
+    rc = main(["sweep", "--store", str(store), "--alpha0", "1,2", "--gamma", "0.5,1", "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == 130
+    assert err == f"interrupted: finished chunks are kept in {store}; run the same command again to resume\n"

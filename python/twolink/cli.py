@@ -8,6 +8,7 @@ work starts, and every failure is one line on stderr and exit status 2 (130 on C
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import math
 import os
@@ -324,6 +325,21 @@ def _warm_up_figure(alpha0, gamma) -> None:
         warm_up((alpha0, gamma))
 
 
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C, with what was kept: `main` prints it on the one line it writes."""
+
+
+@contextlib.contextmanager
+def _kept_on_interrupt(kept: str | None):
+    """Ctrl-C inside becomes `Interrupted` saying ``kept`` and how to resume (if anything was)."""
+    try:
+        yield
+    except KeyboardInterrupt as e:
+        if kept is None or isinstance(e, Interrupted):
+            raise
+        raise Interrupted(f"{kept}; run the same command again to resume") from None
+
+
 def cmd_map(args) -> int:
     """`twolink map`: the efficiency map (Fig. 4), its figure, its data and a summary."""
     writable(args.out, "--out", _FIGURE_SUFFIXES)
@@ -337,26 +353,22 @@ def cmd_map(args) -> int:
 
     partial = args.data.with_name(args.data.name + ".partial")
     try:
-        try:
+        with _kept_on_interrupt(f"finished points are kept in {partial}" if args.resume else None):
             m = efficiency_map(args.alpha0, args.gamma, drag_ratio=args.drag_ratio, rtol=args.rtol, atol=args.atol,
                                threads=args.threads, progress=not args.no_progress,
                                checkpoint=partial if args.resume else None, hydrodynamics=hyd)
-        except KeyboardInterrupt:
-            if args.resume:
-                print(f"finished points are kept in {partial}; run the same command again to resume",
-                      file=sys.stderr)
-            raise
-        m.save(args.data)
+            m.save(args.data)
         print(f"wrote {args.data}")
-        if args.resume:  # the data file now holds everything the checkpoint did
-            import shutil
-
-            shutil.rmtree(partial, ignore_errors=True)
     finally:  # whatever happened, the warm-up (and its core's loan) ends before the command does
         warming.join()
     from .plot.fig4 import efficiency_map as draw
 
-    _save(draw(m), args.out, in_two=True)  # the map's figure is its longest render: on both cores
+    with _kept_on_interrupt(f"every point is kept in {partial}" if args.resume else None):
+        _save(draw(m), args.out, in_two=True)  # the map's figure is its longest render: on both cores
+    if args.resume:  # the data file and the figure now hold everything the checkpoint did
+        import shutil
+
+        shutil.rmtree(partial, ignore_errors=True)
 
     e, ea, eg = m.best("efficiency")
     s, sa, sg = m.best("mean_speed")
@@ -598,8 +610,8 @@ def main(argv=None) -> int:
         return 0
     try:
         return args.func(args) or 0
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+    except KeyboardInterrupt as e:  # one line, as every failure
+        print("interrupted" + (f": {e}" if isinstance(e, Interrupted) else ""), file=sys.stderr)
         return 130
     except Exception as e:  # every failure is one line and exit status 2, never a traceback
         kind = "" if isinstance(e, (ValueError, TypeError)) else f"{type(e).__name__}: "

@@ -4,7 +4,6 @@ the Fig. 4 layout). Registered by `twolink.cli.build_parser`."""
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from .cli import _FIGURE_SUFFIXES, _float, _save, _threads, grid
@@ -84,11 +83,8 @@ def cmd_sweep(args) -> int:
         arguments["max_periods"] = [int(v) for v in mp] if not isinstance(mp, float) else int(mp)
     if args.hydrodynamics is not None:
         arguments["hydrodynamics"] = args.hydrodynamics
-    try:
+    with cli._kept_on_interrupt(f"finished chunks are kept in {args.store}"):
         ds = sweep(store=args.store, threads=args.threads, progress=not args.no_progress, chunk=args.chunk, **arguments)
-    except KeyboardInterrupt:
-        print(f"finished chunks are kept in {args.store}; run the same command again to resume", file=sys.stderr)
-        raise
     ok = int((ds["status"] == 0).sum())
     n = int(ds["status"].size)
     print(f"wrote {args.store}: " + " × ".join(f"{d} {ds.sizes[d]}" for d in ds["status"].dims)
