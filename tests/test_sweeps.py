@@ -315,6 +315,77 @@ def test_damaged_chunk_is_detected_refused_and_recomputed(cube, tmp_path, monkey
     assert_store_equals(ds, cube)
 
 
+def test_a_chunk_of_failed_points_is_stored_and_opens(tmp_path):
+    # zarr skips writing a chunk equal to its fill value: a chunk whose every point failed (all
+    # NaN) had no file, so the finished store counted it missing, and never opened.
+    kw = dict(alpha0=[6.28], gamma=[0.1], integrator="dopri5", max_periods=2, progress=False)
+    mem = twolink.sweep(**kw)
+    assert not mem.converged.any()
+    ds = twolink.sweep(**kw, store=tmp_path / "s.zarr")
+    assert np.isnan(ds["efficiency"].values).all() and (ds["status"].values == mem.status).all()
+    msgs = json.loads(ds.attrs["messages"])
+    assert msgs[int(ds["message_code"].values[0, 0])] == mem.message[0, 0] != ""
+
+
+def test_a_lost_chunk_file_of_a_float_column_is_recomputed(cube, tmp_path, monkeypatch):
+    # A deleted efficiency chunk read back as NaN fill and counted as done: the store said
+    # "run again" and running again recomputed nothing.
+    path = tmp_path / "s.zarr"
+    kw = dict(alpha0=A0, gamma=G, drag_ratio=D, progress=False, store=path, chunk=6)
+    twolink.sweep(**kw)
+    _chunk_file(path, "efficiency", (1, 1, 0)).unlink()
+    with pytest.raises(ValueError, match="1 chunk file.* of efficiency are missing"):
+        twolink.open_sweep(path)
+    count = Counting()
+    monkeypatch.setattr(sweeps._core, "map_points", count)
+    ds = twolink.sweep(**kw)
+    assert count.points == 6
+    monkeypatch.undo()
+    assert_store_equals(ds, cube)
+
+
+def test_writers_of_one_store_share_its_message_table(tmp_path):
+    # Each writer kept its own table and overwrote the store's: chunks written by one carried
+    # codes into a table the other replaced, so points showed another point's message.
+    from twolink._engine import MessageTable
+
+    path = tmp_path / "s.zarr"
+    kw = dict(alpha0=A0, gamma=G, drag_ratio=D, progress=False, store=path, chunk=6)
+    monkey = pytest.MonkeyPatch()
+    monkey.setattr(sweeps._core, "map_points", Counting(interrupt_at=1))
+    with pytest.raises(KeyboardInterrupt):
+        twolink.sweep(**kw)  # the store, created, with no chunk done
+    monkey.undo()
+    root = _store._open(path, mode="r+")
+    floats = [k for k in root.array_keys() if root[k].dtype == np.float64 and root[k].ndim == 3]
+    chunks = _store._Chunks(root["status"].shape, root["status"].chunks)
+    one = _store._StoreSink(root, path, chunks, floats, MessageTable(root.attrs["messages"]))
+    two = _store._StoreSink(_store._open(path, mode="r+"), path, chunks, floats, MessageTable(root.attrs["messages"]))
+
+    class Unit:
+        def __init__(self, c):
+            self.index = np.arange(*chunks.range(c))
+
+    def cols(unit, text):
+        n = unit.index.size
+        out = {k: np.full(n, 0.25) for k in floats}
+        out.update(periods=np.ones(n, dtype=np.int64), nfev=np.ones(n, dtype=np.int64),
+                   status=np.zeros(n, dtype=np.int8), integrator=np.zeros(n, dtype=np.int8),
+                   message=[f"{text} {i}" for i in unit.index])
+        return out
+
+    want = {}
+    for c in range(chunks.count):  # the two writers take turns, each with messages of its own
+        sink, text = (one, "first") if c % 2 else (two, "second")
+        u = Unit(c)
+        sink.put(u, cols(u, text))
+        want.update({int(i): f"{text} {i}" for i in u.index})
+    ds = _store.open_store(path)  # complete
+    msgs = np.array(json.loads(ds.attrs["messages"]), dtype=object)
+    got = msgs[_store._open(path)["message_code"][...].ravel()]  # in the layout's order, as the flat index
+    assert list(got) == [want[i] for i in range(len(got))]
+
+
 def test_store_with_named_and_integer_axes(tmp_path):
     kw = dict(alpha0=[1.0, 2.0], gamma=[0.3, 1.0], integrator=["dopri5", "collocation"], max_periods=[30, 60],
               progress=False)

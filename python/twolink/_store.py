@@ -15,11 +15,16 @@ checksum (or whose file is gone) is recomputed. The store is created whole in a 
 directory and renamed into place, so a half-created store is never seen.
 
 Only the process that called `sweep` writes (the client, with an executor: workers send
-their columns back), so workers need no shared file system.
+their columns back), so workers need no shared file system. Two `sweep` calls of the same
+arguments may write one store at once (each chunk is whole either way, and the message table
+is appended to under a lock, `_messages_lock`). Every chunk is written as a file, even one
+whose points all failed (all NaN, zarr's fill value), so that a file missing means a file
+lost, and such a chunk is recomputed.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -55,6 +60,30 @@ def _zarr():
     except ImportError:
         raise ImportError("store= needs zarr (>= 3): pip install 'twolink[zarr]'") from None
     return zarr, [BloscCodec(cname="zstd", clevel=3), Crc32cCodec()]
+
+
+def _writable(root, name):
+    """``root[name]`` opened to write every chunk as a file, even one equal to the fill value
+    (zarr skips those by default: a chunk whose every point failed, all NaN, would have no
+    file, so that a store could not tell it from a chunk file lost)."""
+    zarr, _ = _zarr()
+    with zarr.config.set({"array.write_empty_chunks": True}):  # read when the array is opened
+        return root[name]
+
+
+def _chunk_files(path: Path, name: str) -> set:
+    """The chunk keys (index tuples) with a file in the store's array ``name``."""
+    base = path / name / "c"
+    out = set()
+    for d, _, fs in os.walk(base):
+        rel = Path(d).relative_to(base).parts
+        for f in fs:
+            if not f.endswith(".partial"):  # zarr's temporary beside a chunk being written
+                try:
+                    out.add(tuple(int(p) for p in (*rel, f)))
+                except ValueError:
+                    continue
+    return out
 
 
 def chunk_shape(shape: tuple, target: int) -> tuple:
@@ -171,7 +200,7 @@ def run_store(path, grid, floats, settings, *, executor, threads, progress, chun
     cs = tuple(root["status"].chunks)  # as created (a resumed sweep keeps its chunks)
     chunks = _Chunks(grid.shape, cs)
     table = MessageTable(root.attrs["messages"])
-    done = _verified(root, chunks, floats, len(table.messages))
+    done = _verified(root, path, chunks, floats, len(table.messages))
     todo = np.flatnonzero(~done)
     total = grid.size
     have = total - sum(chunks.range(c)[1] - chunks.range(c)[0] for c in todo)
@@ -181,7 +210,7 @@ def run_store(path, grid, floats, settings, *, executor, threads, progress, chun
         window = None
         if executor is not None:  # enough tasks to keep every worker busy, within _IN_FLIGHT bytes
             window = max(2, min(_WINDOW_PER_WORKER * _workers(executor), _IN_FLIGHT // (math.prod(cs) * 200)))
-        sink = _StoreSink(root, chunks, floats, table)
+        sink = _StoreSink(root, path, chunks, floats, table)
         pbar = bar(progress, total, have, f"sweep → {path.name}")
         try:
             run(units, sink, executor=executor, threads=threads, chunk=CHUNK, bar=pbar, window=window)
@@ -191,14 +220,18 @@ def run_store(path, grid, floats, settings, *, executor, threads, progress, chun
     return open_store(path)
 
 
-def _verified(root, chunks: _Chunks, floats, messages: int) -> np.ndarray:
-    """The chunks marked done whose every column reads back (checksums) with valid codes;
-    the others (never finished, or damaged since) are to be computed."""
+def _verified(root, path: Path, chunks: _Chunks, floats, messages: int) -> np.ndarray:
+    """The chunks marked done whose every column has its file and reads back (checksums) with
+    valid codes; the others (never finished, or damaged or lost since) are to be computed."""
     flags = np.zeros(chunks.count, dtype=bool)
     arrays = [root[k] for k in _columns(floats)]
+    files = [_chunk_files(path, k) for k in _columns(floats)]
     for c in range(chunks.count):
         try:
             if root["chunk_done"][c] != 1:
+                continue
+            key = tuple(int(i) for i in np.unravel_index(c, chunks.grid))
+            if not all(key in f for f in files):  # a file gone would read as the fill value
                 continue
             r = chunks.region(c)
             st = root["status"][r]
@@ -216,14 +249,21 @@ def _verified(root, chunks: _Chunks, floats, messages: int) -> np.ndarray:
 
 
 class _StoreSink:
-    """Columns of units assembled per chunk; a chunk complete is written, then flagged."""
+    """Columns of units assembled per chunk; a chunk complete is written, then flagged.
 
-    def __init__(self, root, chunks: _Chunks, floats, table: MessageTable):
-        self.root, self.chunks, self.floats, self.table = root, chunks, tuple(floats), table
+    Message codes are kept in this writer's own table while a chunk is assembled and turned
+    into codes of the store's table when it is written: another process may write the same
+    store meanwhile (a second `sweep` of the same arguments), so the stored table is re-read
+    and appended to under a lock (`_messages_lock`), never overwritten, and a code once
+    written keeps its message."""
+
+    def __init__(self, root, path: Path, chunks: _Chunks, floats, table: MessageTable):
+        self.root, self.path, self.chunks, self.floats, self.table = root, path, chunks, tuple(floats), table
         self.cols = _columns(floats)
-        self.arrays = {k: root[k] for k in self.cols}
+        self.arrays = {k: _writable(root, k) for k in self.cols}
+        self.flags = _writable(root, "chunk_done")
         self.pending: dict = {}
-        self.saved = len(table.messages)
+        self.stored: dict = {m: i for i, m in enumerate(root.attrs["messages"])}
 
     def put(self, unit, cols):
         c = self.chunks.of(int(unit.index[0]))
@@ -242,15 +282,46 @@ class _StoreSink:
             self._write(c, buf)
             del self.pending[c]
 
+    def _store_codes(self, local: np.ndarray) -> np.ndarray:
+        """This writer's codes as codes of the store's table, appending the messages it lacks."""
+        used = np.unique(local)
+        if any(self.table.messages[i] not in self.stored for i in used):
+            with _messages_lock(self.path):
+                zarr, _ = _zarr()
+                stored = list(zarr.open_group(str(self.path), mode="r", zarr_format=3).attrs["messages"])
+                known = set(stored)
+                stored += [m for m in dict.fromkeys(self.table.messages[i] for i in used) if m not in known]
+                if len(stored) > len(known):
+                    self.root.attrs["messages"] = stored
+                self.stored = {m: i for i, m in enumerate(stored)}
+        lookup = np.zeros(int(used.max()) + 1, dtype=np.int32)
+        lookup[used] = [self.stored[self.table.messages[i]] for i in used]
+        return lookup[local]
+
     def _write(self, c, buf):
         r = self.chunks.region(c)
         shape = tuple(s.stop - s.start for s in r)
+        buf["message_code"] = self._store_codes(buf["message_code"])
         for k, a in self.arrays.items():
             a[r] = buf[k].reshape(shape)
-        if len(self.table.messages) > self.saved:
-            self.root.attrs["messages"] = list(self.table.messages)
-            self.saved = len(self.table.messages)
-        self.root["chunk_done"][c] = 1
+        self.flags[c] = 1
+
+
+@contextlib.contextmanager
+def _messages_lock(path: Path):
+    """An exclusive lock on the store's message table across processes (POSIX advisory lock
+    on a file in the store; where there is none, e.g. Windows, no lock)."""
+    try:
+        import fcntl
+    except ImportError:
+        yield
+        return
+    with open(path / ".messages.lock", "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
 
 
 def open_store(path):
