@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import twolink
+from _files import resave
 from twolink import _core
 from twolink import hydrodynamics as hd
 from twolink.hydrodynamics import Hydrodynamics, HydrodynamicsWarning
@@ -581,7 +582,7 @@ def _tampered(path, out, change):
     s = json.loads(str(d["settings"]))
     change(s)
     d["settings"] = np.array(json.dumps(s))
-    np.savez(out, **d)
+    resave(out, d)
     return out
 
 

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 import twolink
+from _files import resave
 from twolink import _checkpoint, _engine, maps
 
 from test_maps import A0, G, assert_same
@@ -200,7 +201,7 @@ def test_load_refuses_every_damaged_file(small, tmp_path):
     assert len(cases) == 24
     for name, arrays in cases.items():
         path = tmp_path / "bad.npz"
-        np.savez(path, **arrays)
+        resave(path, arrays)
         with pytest.raises(ValueError, match="bad.npz is not a (valid )?twolink efficiency map"):
             twolink.EfficiencyMap.load(path)
             pytest.fail(f"{name}: loaded")

@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 import twolink
+from _files import resave
 from twolink import _core
 from twolink import maps
 
@@ -332,6 +333,68 @@ def test_load_refuses_other_files(small, tmp_path):
     np.savez(tmp_path / "other.npz", x=np.arange(3))
     with pytest.raises(ValueError, match="other.npz is not a twolink efficiency map"):
         twolink.EfficiencyMap.load(tmp_path / "other.npz")
+
+
+def test_a_damaged_compression_field_is_corrupt_by_name(small, tmp_path):
+    # One byte: zipfile raised a bare NotImplementedError ("That compression method is not supported").
+    import struct
+    b = bytearray(small.save(tmp_path / "m.npz").read_bytes())
+    c = b.find(b"PK\x01\x02")  # the first central-directory entry: its compression method
+    b[c + 10:c + 12] = struct.pack("<H", 99)
+    (tmp_path / "m.npz").write_bytes(bytes(b))
+    with pytest.raises(ValueError, match="m.npz is truncated or corrupt"):
+        twolink.EfficiencyMap.load(tmp_path / "m.npz")
+
+
+def test_a_value_changed_since_it_was_written_is_refused(small, tmp_path):
+    # np.savez recomputes zip's CRC, so an edited value loaded as if computed.
+    d = dict(np.load(small.save(tmp_path / "m.npz")))
+    d["efficiency"] = d["efficiency"].copy()
+    d["efficiency"][0, 0] = 0.5
+    np.savez(tmp_path / "edited.npz", **d)
+    with pytest.raises(ValueError, match="edited.npz does not match its checksum"):
+        twolink.EfficiencyMap.load(tmp_path / "edited.npz")
+    ck = tmp_path / "run.npz"
+    twolink.efficiency_map(A0, G, progress=False, checkpoint=ck)
+    d = dict(np.load(ck))
+    d["efficiency"] = d["efficiency"] * 2
+    np.savez(ck, **d)
+    with pytest.raises(ValueError, match="run.npz does not match its checksum"):
+        twolink.efficiency_map(A0, G, progress=False, checkpoint=ck)
+    # A file from before the checksum (none stored) still loads.
+    d = dict(np.load(small.save(tmp_path / "m.npz")))
+    del d["sha256"]
+    np.savez(tmp_path / "old.npz", **d)
+    assert_same(twolink.EfficiencyMap.load(tmp_path / "old.npz"), small)
+
+
+def test_figures_must_agree_with_the_status(small, tmp_path):
+    # A converged point with a NaN figure, or a failed one with numbers, loaded (and best() gave NaN).
+    d = dict(np.load(small.save(tmp_path / "m.npz")))
+    i = np.argwhere(small.converged)[0]
+    e = d["efficiency"].copy()
+    e[tuple(i)] = np.nan
+    resave(tmp_path / "bad.npz", {**d, "efficiency": e})
+    with pytest.raises(ValueError, match="converged point .* not finite"):
+        twolink.EfficiencyMap.load(tmp_path / "bad.npz")
+    st = d["status"].copy()
+    st[tuple(i)] = 1  # not converged, its figures left as they were
+    resave(tmp_path / "bad.npz", {**d, "status": st})
+    with pytest.raises(ValueError, match="not converged holds a figure"):
+        twolink.EfficiencyMap.load(tmp_path / "bad.npz")
+
+
+def test_a_hard_kills_old_temporaries_of_a_file_are_removed(small, tmp_path):
+    import os
+    import time
+    old, new, other = (tmp_path / f".twolink-{n}.123.abcdef.tmp" for n in ("m.npz", "m.npz", "x.npz"))
+    for f in (old, other):
+        f.write_bytes(b"x" * 100)
+        os.utime(f, (time.time() - 7200, time.time() - 7200))
+    new = tmp_path / ".twolink-m.npz.456.abcdef.tmp"
+    new.write_bytes(b"x")  # another writer's, perhaps: kept
+    small.save(tmp_path / "m.npz")
+    assert not old.exists() and new.exists() and other.exists()
 
 
 def test_to_xarray(small):
@@ -729,7 +792,7 @@ def test_deeply_nested_or_huge_json_is_refused_by_name(small, tmp_path):
     from twolink.optimize import OptimizeResult
     d = dict(np.load(small.save(tmp_path / "m.npz")))
     d["settings"] = np.array("[" * 100000)
-    np.savez(tmp_path / "deep.npz", **d)
+    resave(tmp_path / "deep.npz", d)
     with pytest.raises(ValueError, match="deep.npz is not a valid twolink efficiency map"):
         twolink.EfficiencyMap.load(tmp_path / "deep.npz")
     (tmp_path / "deep.json").write_text("[" * 100000)
@@ -741,6 +804,6 @@ def test_deeply_nested_or_huge_json_is_refused_by_name(small, tmp_path):
     twolink.efficiency_map(A0, G, progress=False, checkpoint=ck)
     d = dict(np.load(ck))
     d["settings"] = np.array("[" * 100000)
-    np.savez(ck, **d)
+    resave(ck, d)
     with pytest.raises(ValueError, match="is not a valid twolink checkpoint"):
         twolink.efficiency_map(A0, G, progress=False, checkpoint=ck)

@@ -26,11 +26,12 @@ import os
 import secrets
 import time
 import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
 
-from ._columns import CODES, COLUMNS, INTEGRATORS, INTS, STATUS_CODES
+from ._columns import CODES, COLUMNS, FLOATS, INTEGRATORS, INTS, STATUS_CODES
 
 _FLUSH_MIN = 0.5  # seconds between checkpoint writes, at least
 _FLUSH_FRACTION = 0.02  # ... and at least this fraction of the elapsed time
@@ -42,6 +43,8 @@ MAP_FORMAT = "twolink.EfficiencyMap/2"
 FILE_FORMAT = "twolink.checkpoint/2"
 DIR_FORMAT = "twolink.checkpoint-dir/2"
 PART_FORMAT = "twolink.checkpoint-part/2"
+#: The field of every .npz twolink writes that holds the `digest` of the others.
+_DIGEST = "sha256"
 OLD_FORMATS = ("twolink.EfficiencyMap/1", "twolink.checkpoint/1", "twolink.checkpoint-dir/1",
                "twolink.checkpoint-part/1")
 
@@ -78,6 +81,14 @@ def decode(d: dict, shape, done=None) -> dict:
         if k in INTS and (v[done] if done is not None else v).min(initial=0) < 0:
             raise ValueError(f"column {k} holds negative counts")
         out[k] = v.astype(object) if k == "message" else v
+    # A converged point has every figure finite; one that is not has them all NaN (`LimitCycle`).
+    figures = np.stack([out[k] for k in FLOATS])
+    kept = np.ones(tuple(shape), dtype=bool) if done is None else done
+    converged = kept & (out["status"] == 0)
+    if not np.isfinite(figures[:, converged]).all():
+        raise ValueError("a converged point (status 0) holds a figure that is not finite")
+    if not np.isnan(figures[:, kept & ~converged]).all():
+        raise ValueError("a point not converged holds a figure (its figures are all NaN)")
     return out
 
 
@@ -98,11 +109,24 @@ def write_atomic(path: Path, write) -> Path:
     return path
 
 
+def digest(arrays: dict) -> str:
+    """SHA-256 of arrays (names, dtypes, shapes and bytes, in name order): what `atomic_savez`
+    stores beside them and `read_npz` checks, so that a value changed since (a bit flipped
+    inside zip's CRC, a file edited and saved again with numpy) is refused, not read."""
+    h = hashlib.sha256()
+    for k in sorted(arrays):
+        v = np.ascontiguousarray(arrays[k])
+        h.update(json.dumps([k, v.dtype.str, list(v.shape)]).encode())
+        h.update(v.tobytes())
+    return h.hexdigest()
+
+
 def atomic_savez(path: Path, arrays: dict, *, exclusive: bool = False) -> bool:
-    """np.savez into a temporary file beside ``path``, then an atomic rename (`write_atomic`).
-    ``exclusive``: only if ``path`` does not exist yet (False, and nothing written, if another
-    writer made it first)."""
+    """np.savez into a temporary file beside ``path``, then an atomic rename (`write_atomic`),
+    with the arrays' `digest`. ``exclusive``: only if ``path`` does not exist yet (False, and
+    nothing written, if another writer made it first)."""
     path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {**arrays, _DIGEST: np.array(digest(arrays))}
     if not exclusive:
         write_atomic(path, lambda f: np.savez(f, **arrays))
         return True
@@ -144,11 +168,11 @@ def _temporary(path: Path) -> tuple[int, Path]:
             continue
 
 
-def remove_stale(directory: Path) -> None:
-    """Delete temporary files that a hard kill left mid-write, long ago: never one that
-    another writer may still be writing."""
+def remove_stale(directory: Path, name: str = "*") -> None:
+    """Delete temporary files (of the file ``name``, or of any) that a hard kill left
+    mid-write, long ago: never one that another writer may still be writing."""
     now = time.time()
-    for tmp in directory.glob(".twolink-*.tmp"):
+    for tmp in directory.glob(f".twolink-{name}.*.tmp"):
         try:
             if now - tmp.stat().st_mtime > _STALE:
                 tmp.unlink()
@@ -157,15 +181,23 @@ def remove_stale(directory: Path) -> None:
 
 
 def read_npz(path: Path, what: str) -> dict:
-    """Every array of an .npz, read eagerly (so a truncated file fails here, by name)."""
+    """Every array of an .npz, read eagerly (so a truncated file fails here, by name), and
+    checked against the `digest` stored with them (files written before twolink stored one
+    have none)."""
     try:
         with np.load(path, allow_pickle=False) as z:
             d = {k: z[k] for k in z.files}
     except FileNotFoundError:
         raise FileNotFoundError(f"{what} {path} does not exist") from None
-    except (zipfile.BadZipFile, ValueError, EOFError, OSError, KeyError, zipfile.LargeZipFile) as e:
+    except (zipfile.BadZipFile, ValueError, EOFError, OSError, KeyError, zipfile.LargeZipFile, NotImplementedError,
+            zlib.error) as e:  # NotImplementedError: a damaged compression method field
         raise ValueError(f"{what} {path} is truncated or corrupt ({type(e).__name__}: {e}); "
                          "delete it to start again") from None
+    if _DIGEST in d:
+        stored = d.pop(_DIGEST)
+        if stored.dtype.kind != "U" or stored.shape != () or str(stored) != digest(d):
+            raise ValueError(f"{what} {path} does not match its checksum (changed since twolink wrote it); "
+                             "delete it to start again")
     if "format" in d:
         d["format"] = str(d["format"])
         if d["format"] in OLD_FORMATS:
@@ -256,6 +288,7 @@ class FileCheckpoint(_Checkpoint):
 
     def __init__(self, path, settings, a, g, state):
         super().__init__(path, state)
+        remove_stale(path.parent, path.name)
         self.shape = (a.size, g.size)
         self.head = {"format": np.array(FILE_FORMAT), "settings": np.array(json.dumps(settings)),
                      "alpha0": a, "gamma": g}

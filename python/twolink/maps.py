@@ -19,7 +19,7 @@ import numpy as np
 
 from . import _core
 from ._checkpoint import (DIR_FORMAT, FILE_FORMAT, MAP_FORMAT, atomic_savez, checkpoint_status, decode, encode,
-                          open_checkpoint, read_npz)
+                          open_checkpoint, read_npz, remove_stale)
 from ._columns import COLUMNS, FLOATS
 from ._engine import (BLOCK, CHUNK, TILE, Group, State, bar, check_memory, coordinate, family, run, split,
                       threads_arg)
@@ -138,6 +138,8 @@ class EfficiencyMap:
         arrays = {"format": np.array(MAP_FORMAT), "settings": np.array(json.dumps(self.settings)),
                   "alpha0": self.alpha0, "gamma": self.gamma}
         arrays.update(encode({k: getattr(self, k) for k in COLUMNS}))
+        if path.parent.is_dir():
+            remove_stale(path.parent, path.name)  # a hard kill's leftovers of this file
         atomic_savez(path, arrays)
         return path
 
