@@ -579,3 +579,17 @@ def test_a_stores_settings_edited_by_hand_are_refused(tmp_path):
                    lambda a: a["scalars"].__setitem__("drag_ratio", 0.3)):
         with pytest.raises(ValueError, match="edited.zarr does not record a sweep this twolink makes"):
             twolink.open_sweep(edited(change))
+
+
+def test_an_edited_coordinate_is_refused(tmp_path):
+    # Written through zarr (its checksum valid), it relabelled the data: points computed at
+    # drag ratio 0.5 read as 0.9, on opening and on resuming.
+    import zarr
+    path = tmp_path / "s.zarr"
+    kw = dict(alpha0=A0, gamma=G, drag_ratio=[0.3, 0.5], store=path, progress=False)
+    twolink.sweep(**kw)
+    zarr.open_group(str(path), mode="r+")["drag_ratio"][:] = [0.3, 0.9]
+    with pytest.raises(ValueError, match="its coordinate drag_ratio is not the one its settings record"):
+        twolink.open_sweep(path)
+    with pytest.raises(ValueError, match="its coordinate drag_ratio is not the one its settings record"):
+        twolink.sweep(**kw)

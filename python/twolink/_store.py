@@ -142,8 +142,7 @@ def _create(path: Path, grid, floats, settings, cs):
             root.create_array(name, shape=grid.shape, chunks=cs, dtype=dtype, fill_value=fill,
                               compressors=codecs, dimension_names=grid.layout)
         for d in grid.layout:
-            x = grid.coords[d]
-            x = x.astype(str) if x.dtype == object else x
+            x = _stored(grid.coords[d])
             arr = root.create_array(d, shape=x.shape, chunks=x.shape, dtype=x.dtype if x.dtype.kind != "U" else str,
                                     compressors=codecs if x.dtype.kind != "U" else None, dimension_names=(d,))
             arr[:] = x
@@ -172,6 +171,21 @@ def _open(path: Path, mode="r"):
     return root
 
 
+def _stored(x: np.ndarray) -> np.ndarray:
+    """A coordinate as the store holds it (named values as strings)."""
+    return x.astype(str) if x.dtype == object else x
+
+
+def check_coordinates(path: Path, stored: dict, coords: dict) -> None:
+    """Every axis's coordinate array in the store is the one its settings record (an edited
+    coordinate, checksum and all, would relabel the data it stands beside)."""
+    for name, want in coords.items():
+        got, want = np.asarray(stored[name]), _stored(np.asarray(want))
+        if got.shape != want.shape or not np.array_equal(got.astype(want.dtype), want):
+            raise ValueError(f"sweep store {path}: its coordinate {name} is not the one its settings record "
+                             "(changed since the sweep wrote it); delete it and compute it again")
+
+
 def _diff(old: dict, new: dict) -> str:
     keys = sorted(set(old) | set(new))
     return "; ".join(f"{k}: {old.get(k)!r} there, {new.get(k)!r} here" for k in keys if old.get(k) != new.get(k))
@@ -197,6 +211,7 @@ def run_store(path, grid, floats, settings, *, executor, threads, progress, chun
     if old != json.loads(json.dumps(settings, sort_keys=True)):
         raise ValueError(f"store {path} holds a sweep with other arguments ({_diff(old, settings)}); "
                          "delete it or pass another store path")
+    check_coordinates(path, {d: root[d][:] for d in grid.layout}, grid.coords)
     cs = tuple(root["status"].chunks)  # as created (a resumed sweep keeps its chunks)
     chunks = _Chunks(grid.shape, cs)
     table = MessageTable(root.attrs["messages"])

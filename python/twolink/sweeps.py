@@ -518,13 +518,14 @@ def open_sweep(path):
     and ``messages`` (JSON list: the strings of ``message_code``). Every chunk is
     checksummed: a damaged one raises ValueError when read, never gives numbers. A store that
     is not complete is refused (run the same `sweep` again to finish it)."""
-    from ._store import open_store
+    from ._store import check_coordinates, open_store
 
     ds = open_store(path)
     try:
-        _checked_description(json.loads(ds.attrs["settings"])["arguments"])
+        grid = _checked_description(json.loads(ds.attrs["settings"])["arguments"])
     except (KeyError, TypeError, ValueError, RecursionError) as e:
         raise ValueError(f"sweep store {path} does not record a sweep this twolink makes ({e})") from None
+    check_coordinates(path, {d: ds[d].values for d in grid.dims}, grid.coords)
     return ds
 
 
