@@ -5,6 +5,7 @@ closed forms by an independent path, and the tables inside limit cycles and maps
 import json
 import math
 import os
+import subprocess
 import sys
 import warnings
 from pathlib import Path
@@ -276,6 +277,14 @@ def test_cache_is_written_atomically_and_a_damaged_one_recomputed(tmp_path, monk
     files[0].write_text("[" * 200000)  # deeply nested JSON: RecursionError, not out of Hydrodynamics
     with pytest.warns(UserWarning, match="damaged"):
         assert not hd._load_cached("sbt", 20.0)
+    # The warning points at the caller's line, however deep the load is (it named the
+    # dataclass's generated __init__, "<string>:7").
+    script = tmp_path / "user.py"
+    script.write_text("import twolink\ntwolink.Hydrodynamics(20, 'sbt', progress=False)\n")
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120,
+                       env={**os.environ, "TWOLINK_CACHE_DIR": str(tmp_path)})
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.startswith(f"{script}:2: UserWarning: damaged hydrodynamics table cache"), r.stderr
 
 
 def test_a_cached_table_with_a_sound_digest_is_checked_against_a_solve(tmp_path, monkeypatch):

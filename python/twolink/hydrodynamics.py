@@ -97,6 +97,19 @@ def _digest(d: dict) -> str:
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
 
 
+def _user_stacklevel() -> int:
+    """The `warnings.warn` stacklevel, for its caller, of the first frame outside twolink (and
+    outside code that dataclasses generate): a table is loaded from many calls, at many depths."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    frame, level = sys._getframe(1), 1
+    def ours(code) -> bool:
+        return code.co_filename.startswith(here) or (code.co_filename == "<string>" and code.co_name == "__init__")
+
+    while frame is not None and ours(frame.f_code):
+        frame, level = frame.f_back, level + 1
+    return level
+
+
 def _load_cached(model: str, aspect: float) -> bool:
     """Registers the cached table of (model, L/R) if there is a sound one; False otherwise."""
     version = _core.hydro_table_version()
@@ -117,7 +130,8 @@ def _load_cached(model: str, aspect: float) -> bool:
     except FileNotFoundError:
         return False
     except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError):
-        warnings.warn(f"damaged hydrodynamics table cache {path} ignored (recomputed)", UserWarning, stacklevel=4)
+        warnings.warn(f"damaged hydrodynamics table cache {path} ignored (recomputed)", UserWarning,
+                      stacklevel=_user_stacklevel())
         return False
 
 
@@ -130,7 +144,8 @@ def _save_cached(model: str, aspect: float) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         write_atomic(path, lambda f: f.write(json.dumps(d).encode("utf-8")))
     except OSError as e:  # a read-only or full cache is no reason to fail
-        warnings.warn(f"could not cache the hydrodynamics table in {path.parent}: {e}", UserWarning, stacklevel=4)
+        warnings.warn(f"could not cache the hydrodynamics table in {path.parent}: {e}", UserWarning,
+                      stacklevel=_user_stacklevel())
 
 
 def _ensure_table(model: str, aspect: float, cache: bool, progress: bool) -> None:
