@@ -56,6 +56,18 @@ fn first_grid_of_large_stroke(rtol: f64) -> usize {
     let digits = -rtol.log10();
     (((16.0 + 4.0 * digits) / 8.0).round() as usize * 8).max(N_START)
 }
+/// The fewest points a stroke's spectrum allows a grid (a multiple of 8): its highest harmonic
+/// K at or below 3N/8, under the top eighth of the spectrum that the resolution test reads
+/// (`tail`), and, where its harmonics are the multiples of g > 1 (`Stroke::harmonics`), as
+/// many points per period 2π/g as `N_START` per period of the sinusoid. On coarser grids the
+/// top eighth can hold no mode the cycle has (α = 1 + ½ sin 11t on 32 points: every multiple
+/// of 11 misses 15 and 16; harmonics beyond N/2 alias to low modes), so the test sees zeros
+/// and vouches for a cycle that is wrong (there: Δx' 2 % off, sin 31t with the wrong sign).
+pub fn grid_floor(stroke: &Stroke) -> usize {
+    let (k, g) = stroke.harmonics();
+    (8 * k).div_ceil(3).max(N_START * g).max(N_START).div_ceil(8) * 8
+}
+
 /// The first grid of a clustered time (`time_map`): where most such cycles end up (of 64, 96,
 /// 112, 128, 144, 160 and 192 points, 96 took the fewest evaluations over the sinusoid maps of
 /// benches/hydro_speed.py with the map's `WIDTH_R` and `DEPTH`; with the sites' time scales,
@@ -330,10 +342,29 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     if !map.is_identity() {
         n = N_START_CLUSTERED;
     }
+    let floor = grid_floor(stroke);
+    if floor > N_MAX {
+        let (k, g) = stroke.harmonics();
+        let m = format!(
+            "the stroke's harmonics (up to {k}, multiples of {g}) need more than {N_MAX} collocation points ({floor})"
+        );
+        return LimitCycle::failed(
+            swimmer,
+            stroke,
+            opts.samples,
+            Integrator::Collocation,
+            work,
+            Status::NotConverged,
+            m,
+            f64::NAN,
+        );
+    }
+    n = n.max(floor);
     // Newton's first step, from the linearised start and solved loosely, is taken on half the
     // first grid, whose points it does not need (it leaves an error far above the grid's): 6 %
     // fewer right-hand sides over the maps of benches/vs_peers.py, 10 % under slender-body
-    // tables (benches/hydro_speed.py); a third or a quarter of the grid took more.
+    // tables (benches/hydro_speed.py); a third or a quarter of the grid took more. Half the
+    // floor still holds the stroke's harmonics below its Nyquist mode (4K/3 > K points).
     let first_grid_points = n;
     n /= 2;
     // Its nodes are every other node of the first grid's (`StrokeNodes::kept`).

@@ -4,9 +4,10 @@
 //! `shooting` (Newton on the period map with Dormand-Prince) and `collocation`.
 
 use crate::collocation;
+use crate::cycle::Work;
 pub use crate::cycle::{CycleOptions, Integrator, LimitCycle, Samples, Status};
 use crate::error::Error;
-use crate::model::Swimmer;
+use crate::model::{Kinematics, Swimmer};
 use crate::shooting;
 use crate::stroke::Stroke;
 
@@ -33,10 +34,35 @@ pub fn limit_cycle_cancellable(
     }
 }
 
+/// The smallest atol the general RFT solve (`Kinematics::RftSolve`) is vouched for at: its
+/// hinge speed b = a + r' is the difference of two solves, each right to round-off, so where
+/// the exact b is small (isotropic drag, where it vanishes) the displacements carry up to
+/// ~1e-17 of round-off (9e-18 measured at drag ratio 1, α0 up to 6.2, γ from 0.01 to 10),
+/// which an atol below this, times the contract's K, would not cover.
+pub const RFT_ATOL_MIN: f64 = 1e-16;
+
 /// `auto` tries collocation where `CycleOptions::method` chooses it and falls back to
 /// shooting when it does not vouch for its result; the result says so. A solver asked for by
 /// name never gives way.
 fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &dyn Fn() -> bool) -> LimitCycle {
+    if swimmer.kinematics == Kinematics::RftSolve && opts.integration.atol < RFT_ATOL_MIN {
+        let m = format!(
+            "atol {:e} is below {RFT_ATOL_MIN:e}, which kinematics 'rft' cannot vouch for: its b = a + r' is a \
+             difference of two solves, right to ~1e-17 absolute (use the closed forms, exact to round-off of b itself)",
+            opts.integration.atol
+        );
+        let used = opts.method(swimmer);
+        return LimitCycle::failed(
+            swimmer,
+            stroke,
+            opts.samples,
+            used,
+            Work::default(),
+            Status::NotConverged,
+            m,
+            f64::NAN,
+        );
+    }
     match opts.method(swimmer) {
         Integrator::Collocation => {
             let c = collocation::solve(swimmer, stroke, opts, cancel);

@@ -71,7 +71,12 @@ fn closed_form_at(s: f64, c: f64, ratio: f64) -> Coefficients {
     let r = c / (2.0 * q);
     let dr = s * (2.0 * c2 * (1.0 - ratio) - q) / (4.0 * q * q);
     let k = 6.0 * q / (4.0 * q - 3.0 * c2);
-    Coefficients { a, r, dr, b: a + dr, k }
+    // b = a + r' with the cancellation done by hand: q - p = (c² - s²)(1 - ε), so
+    // b = s (1 - ε) (q (c² - s²) + 2 p c²) / (4 p q²), exactly 0 for isotropic drag (ε = 1,
+    // where no stroke swims) and right to round-off relative to itself near it (a + r' left
+    // ~1e-17 there: a displacement of 1e-18 where 0 is exact).
+    let b = s * (1.0 - ratio) * (q * (c2 - s2) + 2.0 * p * c2) / (4.0 * p * q * q);
+    Coefficients { a, r, dr, b, k }
 }
 
 /// Resistive-force rows of both links summed into the 3×3 system K·(ẋ, ẏ, θ̇) = f (Eq. 1-2).
@@ -116,25 +121,39 @@ pub fn rft_velocity(alpha: f64, theta: f64, alpha_dot: f64, gamma: f64, ratio: f
     solve_resistance(k, &f)
 }
 
-/// Coefficients from the general RFT solve in the body frame (θ = 0), r' by a 5-point
-/// central difference; the reference for `closed_form`.
+/// dK/dα of `rft_system`'s matrix: each link turns at dφ/dα = ±1/2 (φ = θ ∓ α/2), so its
+/// direction and normal change at de/dφ = (-cos φ, -sin φ) and ẑ × that.
+fn rft_system_slope(alpha: f64, theta: f64, ratio: f64) -> Matrix3<f64> {
+    let mut dk = Matrix3::zeros();
+    for (sign, phi) in [(-1.0, theta - alpha / 2.0), (1.0, theta + alpha / 2.0)] {
+        let (u, n) = (e(phi), normal(&e(phi)));
+        let (sn, cs) = sin_cos(phi);
+        let du = Vector2::new(-cs, -sn) * (0.5 * sign);
+        let dn = normal(&du);
+        let dkvv = dn * n.transpose() + n * dn.transpose() + (du * u.transpose() + u * du.transpose()) * ratio;
+        dk.fixed_view_mut::<2, 2>(0, 0).add_assign(&dkvv);
+        dk[(0, 2)] += dn[0] / 2.0;
+        dk[(1, 2)] += dn[1] / 2.0;
+        dk[(2, 0)] += dn[0] / 2.0;
+        dk[(2, 1)] += dn[1] / 2.0;
+    }
+    dk
+}
+
+/// Coefficients from the general RFT solve in the body frame (θ = 0), the reference for
+/// `closed_form`; r' from the derivative of that solve, d(K⁻¹f)/dα = -K⁻¹ (dK/dα) K⁻¹ f (a
+/// unit couple's f does not change with α), so that r' is as exact as r (a 5-point difference
+/// at h = 1e-3 left ~2e-7 of it near α = π at small drag ratios, an error no tolerance controls).
 pub fn rft_coefficients(alpha: f64, ratio: f64) -> Coefficients {
-    let solve = |al: f64, alpha_dot: f64, couple: f64| {
-        let (k, f) = rft_system(al, 0.0, alpha_dot, couple, ratio);
-        solve_resistance(k, &f)
-    };
     // A unit couple and no shape change: rotation k about a centre r up the medial line,
     // which moves the hinge sideways at r θ̇. In the body frame "sideways" is x, "up" is y.
-    let centre = |al: f64| {
-        let v = solve(al, 0.0, 1.0);
-        (v[0] / v[2], v[2])
-    };
-    let (r, k) = centre(alpha);
-    let a = solve(alpha, 1.0, 0.0)[1];
-    let h = 1e-3;
-    let dr = (centre(alpha - 2.0 * h).0 - 8.0 * centre(alpha - h).0 + 8.0 * centre(alpha + h).0
-        - centre(alpha + 2.0 * h).0)
-        / (12.0 * h);
+    let (kc, fc) = rft_system(alpha, 0.0, 0.0, 1.0, ratio);
+    let v = solve_resistance(kc, &fc);
+    let dv = -solve_resistance(kc, &(rft_system_slope(alpha, 0.0, ratio) * v));
+    let (r, k) = (v[0] / v[2], v[2]);
+    let dr = (dv[0] * v[2] - v[0] * dv[2]) / (v[2] * v[2]);
+    let (ka, fa) = rft_system(alpha, 0.0, 1.0, 0.0, ratio);
+    let a = solve_resistance(ka, &fa)[1];
     Coefficients { a, r, dr, b: a + dr, k }
 }
 

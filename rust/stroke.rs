@@ -7,6 +7,19 @@ use nalgebra::Complex;
 use crate::error::Error;
 use crate::trig::sin_cos;
 
+/// The share of the largest harmonic's amplitude below which a harmonic does not count for
+/// the stroke's period (`Stroke::harmonics`): counting fewer harmonics can only find a longer
+/// common divisor, so a finer grid floor.
+const DOMINANT: f64 = 1e-3;
+
+fn gcd(a: usize, b: usize) -> usize {
+    if b == 0 {
+        a
+    } else {
+        gcd(b, a % b)
+    }
+}
+
 /// Most harmonics a Fourier stroke may have.
 pub const MAX_HARMONICS: usize = 64;
 /// The smallest stroke amplitude: the net displacement goes as α0³ and the efficiency as α0⁴,
@@ -232,6 +245,23 @@ impl Stroke {
         match self {
             Stroke::Sinusoid { alpha0 } => (0.0, *alpha0),
             Stroke::Fourier { extremes, .. } => (extremes.min, extremes.max),
+        }
+    }
+
+    /// (K, g): the highest harmonic of the stroke, and the greatest common divisor of its
+    /// harmonics of amplitude over `DOMINANT` of the largest (0, 0 for a constant stroke). With
+    /// g > 1 the stroke, and so the limit cycle, has period 2π/g: its spectra live on the
+    /// multiples of g alone (collocation's grid floor, `collocation::grid_floor`).
+    pub fn harmonics(&self) -> (usize, usize) {
+        match self {
+            Stroke::Sinusoid { .. } => (1, 1),
+            Stroke::Fourier { a, b, .. } => {
+                let amp: Vec<f64> = a.iter().zip(b).map(|(x, y)| x.hypot(*y)).collect();
+                let top = amp.iter().fold(0.0f64, |m, v| m.max(*v));
+                let highest = amp.iter().rposition(|v| *v > 0.0).map_or(0, |i| i + 1);
+                let g = (1..=amp.len()).filter(|k| amp[k - 1] > DOMINANT * top).fold(0, gcd);
+                (highest, g)
+            }
         }
     }
 

@@ -127,7 +127,7 @@ fn closed_form_equals_the_nalgebra_rft_solve_at_one_half() {
 #[test]
 fn closed_form_equals_rft_coefficients_and_the_solve_at_other_ratios() {
     let mut rng = Lcg(7);
-    let mut ratios = vec![0.05, 0.2, 0.3, 0.5, 0.8, 1.0];
+    let mut ratios = vec![1e-3, 0.05, 0.2, 0.3, 0.5, 0.8, 1.0];
     ratios.extend((0..6).map(|_| rng.uniform(0.01, 1.0)));
     for &ratio in &ratios {
         for _ in 0..100 {
@@ -141,9 +141,14 @@ fn closed_form_equals_rft_coefficients_and_the_solve_at_other_ratios() {
             {
                 assert!(close(got, want, 1e-12), "{name} at α {al}, ratio {ratio}: {got} vs {want}");
             }
-            // rft_coefficients takes r' by finite differences.
-            assert!(close(rc.dr, cf.dr, 1e-8), "r' at α {al}, ratio {ratio}: {} vs {}", rc.dr, cf.dr);
-            assert!((cf.b - (cf.a + cf.dr)).abs() < 1e-15);
+            // rft_coefficients differentiates the solve (a 5-point difference was off by ~2e-7
+            // near α = π at small drag ratios).
+            for al in [al, PI + 1e-3 * (al - PI)] {
+                let (rc, cf) = (rft_coefficients(al, ratio), closed_form(al, ratio));
+                assert!(close(rc.dr, cf.dr, 1e-11), "r' at α {al}, ratio {ratio}: {} vs {}", rc.dr, cf.dr);
+            }
+            // b is a + r' with the cancellation done by hand: equal to a + r' to its round-off.
+            assert!((cf.b - (cf.a + cf.dr)).abs() <= 1e-15 * (cf.a.abs() + cf.dr.abs()), "b at α {al}, ratio {ratio}");
             // Full velocities at a random orientation.
             let th = rng.uniform(-PI, PI);
             let ad = rng.uniform(-3.0, 3.0);

@@ -44,9 +44,19 @@ def assert_contract(c, p):
 
 @st.composite
 def problems(draw):
-    kind = draw(st.sampled_from(["sinusoid", "sinusoid", "fourier"]))
+    kind = draw(st.sampled_from(["sinusoid", "sinusoid", "fourier", "harmonic"]))
     if kind == "sinusoid":
         stroke = draw(st.floats(_core.DEFAULTS["alpha0_min"], TAU * (1 - 1e-9)))
+    elif kind == "harmonic":
+        # One harmonic k (the cycle's spectra on its multiples alone), perhaps with a ripple at
+        # another: the spectra collocation's resolution test could not see on coarse grids.
+        c0 = draw(st.floats(0.5, TAU - 0.5))
+        room = min(c0, TAU - c0) - 0.01
+        k, ripple = draw(st.integers(2, 24)), draw(st.integers(1, 40))
+        a, b = [0.0] * max(k, ripple), [0.0] * max(k, ripple)
+        b[k - 1] = draw(st.floats(0.05, 0.9)) * room
+        a[ripple - 1] += draw(st.sampled_from([0.0, 1e-3, 1e-2])) * room
+        stroke = twolink.Fourier(c0, a, b)
     else:
         c0 = draw(st.floats(0.5, TAU - 0.5))
         room = min(c0, TAU - c0) - 0.01
@@ -75,6 +85,53 @@ def test_every_converged_result_meets_the_contract(case):
     if integrator != "auto":
         assert c.integrator == integrator  # a named integrator never gives way
     assert_contract(c, p)
+
+
+@pytest.mark.parametrize("stroke", [
+    twolink.Fourier(1.0, [0.0] * 11, [0.0] * 10 + [0.5]),  # ½ sin 11t: 32 points held no mode of it
+    twolink.Fourier(1.2, [0.0] * 31, [1.0] + [0.0] * 29 + [0.01]),  # a ripple at 31, aliased to 1
+    twolink.Fourier(1.0, [0.0] * 31, [0.0] * 30 + [0.5]),  # sin 31t: Δx' had the wrong sign
+    twolink.Fourier(3.0, [0.0] * 8, [0.0] * 7 + [2.9]),  # a large swing at 8 times the frequency
+    twolink.Fourier(2.0, [0.0, 0.4, 0.0, 0.1], [0.0] * 4),  # harmonics 2 and 4: period π
+], ids=["sin11", "ripple31", "sin31", "sin8", "cos2cos4"])
+@pytest.mark.parametrize("integrator", ["auto", "collocation"])
+def test_strokes_of_sparse_or_high_harmonics_are_right_or_not_converged(stroke, integrator):
+    """Collocation's resolution test reads the top eighth of each spectrum; for a stroke of
+    harmonic k alone the cycle's spectra live on the multiples of k, so on a coarse grid that
+    band held none of them (and harmonics beyond N/2 alias), and wrong cycles were vouched for
+    (Δx' off by 2 % to the wrong sign). The grid now starts at `collocation::grid_floor`."""
+    p = dict(stroke=stroke, gamma=0.3, drag_ratio=0.5, rtol=1e-8, atol=1e-10)
+    c = twolink.limit_cycle(stroke, 0.3, rtol=1e-8, atol=1e-10, samples=9, integrator=integrator)
+    if not c.converged:
+        assert integrator == "collocation" and ("harmonics" in c.message or "not resolved" in c.message), c.message
+        return
+    assert_contract(c, p)
+
+
+def test_isotropic_drag_swims_nowhere_exactly_and_the_rft_solve_says_what_it_cannot_vouch_for():
+    # b = a + r' vanishes at drag ratio 1: the closed forms now give 0 to the bit (a + r' left
+    # ~1e-18 of displacement, 72 times K·atol at atol 1e-20); the general solve, a difference of
+    # two solves, is not converged below its round-off instead of wrong.
+    for integrator in ("dopri5", "collocation", "auto"):
+        c = twolink.limit_cycle(2.0, 0.3, drag_ratio=1.0, atol=1e-20, integrator=integrator)
+        assert c.converged and c.dx == 0.0 and c.dy == 0.0 and c.mean_speed == 0.0
+    c = twolink.limit_cycle(2.0, 0.3, drag_ratio=1.0, atol=1e-20, kinematics="rft")
+    assert not c.converged and "kinematics 'rft' cannot vouch for" in c.message and math.isnan(c.dx)
+    c = twolink.limit_cycle(2.0, 0.3, drag_ratio=1.0, atol=1e-16, kinematics="rft")
+    assert c.converged and abs(c.dx) <= K * 1e-16
+
+
+def test_the_rft_solve_is_as_accurate_as_the_closed_forms_at_tight_tolerances():
+    # r' came from a 5-point difference (h = 1e-3), ~2e-7 relative near α = π at small drag
+    # ratios whatever rtol asked: Δy' 30 times its tolerance at rtol 1e-10.
+    s = twolink.Fourier(math.pi, [0.0], [0.1])
+    p = dict(stroke=s, gamma=0.3, drag_ratio=1e-3, rtol=1e-10, atol=1e-16, kinematics="rft")
+    c = twolink.limit_cycle(s, 0.3, drag_ratio=1e-3, rtol=1e-10, atol=1e-16, kinematics="rft")
+    ref = twolink.limit_cycle(s, 0.3, drag_ratio=1e-3, rtol=1e-13, atol=1e-18, samples=accuracy.REF_SAMPLES,
+                              max_periods=400)  # the closed forms: another path to the same model
+    assert c.converged and ref.converged
+    bad = {k: v for k, v in accuracy.ratios(c, ref, p).items() if not v <= K}
+    assert not bad, bad
 
 
 @pytest.mark.parametrize("alpha0,gamma,ratio,rtol", [(6.273380005898297, 87.37413199967452, 0.025128712044352745, 8.3e-5),
