@@ -56,16 +56,18 @@ fn first_grid_of_large_stroke(rtol: f64) -> usize {
     let digits = -rtol.log10();
     (((16.0 + 4.0 * digits) / 8.0).round() as usize * 8).max(N_START)
 }
-/// The fewest points a stroke's spectrum allows a grid (a multiple of 8): its highest harmonic
-/// K at or below 3N/8, under the top eighth of the spectrum that the resolution test reads
-/// (`tail`), and, where its harmonics are the multiples of g > 1 (`Stroke::harmonics`), as
-/// many points per period 2π/g as `N_START` per period of the sinusoid. On coarser grids the
-/// top eighth can hold no mode the cycle has (α = 1 + ½ sin 11t on 32 points: every multiple
-/// of 11 misses 15 and 16; harmonics beyond N/2 alias to low modes), so the test sees zeros
-/// and vouches for a cycle that is wrong (there: Δx' 2 % off, sin 31t with the wrong sign).
+/// The fewest points a stroke's spectrum allows a grid (a multiple of 8): 8K for its highest
+/// harmonic K, and, where its harmonics are the multiples of g > 1 (`Stroke::harmonics`), as
+/// many points per period 2π/g as `N_START` per period of the sinusoid. The resolution test
+/// reads the top eighth of each spectrum (`tail`); a harmonic K makes bumps at its multiples
+/// mK, and those beyond N/2 alias below that band, unseen. At N ≥ 8K the bumps up to 3K are
+/// resolved and 4K, with its lower side-bands, sits in the band (at N/2), so the unseen ones
+/// are those smaller still. On coarser grids the test vouched for wrong cycles: α = 1 + ½ sin
+/// 11t on 32 points (no multiple of 11 in 15..16) had Δx' 2 % off, sin 31t the wrong sign,
+/// and a 2 % ripple at harmonic 26 on 72 points (its 2K alias below the band) 6 × the tolerance.
 pub fn grid_floor(stroke: &Stroke) -> usize {
     let (k, g) = stroke.harmonics();
-    (8 * k).div_ceil(3).max(N_START * g).max(N_START).div_ceil(8) * 8
+    (8 * k).max(N_START * g).max(N_START).div_ceil(8) * 8
 }
 
 /// The first grid of a clustered time (`time_map`): where most such cycles end up (of 64, 96,
@@ -364,7 +366,7 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     // first grid, whose points it does not need (it leaves an error far above the grid's): 6 %
     // fewer right-hand sides over the maps of benches/vs_peers.py, 10 % under slender-body
     // tables (benches/hydro_speed.py); a third or a quarter of the grid took more. Half the
-    // floor still holds the stroke's harmonics below its Nyquist mode (4K/3 > K points).
+    // floor still holds the stroke's harmonics below its Nyquist mode (4K > K).
     let first_grid_points = n;
     n /= 2;
     // Its nodes are every other node of the first grid's (`StrokeNodes::kept`).

@@ -108,6 +108,20 @@ def test_strokes_of_sparse_or_high_harmonics_are_right_or_not_converged(stroke, 
     assert_contract(c, p)
 
 
+def test_a_ripple_whose_multiples_alias_below_the_band_is_right():
+    # Seed 4242 #216 of the second independent scan: on 72 points (K = 26 at 3N/8) the bump at
+    # 2K aliased below the top eighth; sampled θ 13 times its tolerance, Δx' 5.8 times (17 samples:
+    # times on the reference's grid of 2001).
+    s = twolink.Fourier(5.779601565166851, [-0.4806980000010852] + [0.0] * 24 + [-0.0007974692539896146],
+                        [0.049467632121304776] + [0.0] * 24 + [-0.02051969566366496])
+    p = dict(stroke=s, gamma=0.11027157921513434, drag_ratio=0.009276803221313525, rtol=3.919031805658507e-09,
+             atol=3.919031805658507e-11)
+    c = twolink.limit_cycle(s, p["gamma"], drag_ratio=p["drag_ratio"], rtol=p["rtol"], atol=p["atol"], samples=17,
+                            integrator="collocation")
+    assert c.converged, c.message
+    assert_contract(c, p)
+
+
 def test_isotropic_drag_swims_nowhere_exactly_and_the_rft_solve_says_what_it_cannot_vouch_for():
     # b = a + r' vanishes at drag ratio 1: the closed forms now give 0 to the bit (a + r' left
     # ~1e-18 of displacement, 72 times K·atol at atol 1e-20); the general solve, a difference of
