@@ -78,7 +78,9 @@ def _chunk_files(path: Path, name: str) -> set:
     for d, _, fs in os.walk(base):
         rel = Path(d).relative_to(base).parts
         for f in fs:
-            if not f.endswith(".partial"):  # zarr's temporary beside a chunk being written
+            # zarr writes each chunk through a temporary "<chunk>.<uuid>.partial" beside it,
+            # which a writer killed meanwhile leaves behind
+            if not f.endswith(".partial"):
                 try:
                     out.add(tuple(int(p) for p in (*rel, f)))
                 except ValueError:
@@ -351,9 +353,7 @@ def open_store(path):
     for name in root.array_keys():
         if name == "chunk_done" or root[name].ndim != len(root.attrs["layout"]):
             continue
-        # a chunk file gone would read as the fill value; zarr writes each through a temporary
-        # "<chunk>.<uuid>.partial" beside it, which a writer killed meanwhile leaves behind
-        files = sum(not f.endswith(".partial") for _, _, fs in os.walk(path / name / "c") for f in fs)
+        files = len(_chunk_files(path, name))  # a chunk file gone would read as the fill value
         if files != n:
             raise ValueError(f"sweep store {path}: {n - files} chunk file(s) of {name} are missing; "
                              "run the same twolink.sweep(..., store=...) again to recompute them")
