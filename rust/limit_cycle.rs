@@ -45,25 +45,25 @@ pub const RFT_ATOL_MIN: f64 = 1e-16;
 /// shooting when it does not vouch for its result; the result says so. A solver asked for by
 /// name never gives way.
 fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &dyn Fn() -> bool) -> LimitCycle {
+    let method = opts.method(swimmer);
     if swimmer.kinematics == Kinematics::RftSolve && opts.integration.atol < RFT_ATOL_MIN {
         let m = format!(
             "atol {:e} is below {RFT_ATOL_MIN:e}, which kinematics 'rft' cannot vouch for: its b = a + r' is a \
              difference of two solves, right to ~1e-17 absolute (use the closed forms, exact to round-off of b itself)",
             opts.integration.atol
         );
-        let used = opts.method(swimmer);
         return LimitCycle::failed(
             swimmer,
             stroke,
             opts.samples,
-            used,
+            method,
             Work::default(),
             Status::NotConverged,
             m,
             f64::NAN,
         );
     }
-    match opts.method(swimmer) {
+    match method {
         Integrator::Collocation => {
             let c = collocation::solve(swimmer, stroke, opts, cancel);
             if c.converged() || opts.integrator == Integrator::Collocation || cancel() {

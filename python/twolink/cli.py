@@ -18,7 +18,8 @@ import threading
 from pathlib import Path
 
 from . import _validate as check
-from .optimize import MAX_HARMONICS, MAX_ITERATIONS, MAX_STARTS
+from .optimize import (MAX_HARMONICS, MAX_ITERATIONS, MAX_STARTS, _check_max_rate, _check_range, optimize_stroke,
+                       stroke_limits, unit_direction)
 
 #: The default map of `twolink map`: the paper's Fig. 4 ranges, but α0 up to 2π - 1e-3, since E
 #: and ŝ rise all the way to the model's edge α0 = 2π (where the links fold onto each other);
@@ -120,7 +121,7 @@ def _values(name: str, parse, **bounds):
 
 _alpha_grid = _values("alpha0", lambda text: grid(text, allow_log=False), **check.ALPHA0_RANGE)
 _gamma_grid = _values("gamma", grid, **check.GAMMA_RANGE)
-_alpha_list = _values("alpha0", lambda text: _numbers(text), **check.ALPHA0_RANGE)
+_alpha_list = _values("alpha0", _numbers, **check.ALPHA0_RANGE)
 
 
 def _common_tolerances(p):
@@ -139,12 +140,6 @@ def _hydrodynamics_options(p, default: str = "RFT at --drag-ratio"):
     p.add_argument("--aspect-ratio", type=_checked("aspect_ratio", _float, _aspect_ratio), default=None, metavar="L/R",
                    help="link length over radius, for --hydrodynamics (required with it): > e^(3/2) ≈ 4.482 and "
                    "<= 1e20, in [10, 1e6] for sbt")
-
-
-def _max_rate(x: float) -> float:
-    from .optimize import _check_max_rate
-
-    return _check_max_rate(x)
 
 
 def _aspect_ratio(x: float) -> float:
@@ -251,7 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--harmonics", type=_integer("harmonics", 1, MAX_HARMONICS), default=3, help="Fourier harmonics K (default 3)")
     op.add_argument("--alpha-range", type=_range, default=None, metavar="LO:HI",
                     help="the hinge's range, 0 <= LO < HI < 2π (default all of it)")
-    op.add_argument("--max-rate", type=_checked("max_rate", _float, _max_rate), default=None, metavar="R",
+    op.add_argument("--max-rate", type=_checked("max_rate", _float, _check_max_rate), default=None, metavar="R",
                     help="largest |dα/dt|, in units of σ, at least 1e-4")
     op.add_argument("--drag-ratio", type=_drag_ratio, default=None,
                     help=f"drag ratio, in [{check.DRAG_RATIO_MIN:g}, 1] (default {check.PAPER_DRAG_RATIO:g}; set by "
@@ -480,8 +475,6 @@ def cmd_figures(args) -> int:
 def _direction(text: str):
     """up/down/left/right, an angle in radians (from +x, counter-clockwise) or DX,DY, checked by
     `optimize.unit_direction` (the library's own check)."""
-    from .optimize import unit_direction
-
     if text in ("up", "down", "left", "right"):
         return text
     parts = text.split(",")
@@ -501,8 +494,6 @@ def _direction(text: str):
 def _range(text: str):
     """LO:HI, hinge angles with 0 <= LO < HI < 2π, checked by `optimize_stroke`'s own check
     (which also keeps them within the resistance model's valid range, once that is known)."""
-    from .optimize import _check_range
-
     parts = text.split(":")
     if len(parts) != 2:
         raise argparse.ArgumentTypeError(f"expected LO:HI, got {text!r}")
@@ -525,8 +516,6 @@ def cmd_optimize(args) -> int:
     if args.save is not None:
         writable(args.save, "--save", (".json",))
     hyd = _hydrodynamics(args)
-    from .optimize import optimize_stroke, stroke_limits
-
     began = time.perf_counter()
     r = optimize_stroke(args.gamma, objective=args.objective, direction=args.direction, harmonics=args.harmonics,
                         alpha_range=args.alpha_range, max_rate=args.max_rate, drag_ratio=args.drag_ratio,
