@@ -84,6 +84,9 @@ pub const THETA_SHARE: f64 = 0.1;
 pub const CORRECTED_RANGE: f64 = 1.5;
 /// Newton iterations allowed per resolution.
 pub const MAX_NEWTON: usize = 30;
+/// Most times the sampled power may ask θ for more (`CycleOptions::sampled_power_tolerance`):
+/// once is what it takes, the rest is margin for the change of its tolerance with θ.
+const MAX_SAMPLES_ASKED: usize = 3;
 
 /// The periodic spectral differentiation matrix on t_j = 2π j / N (N even).
 pub fn differentiation_matrix(n: usize) -> DMatrix<f64> {
@@ -399,6 +402,10 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
     let mut first_grid = true;
     // Newton's quadratic constant, |s_next| / |s|², carried from grid to grid.
     let mut curvature = 10.0f64;
+    // What the sampled power asks of θ once it is known (`CycleOptions::sampled_power_tolerance`;
+    // with samples only), and how often it has asked for more.
+    let mut samples_tol = f64::INFINITY;
+    let mut samples_asked = 0;
     'grids: loop {
         work.points = n;
         let mut ws = Workspace::take(n);
@@ -456,7 +463,10 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             let step_mean = ws.step.iter().sum::<f64>() / n as f64;
             let shape = ws.step.iter().fold(0.0f64, |m, v| m.max((v - step_mean).abs()));
             let swing = spread(&theta);
-            let (tol_mean, tol_shape) = (opts.theta_tolerance(theta[0]), rtol * swing + atol * swing.min(1.0));
+            let (tol_mean, tol_shape) = (
+                opts.theta_tolerance(theta[0]).min(samples_tol),
+                (rtol * swing + atol * swing.min(1.0)).min(samples_tol),
+            );
             newton_error = step_mean.abs().max(shape);
             // A loosely solved step is no error estimate: it never ends the iteration.
             if damp == 1.0 && !loose && step_mean.abs() <= 0.1 * tol_mean && shape <= 0.1 * tol_shape {
@@ -495,7 +505,7 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
         }
         let theta0 = theta[0];
         let swing = spread(&theta);
-        let theta_tol = (rtol * swing + atol * swing.min(1.0)).min(opts.theta_tolerance(theta0));
+        let theta_tol = (rtol * swing + atol * swing.min(1.0)).min(opts.theta_tolerance(theta0)).min(samples_tol);
         let theta_amp = ws.fft.amplitudes(&theta.iter().map(|v| v - theta0).collect::<Vec<_>>());
         let theta_tail = tail(&theta_amp, n);
         let theta_check = Check { name: "θ", amp: theta_amp, tol: theta_tol };
@@ -555,6 +565,26 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
                 ws.give_back();
                 (n, n_quad) = (finer, finer);
                 continue 'grids;
+            }
+            // With samples, θ to what their power asks too: Newton again on this grid, to
+            // that tolerance (and a finer grid if θ's spectrum then says so).
+            let points = (0..n_quad).map(|j| (at.strokes[j].0, fine[j], rates[j]));
+            match opts.sampled_power_tolerance(swimmer, points, newton_error.max(theta_tail)) {
+                Ok(None) => {}
+                Ok(Some(tol)) if samples_asked < MAX_SAMPLES_ASKED => {
+                    samples_asked += 1;
+                    samples_tol = 0.5 * tol;
+                    ws.give_back();
+                    continue 'grids;
+                }
+                Ok(Some(tol)) => {
+                    let m = format!(
+                        "θ's error {:.1e} is above the {tol:.1e} the sampled power needs with {n} points",
+                        newton_error.max(theta_tail)
+                    );
+                    return fail(work, Status::NotConverged, m, &theta);
+                }
+                Err(m) => return fail(work, Status::NotConverged, m, &theta),
             }
             ws.give_back();
             // The cycle is defined up to whole turns: report the one within half a turn of the

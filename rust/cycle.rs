@@ -22,9 +22,10 @@
 use std::f64::consts::TAU;
 
 use crate::error::Error;
-use crate::model::{Kinematics, Swimmer};
+use crate::model::{Kinematics, Rates, Swimmer};
 use crate::stepper::{Options, Stats};
 use crate::stroke::Stroke;
+use crate::trig::sin_cos;
 
 /// The constant of the accuracy contract (see the module doc), measured by
 /// `benches/accuracy.py` over the whole valid domain on every path.
@@ -170,6 +171,47 @@ impl CycleOptions {
     pub fn theta_tolerance(&self, theta0: f64) -> f64 {
         self.integration.rtol * theta0.abs().max(1.0) + self.integration.atol
     }
+
+    /// What the sampled power asks of θ beyond θ's own tolerance, from the cycle's
+    /// (α, θ, rates) at points over the period and the solver's estimate of θ's error:
+    /// `Ok(None)` where that estimate meets it (always without samples), `Ok(Some(tol))` for the
+    /// tolerance to iterate on, `Err(why)` where that is below what θ can hold in floating point.
+    ///
+    /// P = D α̇² + k G² depends on θ through the buoyant torque G = γ sin(α/2 - θ) alone, so
+    /// ∂P/∂θ = 2 G ∂C_θ/∂θ, and an error δθ moves a sample by |∂P/∂θ| δθ, which the contract
+    /// holds to rtol·max P + atol. Where θ follows α/2 closely (large γ) that asks θ to about
+    /// rtol times half the lag α/2 - θ, far below rtol·max(1, |θ|) and rtol times θ's swing
+    /// (what the solvers' stopping tests ask otherwise). θ's own round-off, 2ε times its
+    /// largest value, may take up the contract's K: the sampled power's error from it was
+    /// measured at about a quarter of round-off/wanted × its tolerance (α0 from 1 to 6.28, γ 300
+    /// and 1000, rtol 1e-13 and 1e-12, against SciPy on the lag itself), so at that limit
+    /// about 2.5 of K = 10.
+    pub fn sampled_power_tolerance(
+        &self,
+        swimmer: &Swimmer,
+        points: impl Iterator<Item = (f64, f64, Rates)>,
+        theta_error: f64,
+    ) -> Result<Option<f64>, String> {
+        if self.samples == 0 {
+            return Ok(None);
+        }
+        let (mut largest, mut slope, mut theta_max) = (0.0f64, 0.0f64, 0.0f64);
+        for (alpha, theta, r) in points {
+            let torque = swimmer.gamma * sin_cos(0.5 * alpha - theta).0;
+            largest = largest.max(r.power.abs());
+            slope = slope.max((2.0 * torque * r.theta_dot_theta).abs());
+            theta_max = theta_max.max(theta.abs());
+        }
+        let wanted = (self.integration.rtol * largest + self.integration.atol) / slope;
+        let round_off = 2.0 * f64::EPSILON * theta_max;
+        if round_off > CONTRACT_K * wanted {
+            return Err(format!(
+                "the sampled power needs θ to {wanted:.1e} (its buoyant torque hangs on the lag α/2 - θ), \
+                 below θ's round-off {round_off:.1e}: ask for no samples or a looser rtol"
+            ));
+        }
+        Ok((theta_error > wanted).then_some(wanted.max(round_off)))
+    }
 }
 
 /// N sample times over one period: t_i = 2π i/(N-1), with t_0 = 0 and t_{N-1} = 2π exactly
@@ -188,11 +230,19 @@ pub fn sample_times(n: usize) -> Vec<f64> {
         .collect()
 }
 
-/// The limit cycle's θ0 within half a turn of the stroke's equilibrium θ = ᾱ/2 (the cycle is
-/// defined up to whole turns), on every path.
+/// The limit cycle's θ0 within half a turn of the stroke's equilibrium θ = ᾱ/2, in
+/// [ᾱ/2 - π, ᾱ/2 + π) (the cycle is defined up to whole turns), on every path. A θ already
+/// there is returned to the bit: at large γ the buoyant torque and the power it dissipates
+/// hang on the lag α/2 - θ, which a round trip through θ - ᾱ/2 + π would round to ulp(π)
+/// (a sampled power 15 times its tolerance at α0 = 2.8e-4, γ = 83).
 pub fn normalise_theta(theta: f64, stroke: &Stroke) -> f64 {
     let centre = 0.5 * stroke.mean();
-    centre + (theta - centre + std::f64::consts::PI).rem_euclid(TAU) - std::f64::consts::PI
+    let turns = ((theta - centre) / TAU + 0.5).floor();
+    if turns == 0.0 {
+        theta
+    } else {
+        theta - turns * TAU
+    }
 }
 
 /// How a limit-cycle computation ended.
@@ -446,6 +496,23 @@ mod tests {
                 assert_eq!(t[n - 1], TAU);
             }
             assert!(t.windows(2).all(|w| w[0] < w[1]) && t.iter().all(|&x| x <= TAU));
+        }
+    }
+
+    #[test]
+    fn theta_within_half_a_turn_is_kept_to_the_bit_and_whole_turns_removed() {
+        let stroke = Stroke::sinusoid(2.758e-4).unwrap();
+        let centre = 0.5 * stroke.mean();
+        // Through θ - ᾱ/2 + π these came back rounded to ulp(π).
+        for theta in [6.881870240520899e-5, -1.3e-7, 1e-300, 0.0, 3.0, -3.1] {
+            assert_eq!(normalise_theta(theta, &stroke).to_bits(), theta.to_bits(), "{theta:e}");
+        }
+        for (theta, turns) in [(7.0, 1.0), (-7.0, -1.0), (100.0, 16.0), (1e4, 1592.0)] {
+            let n = normalise_theta(theta, &stroke);
+            assert!(
+                (n - (theta - turns * TAU)).abs() <= 1e-12 && (n - centre).abs() <= std::f64::consts::PI,
+                "{theta}"
+            );
         }
     }
 

@@ -178,6 +178,10 @@ pub struct PeriodNewton {
     curvature: f64,
     last_step: Option<f64>,
     kicks: usize,
+    /// What the sampled power asks of θ0 (`tighten`), beyond its own tolerance.
+    samples_tol: f64,
+    /// The Newton step of the last full period that closed the cycle (not taken).
+    closing_step: f64,
 }
 
 impl PeriodNewton {
@@ -189,6 +193,8 @@ impl PeriodNewton {
             curvature: 10.0,
             last_step: None,
             kicks: 0,
+            samples_tol: f64::INFINITY,
+            closing_step: 0.0,
         }
     }
 
@@ -203,9 +209,10 @@ impl PeriodNewton {
             self.curvature = (f.abs() / (s * s)).clamp(1e-3, 1e3);
         }
         self.last_step = None;
-        let tol = opts.theta_tolerance(self.theta0);
+        let tol = opts.theta_tolerance(self.theta0).min(self.samples_tol);
         if stable && newton.abs() <= tol {
             if full {
+                self.closing_step = newton;
                 return true;
             }
             self.theta0 += newton;
@@ -226,6 +233,15 @@ impl PeriodNewton {
         }
         self.theta0 = normalise_theta(self.theta0, stroke);
         false
+    }
+
+    /// Asks θ0 to `tol` as well (`CycleOptions::sampled_power_tolerance`) after a full period
+    /// closed the cycle to θ0's own tolerance: θ0 takes the step that period gave, and the next
+    /// period is a full one again.
+    pub fn tighten(&mut self, tol: f64) {
+        self.samples_tol = tol;
+        self.theta0 += self.closing_step;
+        self.full_next = true;
     }
 }
 
@@ -375,7 +391,28 @@ pub fn solve_with<P: PeriodIntegrator>(
             }
             let (f, log_mu) = (sigma * y[ix::U], y[ix::LOG_MU]);
             if newton.update(f, log_mu, true, opts, stroke) {
-                return finish(swimmer, stroke, start, newton.error, &y, samples, work);
+                // With samples, θ0 to what their power asks too (the samples inside the
+                // period are step ends, within the integrator's tolerance of the lag).
+                let points = samples.t.iter().zip(&samples.theta).map(|(&t, &theta)| {
+                    let (alpha, alpha_dot) = stroke.eval(t);
+                    (alpha, theta, swimmer.rates(alpha, alpha_dot, theta))
+                });
+                match opts.sampled_power_tolerance(swimmer, points, newton.error) {
+                    Ok(None) => return finish(swimmer, stroke, start, newton.error, &y, samples, work),
+                    Ok(Some(tol)) if work.periods < opts.max_periods => {
+                        newton.tighten(0.5 * tol);
+                        continue;
+                    }
+                    Ok(Some(tol)) => {
+                        let m = format!(
+                            "the period map did not converge in {} periods (estimated error in θ0 {:.1e} > \
+                             {tol:.1e}, what the sampled power needs)",
+                            opts.max_periods, newton.error
+                        );
+                        return fail(work, Status::NotConverged, m, start);
+                    }
+                    Err(m) => return fail(work, Status::NotConverged, m, start),
+                }
             }
             if work.periods == opts.max_periods {
                 let c = finish(swimmer, stroke, start, newton.error, &y, samples, work);

@@ -6,6 +6,7 @@ independent model of benches/scipy_peer.py."""
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from pathlib import Path
@@ -314,3 +315,52 @@ def test_stokes_and_linearised_displacement_are_error_controlled():
     c = twolink.limit_cycle(5.6, 0.3, drag_ratio=1e-3, rtol=1e-12, atol=1e-14, samples=3)
     dx, dy = c.stokes_displacement()
     assert abs(dx - c.dx) < 1e-7 and abs(dy - c.dy) < 1e-7
+
+
+# --- The sampled power at large γ: θ right relative to the lag --------------------------------------
+
+@functools.lru_cache(maxsize=None)
+def lag_reference(alpha0, gamma, times):
+    """The lag ψ = α/2 - θ at the times (a tuple) over the period by SciPy's DOP853 at rtol 1e-13 on
+    the independent model (benches/scipy_peer.py's C_θ written in ψ, so that the tolerance is
+    relative to the lag itself), a period after a start it forgets (γ k ≥ 1.5 γ), and the power
+    there."""
+    from scipy.integrate import solve_ivp
+
+    t = np.array(times)
+
+    def rhs(_, y):
+        al, ad = peer.stroke(_, alpha0)
+        ca = math.cos(al)
+        return [0.5 * ad - 3.0 * gamma * (3.0 + ca) / (3.0 - ca) * math.sin(y[0])]
+
+    sol = solve_ivp(rhs, (0.0, 2 * TAU), [0.0], method="DOP853", rtol=1e-13,
+                    atol=1e-16 * alpha0 / gamma, t_eval=TAU + t)
+    assert sol.success, sol.message
+    psi = sol.y[0]
+    al, ad = np.array([peer.stroke(x, alpha0) for x in t]).T
+    return psi, np.array([peer.power(a, d, 0.5 * a - p, gamma) for a, d, p in zip(al, ad, psi)])
+
+
+@pytest.mark.parametrize("integrator,alpha0,gamma,rtol,atol", [
+    # θ0 reported within half a turn went through θ - ᾱ/2 + π, which rounded it by 5e-17:
+    # nothing for θ (tolerance 1e-11), but the lag is 1.4e-7, so the sampled power was 15 times
+    # its tolerance (the second independent accuracy check's one case beyond K).
+    ("collocation", 2.7582858920800155e-4, 83.01361701036213, 9.6e-12, 1e-60),
+    ("auto", 2.7582858920800155e-4, 83.01361701036213, 9.6e-12, 1e-60),
+    ("dopri5", 2.7582858920800155e-4, 83.01361701036213, 1e-6, 1e-20),
+    # Newton stopped at rtol times θ's swing, 2.6 times the sampled power's tolerance here
+    # (within K only because its convergence overshoots); now at what the power asks. The
+    # dopri5 cases guard shooting's side of that (they met it before as well).
+    ("collocation", 1.4, 954.0, 9.47e-9, 1e-30),
+    ("dopri5", 1.4, 954.0, 9.47e-9, 1e-14),
+])
+def test_the_sampled_power_at_large_gamma_holds_theta_to_the_lag(integrator, alpha0, gamma, rtol, atol):
+    """P = D α̇² + k G² hangs on θ through the buoyant torque G = γ sin(α/2 - θ): where θ follows
+    α/2 within a small lag, θ must be right relative to the lag, not to max(1, |θ|)."""
+    c = twolink.limit_cycle(alpha0, gamma, rtol=rtol, atol=atol, samples=41, integrator=integrator)
+    assert c.converged, c.message
+    psi, power = lag_reference(alpha0, gamma, tuple(c.t))
+    tol = rtol * np.abs(power).max() + atol
+    assert np.abs(c.power - power).max() <= tol
+    assert np.abs((0.5 * c.alpha - c.theta) - psi).max() <= rtol * np.abs(psi).max() + atol
