@@ -573,14 +573,15 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
                 Ok(None) => {}
                 Ok(Some(tol)) if samples_asked < MAX_SAMPLES_ASKED => {
                     samples_asked += 1;
-                    samples_tol = 0.5 * tol;
+                    samples_tol = tol;
                     ws.give_back();
                     continue 'grids;
                 }
                 Ok(Some(tol)) => {
                     let m = format!(
-                        "θ's error {:.1e} is above the {tol:.1e} the sampled power needs with {n} points",
-                        newton_error.max(theta_tail)
+                        "θ's error {:.1e} is above the {:.1e} the sampled power needs with {n} points",
+                        newton_error.max(theta_tail),
+                        2.0 * tol
                     );
                     return fail(work, Status::NotConverged, m, &theta);
                 }

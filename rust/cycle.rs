@@ -175,7 +175,8 @@ impl CycleOptions {
     /// What the sampled power asks of θ beyond θ's own tolerance, from the cycle's
     /// (α, θ, rates) at points over the period and the solver's estimate of θ's error:
     /// `Ok(None)` where that estimate meets it (always without samples), `Ok(Some(tol))` for the
-    /// tolerance to iterate on, `Err(why)` where that is below what θ can hold in floating point.
+    /// tolerance to iterate on (half of it, a margin for its own change as θ moves), `Err(why)`
+    /// where that is below what θ can hold in floating point.
     ///
     /// P = D α̇² + k G² depends on θ through the buoyant torque G = γ sin(α/2 - θ) alone, so
     /// ∂P/∂θ = 2 G ∂C_θ/∂θ, and an error δθ moves a sample by |∂P/∂θ| δθ, which the contract
@@ -210,7 +211,7 @@ impl CycleOptions {
                  below θ's round-off {round_off:.1e}: ask for no samples or a looser rtol"
             ));
         }
-        Ok((theta_error > wanted).then_some(wanted.max(round_off)))
+        Ok((theta_error > wanted).then_some(0.5 * wanted.max(round_off)))
     }
 }
 
@@ -514,6 +515,37 @@ mod tests {
                 "{theta}"
             );
         }
+    }
+
+    #[test]
+    fn the_sampled_power_asks_theta_to_the_lag_and_refuses_below_round_off() {
+        let stroke = Stroke::sinusoid(6.0).unwrap();
+        let swimmer = Swimmer { gamma: 1000.0, drag_ratio: 0.5, kinematics: Kinematics::ClosedForm };
+        // The lag at large γ, θ̇ ≈ α̇/2 = γ k sin(α/2 - θ), with k from the model.
+        let points = || {
+            sample_times(64).into_iter().map(|t| {
+                let (alpha, alpha_dot) = stroke.eval(t);
+                let lag = (0.5 * alpha_dot / (swimmer.gamma * swimmer.rotation_gain(alpha))).asin();
+                let theta = 0.5 * alpha - lag;
+                (alpha, theta, swimmer.rates(alpha, alpha_dot, theta))
+            })
+        };
+        let opts = |rtol: f64, samples: usize| CycleOptions::new(rtol, 1e-30).unwrap().with_samples(samples).unwrap();
+        assert_eq!(opts(1e-13, 0).sampled_power_tolerance(&swimmer, points(), 1.0), Ok(None));
+        let (mut largest, mut slope) = (0.0f64, 0.0f64);
+        for (alpha, theta, r) in points() {
+            largest = largest.max(r.power);
+            slope = slope.max((2.0 * swimmer.gamma * (0.5 * alpha - theta).sin() * r.theta_dot_theta).abs());
+        }
+        let wanted = 1e-8 * largest / slope;
+        // Lags below 1e-3 here: a thousandth of rtol·max(1, |θ|) or less.
+        assert!(wanted < 1e-3 * 1e-8 * 3.0, "{wanted:e}");
+        let tol = opts(1e-8, 64).sampled_power_tolerance(&swimmer, points(), 1e-9).unwrap().unwrap();
+        assert!((tol - 0.5 * wanted).abs() <= 1e-12 * wanted);
+        assert_eq!(opts(1e-8, 64).sampled_power_tolerance(&swimmer, points(), 0.9 * wanted), Ok(None));
+        // At rtol 1e-13 that is below θ's round-off, 2ε·max|θ| ≈ 1.3e-15, by more than K.
+        let m = opts(1e-13, 64).sampled_power_tolerance(&swimmer, points(), 0.0).unwrap_err();
+        assert!(m.contains("round-off"), "{m}");
     }
 
     #[test]

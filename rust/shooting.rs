@@ -400,14 +400,16 @@ pub fn solve_with<P: PeriodIntegrator>(
                 match opts.sampled_power_tolerance(swimmer, points, newton.error) {
                     Ok(None) => return finish(swimmer, stroke, start, newton.error, &y, samples, work),
                     Ok(Some(tol)) if work.periods < opts.max_periods => {
-                        newton.tighten(0.5 * tol);
+                        newton.tighten(tol);
                         continue;
                     }
                     Ok(Some(tol)) => {
                         let m = format!(
                             "the period map did not converge in {} periods (estimated error in θ0 {:.1e} > \
-                             {tol:.1e}, what the sampled power needs)",
-                            opts.max_periods, newton.error
+                             {:.1e}, what the sampled power needs)",
+                            opts.max_periods,
+                            newton.error,
+                            2.0 * tol
                         );
                         return fail(work, Status::NotConverged, m, start);
                     }
