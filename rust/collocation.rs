@@ -84,6 +84,11 @@ pub const THETA_SHARE: f64 = 0.1;
 pub const CORRECTED_RANGE: f64 = 1.5;
 /// Newton iterations allowed per resolution.
 pub const MAX_NEWTON: usize = 30;
+/// θ's round-off at the nodes, in ε times its largest value (`CycleOptions::sampled_power_tolerance`):
+/// an independent check found collocation's θ off by 1.7-2.2e-15 (8ε·max|θ|) at γ ≈ 680,
+/// rtol 5e-13, where a correctly rounded θ is off by ε/2, and sampled powers at 5-10 (up to 18)
+/// times their tolerance where 2ε had let them through; shooting's θ is within 2ε.
+pub const ROUND_OFF_ULPS: f64 = 16.0;
 /// Most times the sampled power may ask θ for more (`CycleOptions::sampled_power_tolerance`):
 /// once is what it takes, the rest is margin for the change of its tolerance with θ.
 const MAX_SAMPLES_ASKED: usize = 3;
@@ -569,7 +574,7 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             // With samples, θ to what their power asks too: Newton again on this grid, to
             // that tolerance (and a finer grid if θ's spectrum then says so).
             let points = (0..n_quad).map(|j| (at.strokes[j].0, fine[j], rates[j]));
-            match opts.sampled_power_tolerance(swimmer, points, newton_error.max(theta_tail)) {
+            match opts.sampled_power_tolerance(swimmer, points, newton_error.max(theta_tail), ROUND_OFF_ULPS) {
                 Ok(None) => {}
                 Ok(Some(tol)) if samples_asked < MAX_SAMPLES_ASKED => {
                     samples_asked += 1;

@@ -182,16 +182,16 @@ impl CycleOptions {
     /// ∂P/∂θ = 2 G ∂C_θ/∂θ, and an error δθ moves a sample by |∂P/∂θ| δθ, which the contract
     /// holds to rtol·max P + atol. Where θ follows α/2 closely (large γ) that asks θ to about
     /// rtol times half the lag α/2 - θ, far below rtol·max(1, |θ|) and rtol times θ's swing
-    /// (what the solvers' stopping tests ask otherwise). θ's own round-off, 2ε times its
-    /// largest value, may take up the contract's K: the sampled power's error from it was
-    /// measured at about a quarter of round-off/wanted × its tolerance (α0 from 1 to 6.28, γ 300
-    /// and 1000, rtol 1e-13 and 1e-12, against SciPy on the lag itself), so at that limit
-    /// about 2.5 of K = 10.
+    /// (what the solvers' stopping tests ask otherwise). θ's own round-off, `ulps`·ε times its
+    /// largest value (each solver's own measure, `shooting::ROUND_OFF_ULPS`,
+    /// `collocation::ROUND_OFF_ULPS`), may take up the contract's K; the solver's estimate is
+    /// held to the larger of the two.
     pub fn sampled_power_tolerance(
         &self,
         swimmer: &Swimmer,
         points: impl Iterator<Item = (f64, f64, Rates)>,
         theta_error: f64,
+        ulps: f64,
     ) -> Result<Option<f64>, String> {
         if self.samples == 0 {
             return Ok(None);
@@ -204,14 +204,15 @@ impl CycleOptions {
             theta_max = theta_max.max(theta.abs());
         }
         let wanted = (self.integration.rtol * largest + self.integration.atol) / slope;
-        let round_off = 2.0 * f64::EPSILON * theta_max;
+        let round_off = ulps * f64::EPSILON * theta_max;
         if round_off > CONTRACT_K * wanted {
             return Err(format!(
                 "the sampled power needs θ to {wanted:.1e} (its buoyant torque hangs on the lag α/2 - θ), \
                  below θ's round-off {round_off:.1e}: ask for no samples or a looser rtol"
             ));
         }
-        Ok((theta_error > wanted).then_some(0.5 * wanted.max(round_off)))
+        let held = wanted.max(round_off);
+        Ok((theta_error > held).then_some(0.5 * held))
     }
 }
 
@@ -531,7 +532,7 @@ mod tests {
             })
         };
         let opts = |rtol: f64, samples: usize| CycleOptions::new(rtol, 1e-30).unwrap().with_samples(samples).unwrap();
-        assert_eq!(opts(1e-13, 0).sampled_power_tolerance(&swimmer, points(), 1.0), Ok(None));
+        assert_eq!(opts(1e-13, 0).sampled_power_tolerance(&swimmer, points(), 1.0, 2.0), Ok(None));
         let (mut largest, mut slope) = (0.0f64, 0.0f64);
         for (alpha, theta, r) in points() {
             largest = largest.max(r.power);
@@ -540,11 +541,11 @@ mod tests {
         let wanted = 1e-8 * largest / slope;
         // Lags below 1e-3 here: a thousandth of rtol·max(1, |θ|) or less.
         assert!(wanted < 1e-3 * 1e-8 * 3.0, "{wanted:e}");
-        let tol = opts(1e-8, 64).sampled_power_tolerance(&swimmer, points(), 1e-9).unwrap().unwrap();
+        let tol = opts(1e-8, 64).sampled_power_tolerance(&swimmer, points(), 1e-9, 2.0).unwrap().unwrap();
         assert!((tol - 0.5 * wanted).abs() <= 1e-12 * wanted);
-        assert_eq!(opts(1e-8, 64).sampled_power_tolerance(&swimmer, points(), 0.9 * wanted), Ok(None));
+        assert_eq!(opts(1e-8, 64).sampled_power_tolerance(&swimmer, points(), 0.9 * wanted, 2.0), Ok(None));
         // At rtol 1e-13 that is below θ's round-off, 2ε·max|θ| ≈ 1.3e-15, by more than K.
-        let m = opts(1e-13, 64).sampled_power_tolerance(&swimmer, points(), 0.0).unwrap_err();
+        let m = opts(1e-13, 64).sampled_power_tolerance(&swimmer, points(), 0.0, 2.0).unwrap_err();
         assert!(m.contains("round-off"), "{m}");
     }
 

@@ -364,3 +364,17 @@ def test_the_sampled_power_at_large_gamma_holds_theta_to_the_lag(integrator, alp
     tol = rtol * np.abs(power).max() + atol
     assert np.abs(c.power - power).max() <= tol
     assert np.abs((0.5 * c.alpha - c.theta) - psi).max() <= rtol * np.abs(psi).max() + atol
+
+
+def test_samples_below_collocations_round_off_are_refused_not_vouched_for():
+    """An independent check's reproducer: at γ = 680, rtol 4.9e-13 collocation's θ was off by
+    8ε·max|θ| at its nodes, and the sampled power, which needs θ to 1.2e-16 there, was vouched
+    for at 10-18 × its tolerance. Collocation now says why it cannot; without samples the same
+    cycle converges."""
+    stroke = twolink.Fourier(1.506277650900088, [0.38283981965492303, 0.3985097598631399],
+                             [0.9810575448749912, -0.2166843755488021])
+    kw = dict(drag_ratio=0.017510526517996946, rtol=4.943859654359502e-13, atol=6.113879721919027e-28,
+              integrator="collocation")
+    c = twolink.limit_cycle(stroke, 679.7107090596397, samples=41, **kw)
+    assert not c.converged and "round-off" in c.message and np.isnan(c.power).all()
+    assert twolink.limit_cycle(stroke, 679.7107090596397, **kw).converged
