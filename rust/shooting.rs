@@ -346,7 +346,8 @@ fn final_period<P: PeriodIntegrator>(
 /// (`CycleOptions::sampled_power_tolerance`): the sampled power's error from it was measured
 /// at about a quarter of (2ε·max|θ|)/wanted × its tolerance (α0 from 1 to 6.28, γ 300 and 1000,
 /// rtol 1e-13 and 1e-12, against SciPy on the lag itself), so about 2.5 at the limit K = 10;
-/// an independent check found at most 2.6 over 574 cycles at γ ≥ 10.
+/// two independent checks found at most 2.6 over 574 and 6.0 over 1,924 converged cycles at
+/// γ ≥ 10 (Fourier strokes, rtol down to 1e-13).
 pub const ROUND_OFF_ULPS: f64 = 2.0;
 
 /// Samples integrated between two looks at Ctrl-C.
