@@ -330,6 +330,8 @@ def lag_reference(alpha0, gamma, times):
     t = np.array(times)
 
     def rhs(_, y):
+        # peer.c_theta's rate in ψ itself: through θ = α/2 - ψ its round-off (ulp(α/2)) makes
+        # DOP853 at rtol 1e-13 take five times the steps (60 s more for these tests).
         al, ad = peer.stroke(_, alpha0)
         ca = math.cos(al)
         return [0.5 * ad - 3.0 * gamma * (3.0 + ca) / (3.0 - ca) * math.sin(y[0])]
