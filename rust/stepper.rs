@@ -4,15 +4,26 @@
 
 use nalgebra::SVector;
 
-use crate::controller::Controller;
+use crate::controller::{Controller, MIN_FACTOR};
 use crate::tableau::{A, B, C, E, ERROR_ORDER, P, STAGES};
 
 /// A first-order system y' = f(t, y) of dimension N.
 pub trait System<const N: usize> {
     fn rhs(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N>;
+
+    /// A bound on the round-off of each component's rate, per unit time. A rate that is a
+    /// small remainder of large terms carries their round-off, so a step's error estimate
+    /// is at least about h times it, whatever h: near the component's zeros an atol below
+    /// that can never be met (the step shrinks until it is too small). The stepper holds
+    /// each component to at least h times this (what the rate's round-off adds to the step
+    /// anyway); none by default.
+    fn rate_round_off(&self) -> SVector<f64, N> {
+        SVector::<f64, N>::zeros()
+    }
 }
 
-/// Integration settings: tolerances scale the error as atol + rtol·max(|y|, |y_new|).
+/// Integration settings: tolerances scale the error as atol + rtol·max(|y|, |y_new|), atol at
+/// least h times the rate's round-off in each component (`System::rate_round_off`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Options {
     pub rtol: f64,
@@ -117,8 +128,13 @@ fn rms_norm<const N: usize>(x: &SVector<f64, N>, scale: &SVector<f64, N>) -> f64
 }
 
 #[inline]
-fn scale_of<const N: usize>(y: &SVector<f64, N>, y_new: &SVector<f64, N>, o: &Options) -> SVector<f64, N> {
-    y.abs().sup(&y_new.abs()) * o.rtol + SVector::<f64, N>::repeat(o.atol)
+fn scale_of<const N: usize>(
+    y: &SVector<f64, N>,
+    y_new: &SVector<f64, N>,
+    o: &Options,
+    round_off: &SVector<f64, N>,
+) -> SVector<f64, N> {
+    y.abs().sup(&y_new.abs()) * o.rtol + round_off.map(|r| r.max(o.atol))
 }
 
 /// Initial step: Hairer, Nørsett & Wanner, Solving ODEs I, II.4 (as SciPy `select_initial_step`).
@@ -145,6 +161,22 @@ fn initial_step<const N: usize, S: System<N>>(
         (0.01 / d1.max(d2)).powf(1.0 / (ERROR_ORDER as f64 + 1.0))
     };
     (100.0 * h0).min(h1).min(span)
+}
+
+/// The smallest step size `integrate_through` takes at time t.
+#[inline]
+fn min_step(t: f64) -> f64 {
+    10.0 * f64::EPSILON * t.abs().max(1.0)
+}
+
+/// A floor on the estimated first step: a few rejections above `min_step`. Hairer's estimate
+/// scales the rate by atol wherever y0 is zero (a hinge position starting at the origin), so
+/// at an atol far below rtol it asks for steps of ~atol^(1/5) or less, below what the step
+/// floor allows, and the integration would fail at once; from this floor the controller
+/// shrinks or grows the step on the step's own error estimate, as after any step.
+#[inline]
+fn min_first_step(t: f64, span: f64) -> f64 {
+    (min_step(t) / (MIN_FACTOR * MIN_FACTOR * MIN_FACTOR)).min(span)
 }
 
 /// Integrates `sys` from (t0, y0) to t1 > t0, calling `on_step` after every accepted step.
@@ -213,12 +245,13 @@ pub fn integrate_through<const N: usize, S: System<N>>(
     let span = t1 - t0;
     let mut t = t0;
     let mut y = y0;
+    let rate_round_off = sys.rate_round_off();
     let mut k = [SVector::<f64, N>::zeros(); STAGES];
     k[0] = sys.rhs(t, &y);
     stats.nfev += 1;
     let mut h = match o.first_step {
         Some(h) if h > 0.0 => h.min(span),
-        _ => initial_step(sys, t, &y, &k[0], span, o, &mut stats),
+        _ => initial_step(sys, t, &y, &k[0], span, o, &mut stats).max(min_first_step(t, span)),
     };
     let mut controller = Controller::default();
     let mut first_step = f64::NAN;
@@ -230,7 +263,7 @@ pub fn integrate_through<const N: usize, S: System<N>>(
         if stats.accepted + stats.rejected >= o.max_steps {
             return Solution { y, t, stats, first_step, failure: Some(Failure::TooManySteps { t }) };
         }
-        if h < 10.0 * f64::EPSILON * t.abs().max(1.0) {
+        if h < min_step(t) {
             return Solution { y, t, stats, first_step, failure: Some(Failure::StepTooSmall { t }) };
         }
         // Land exactly on the next stop, and do not leave a sliver of a step behind.
@@ -262,7 +295,7 @@ pub fn integrate_through<const N: usize, S: System<N>>(
                 err_vec += kj * (h_try * E[j]);
             }
         }
-        let err = rms_norm(&err_vec, &scale_of(&y, &y_new, o));
+        let err = rms_norm(&err_vec, &scale_of(&y, &y_new, o, &(rate_round_off * h_try)));
         let (accepted, h_next) = controller.accept(if err.is_finite() { err } else { f64::INFINITY }, h_try);
         if accepted {
             stats.accepted += 1;
@@ -384,6 +417,48 @@ mod tests {
         let s = integrate(&Oscillator, 0.0, Vector2::new(1.0, 0.0), 3.0, &o, |_| {});
         // FSAL: 6 evaluations per step attempt, plus the first and the initial-step probe.
         assert_eq!(s.stats.nfev, 6 * (s.stats.accepted + s.stats.rejected) + 2);
+    }
+
+    /// y' = cos t from y(0) = 0, exact sin t, plus a deterministic jitter of up to `jitter`
+    /// (what round-off does to a rate that is a small remainder of large terms), which it
+    /// declares as its rate's round-off if `declared`.
+    struct Cosine {
+        jitter: f64,
+        declared: bool,
+    }
+    impl System<1> for Cosine {
+        fn rhs(&self, t: f64, _y: &SVector<f64, 1>) -> SVector<f64, 1> {
+            let noise = ((t * 1e9).sin() * 1e4).fract();
+            SVector::<f64, 1>::new(t.cos() + self.jitter * noise)
+        }
+        fn rate_round_off(&self) -> SVector<f64, 1> {
+            SVector::<f64, 1>::repeat(if self.declared { self.jitter } else { 0.0 })
+        }
+    }
+
+    #[test]
+    fn a_zero_start_at_the_smallest_atol_is_integrated_to_rtol() {
+        // Hairer's first-step estimate scales the rate by atol where y0 = 0: at atol 1e-300 it
+        // asked for a step of ~1e-62 and the integration stopped at once as too small.
+        let o = Options { rtol: 1e-10, atol: 1e-300, ..Options::default() };
+        let sys = Cosine { jitter: 0.0, declared: false };
+        let s = integrate(&sys, 0.0, SVector::<f64, 1>::zeros(), 1.0, &o, |_| {});
+        assert!(s.failure.is_none(), "{:?}", s.failure);
+        assert!((s.y[0] - 1f64.sin()).abs() < 1e-9 * 1f64.sin(), "{}", s.y[0]);
+    }
+
+    #[test]
+    fn a_rate_with_round_off_crosses_zero_at_the_smallest_atol_when_it_says_so() {
+        // Near y = sin t's zero at π the tolerance is rtol |y| ~ rtol h, while the error
+        // estimate is at least h times the rate's round-off: never met at rtol 1e-6.
+        let o = Options { rtol: 1e-6, atol: 1e-300, ..Options::default() };
+        let y0 = SVector::<f64, 1>::zeros();
+        let silent = integrate(&Cosine { jitter: 1e-3, declared: false }, 0.0, y0, 4.0, &o, |_| {});
+        assert!(silent.failure.is_some(), "the test's premise: {:?}", silent.failure);
+        let s = integrate(&Cosine { jitter: 1e-3, declared: true }, 0.0, y0, 4.0, &o, |_| {});
+        assert!(s.failure.is_none(), "{:?}", s.failure);
+        // Within what the jitter adds over [0, 4] (4e-3 at most) and the tolerance.
+        assert!((s.y[0] - 4f64.sin()).abs() < 4e-3, "{}", s.y[0]);
     }
 
     #[test]
