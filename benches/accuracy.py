@@ -1,10 +1,11 @@
 """The accuracy scan: every converged result held against the accuracy contract.
 
-`python benches/accuracy.py [--points N] [--seed S] [--quick]` draws N problems (default 2000)
+`python benches/accuracy.py [--points N] [--seed S] [--quick] [--tiny-atol]` draws N problems (default 2000)
 over the whole valid domain: α0 in [1e-4, 2π) (uniform, and log-uniform for a quarter),
 γ log-uniform over [1e-6, 1e3], the drag ratio log-uniform over [1e-3, 1] (the paper's 1/2
 for a quarter), Fourier strokes for a fifth, rtol log-uniform over [1e-12, 1e-4] with
-atol = rtol·1e-2. Each is solved by every integrator ("auto", "dopri5", "collocation") and
+atol = rtol·1e-2 (with `--tiny-atol`, atol log-uniform over [1e-300, rtol·1e-2] instead:
+nearly pure relative control, the atol range's far end). Each is solved by every integrator ("auto", "dopri5", "collocation") and
 compared with a reference at rtol 1e-13 computed by a *different* path: a collocation result
 against Dormand-Prince shooting, a shooting result against collocation (or, where collocation
 cannot reach 1e-13 nor 1e-12, the same path at rtol 1e-13: the table counts these).
@@ -41,7 +42,7 @@ FIGURES = ("theta0", "dx", "dy", "hinge_dx", "hinge_dy", "mean_speed", "mean_pow
            "floquet_exponent", "samples")
 
 
-def draw(rng: np.random.Generator, n: int) -> list[dict]:
+def draw(rng: np.random.Generator, n: int, tiny_atol: bool = False) -> list[dict]:
     """n problems over the valid domain (see the module doc)."""
     lo_g, hi_g = _core.DEFAULTS["gamma_range"]
     lo_e = _core.DEFAULTS["drag_ratio_range"][0]
@@ -57,7 +58,10 @@ def draw(rng: np.random.Generator, n: int) -> list[dict]:
             stroke = min(stroke, TAU * (1 - 1e-9))
         else:
             stroke = float(rng.uniform(_core.DEFAULTS["alpha0_min"], TAU))
-        out.append(dict(stroke=stroke, gamma=gamma, drag_ratio=ratio, rtol=rtol, atol=rtol * 1e-2))
+        atol = rtol * 1e-2
+        if tiny_atol:
+            atol = float(10 ** rng.uniform(math.log10(_core.DEFAULTS["atol_range"][0]), math.log10(atol)))
+        out.append(dict(stroke=stroke, gamma=gamma, drag_ratio=ratio, rtol=rtol, atol=atol))
     return out
 
 
@@ -89,7 +93,10 @@ def reference(p: dict, path: str):
     rtol.
     Returns (reference, same_path); a reference that did not converge leaves the result
     unjudged (counted)."""
-    kw = dict(drag_ratio=p["drag_ratio"], atol=REF_ATOL, samples=REF_SAMPLES, max_periods=400)
+    # Below an atol of 1e-14 (`--tiny-atol`), 100 times below the result's atol, so a figure
+    # whose scale is tiny is judged against a reference held to its own rtol.
+    ref_atol = REF_ATOL if p["atol"] >= 1e-14 else max(_core.DEFAULTS["atol_range"][0], p["atol"] * 1e-2)
+    kw = dict(drag_ratio=p["drag_ratio"], atol=ref_atol, samples=REF_SAMPLES, max_periods=400)
     other = "dopri5" if path == "collocation" else "collocation"
     tries = [(other, REF_RTOL), (other, 1e-12), (path, REF_RTOL)]
     tries += [(q, r) for r in (1e-12, 1e-11, 1e-10) if r <= p["rtol"] / 100 for q in (other, path)
@@ -173,10 +180,11 @@ def main(argv=None) -> int:
     ap.add_argument("--points", type=int, default=2000)
     ap.add_argument("--seed", type=int, default=2010)
     ap.add_argument("--quick", action="store_true", help="60 points")
+    ap.add_argument("--tiny-atol", action="store_true", help="atol log-uniform over [1e-300, rtol·1e-2]")
     args = ap.parse_args(argv)
     n = 60 if args.quick else args.points
     rng = np.random.default_rng(args.seed)
-    problems = draw(rng, n)
+    problems = draw(rng, n, args.tiny_atol)
     began = time.perf_counter()
     worst = {}  # (path, region) -> figure -> max ratio
     counts = {}  # path -> [converged and judged, not converged, wrong, converged with no reference]
@@ -212,7 +220,8 @@ def main(argv=None) -> int:
         if (i + 1) % 100 == 0:
             print(f"... {i + 1}/{n} problems, {time.perf_counter() - began:.0f} s", file=sys.stderr, flush=True)
 
-    print(f"# Accuracy scan: {n} problems × {len(INTEGRATORS)} integrators, seed {args.seed}, "
+    atols = "atol log-uniform over [1e-300, rtol·1e-2]" if args.tiny_atol else "atol = rtol·1e-2"
+    print(f"# Accuracy scan: {n} problems × {len(INTEGRATORS)} integrators, seed {args.seed}, {atols}, "
           f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC, {platform.node()} ({platform.machine()}), "
           f"twolink {twolink.__version__}, {time.perf_counter() - began:.0f} s")
     print(f"contract: |error| <= K·(rtol·s + atol), K = {K:g}; worst error/tolerance ratio per path and region\n")

@@ -691,32 +691,41 @@ fn trajectory<'py>(
         }
         let watch = SignalWatch::new();
         let rows = py.detach(|| {
-            let sys = FullPeriod(shooting::Frame::new(&sw, &st, theta0, 1.0, false));
             let y0 = nalgebra::SVector::<f64, 12>::zeros();
-            let mut out: Vec<[f64; 12]> = Vec::with_capacity(ts.len());
-            let mut next = 0;
-            while next < ts.len() && ts[next] == 0.0 {
-                out.push(y0.into());
-                next += 1;
-            }
             let mut stops: Vec<f64> = ts.iter().copied().filter(|&t| t > 0.0).chain([std::f64::consts::TAU]).collect();
             stops.dedup(); // a repeated time is one stop (a step of length 0 has no dense output)
-            let sol = integrate_through_cancellable(
-                &sys,
-                0.0,
-                y0,
-                &stops,
-                &o,
-                shooting::SAMPLE_BATCH,
-                &|| watch.cancelled(),
-                |step| {
-                    while next < ts.len() && ts[next] <= step.t {
-                        out.push(step.dense(ts[next]).into());
-                        next += 1;
-                    }
-                },
-            );
-            (out, sol.failure)
+                           // As in shooting: θ - θ0 held to its rate's round-off only if the run fails without.
+            let floored = std::cell::Cell::new(false);
+            loop {
+                let frame = shooting::Frame::new(&sw, &st, theta0, 1.0, false);
+                let frame =
+                    if floored.get() { frame.with_rotation_bound(shooting::rotation_bound(&sw, &st)) } else { frame };
+                let sys = FullPeriod(frame);
+                let mut out: Vec<[f64; 12]> = Vec::with_capacity(ts.len());
+                let mut next = 0;
+                while next < ts.len() && ts[next] == 0.0 {
+                    out.push(y0.into());
+                    next += 1;
+                }
+                let sol = integrate_through_cancellable(
+                    &sys,
+                    0.0,
+                    y0,
+                    &stops,
+                    &o,
+                    shooting::SAMPLE_BATCH,
+                    &|| watch.cancelled(),
+                    |step| {
+                        while next < ts.len() && ts[next] <= step.t {
+                            out.push(step.dense(ts[next]).into());
+                            next += 1;
+                        }
+                    },
+                );
+                if !shooting::needs_floor(&sol.failure, &floored) {
+                    break (out, sol.failure);
+                }
+            }
         });
         let rows = watch.into_result(rows)?;
         if let Some(f) = rows.1 {

@@ -574,7 +574,7 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             // With samples, θ to what their power asks too: Newton again on this grid, to
             // that tolerance (and a finer grid if θ's spectrum then says so).
             let points = (0..n_quad).map(|j| (at.strokes[j].0, fine[j], rates[j]));
-            match opts.sampled_power_tolerance(swimmer, points, newton_error.max(theta_tail), ROUND_OFF_ULPS) {
+            match opts.sampled_power_tolerance(swimmer, points, newton_error.max(theta_tail), ROUND_OFF_ULPS, 0.0) {
                 Ok(None) => {}
                 Ok(Some(tol)) if samples_asked < MAX_SAMPLES_ASKED => {
                     samples_asked += 1;

@@ -184,14 +184,16 @@ impl CycleOptions {
     /// rtol times half the lag α/2 - θ, far below rtol·max(1, |θ|) and rtol times θ's swing
     /// (what the solvers' stopping tests ask otherwise). θ's own round-off, `ulps`·ε times its
     /// largest value (each solver's own measure, `shooting::ROUND_OFF_ULPS`,
-    /// `collocation::ROUND_OFF_ULPS`), may take up the contract's K; the solver's estimate is
-    /// held to the larger of the two.
+    /// `collocation::ROUND_OFF_ULPS`) plus the solver's own error `floor` (shooting's, where
+    /// its integrator holds θ to its rate's round-off: `shooting::Frame::theta_floor`), may
+    /// take up the contract's K; the solver's estimate is held to the larger of the two.
     pub fn sampled_power_tolerance(
         &self,
         swimmer: &Swimmer,
         points: impl Iterator<Item = (f64, f64, Rates)>,
         theta_error: f64,
         ulps: f64,
+        floor: f64,
     ) -> Result<Option<f64>, String> {
         if self.samples == 0 {
             return Ok(None);
@@ -204,7 +206,7 @@ impl CycleOptions {
             theta_max = theta_max.max(theta.abs());
         }
         let wanted = (self.integration.rtol * largest + self.integration.atol) / slope;
-        let round_off = ulps * f64::EPSILON * theta_max;
+        let round_off = ulps * f64::EPSILON * theta_max + floor;
         if round_off > CONTRACT_K * wanted {
             return Err(format!(
                 "the sampled power needs θ to {wanted:.1e} (its buoyant torque hangs on the lag α/2 - θ), \
@@ -532,7 +534,7 @@ mod tests {
             })
         };
         let opts = |rtol: f64, samples: usize| CycleOptions::new(rtol, 1e-30).unwrap().with_samples(samples).unwrap();
-        assert_eq!(opts(1e-13, 0).sampled_power_tolerance(&swimmer, points(), 1.0, 2.0), Ok(None));
+        assert_eq!(opts(1e-13, 0).sampled_power_tolerance(&swimmer, points(), 1.0, 2.0, 0.0), Ok(None));
         let (mut largest, mut slope) = (0.0f64, 0.0f64);
         for (alpha, theta, r) in points() {
             largest = largest.max(r.power);
@@ -541,12 +543,18 @@ mod tests {
         let wanted = 1e-8 * largest / slope;
         // Lags below 1e-3 here: a thousandth of rtol·max(1, |θ|) or less.
         assert!(wanted < 1e-3 * 1e-8 * 3.0, "{wanted:e}");
-        let tol = opts(1e-8, 64).sampled_power_tolerance(&swimmer, points(), 1e-9, 2.0).unwrap().unwrap();
+        let tol = opts(1e-8, 64).sampled_power_tolerance(&swimmer, points(), 1e-9, 2.0, 0.0).unwrap().unwrap();
         assert!((tol - 0.5 * wanted).abs() <= 1e-12 * wanted);
-        assert_eq!(opts(1e-8, 64).sampled_power_tolerance(&swimmer, points(), 0.9 * wanted, 2.0), Ok(None));
+        assert_eq!(opts(1e-8, 64).sampled_power_tolerance(&swimmer, points(), 0.9 * wanted, 2.0, 0.0), Ok(None));
         // At rtol 1e-13 that is below θ's round-off, 2ε·max|θ| ≈ 1.3e-15, by more than K.
-        let m = opts(1e-13, 64).sampled_power_tolerance(&swimmer, points(), 0.0, 2.0).unwrap_err();
+        let m = opts(1e-13, 64).sampled_power_tolerance(&swimmer, points(), 0.0, 2.0, 0.0).unwrap_err();
         assert!(m.contains("round-off"), "{m}");
+        // A solver's own error floor counts with the round-off: at rtol 1e-8 one of 100 × what
+        // the samples need is refused, and one below it is what the estimate is held to.
+        let m = opts(1e-8, 64).sampled_power_tolerance(&swimmer, points(), 0.0, 2.0, 100.0 * wanted).unwrap_err();
+        assert!(m.contains("round-off"), "{m}");
+        let tol = opts(1e-8, 64).sampled_power_tolerance(&swimmer, points(), 1e-9, 2.0, 3.0 * wanted).unwrap().unwrap();
+        assert!(tol > 1.5 * wanted && tol < 1.6 * wanted, "{tol:e} {wanted:e}");
     }
 
     #[test]

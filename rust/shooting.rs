@@ -12,6 +12,7 @@
 //! to the swing; where θ follows α/2 closely (large γ) the buoyant couple and the power it
 //! dissipates are set by the small lag α/2 - θ, which must be accurate relative to itself.
 
+use std::cell::{Cell, OnceCell};
 use std::f64::consts::TAU;
 
 use nalgebra::SVector;
@@ -36,6 +37,10 @@ pub struct Frame<'a> {
     pub start: Heading,
     /// The stroke and the linearised swing Θ.
     swing: linearised::Swing<'a>,
+    /// w's rate round-off per unit time (`with_rotation_bound`; none until given).
+    w_rate_round_off: f64,
+    /// α_max/2 + |θ0| + the swing: a bound on the lag's terms (`with_rotation_bound`).
+    lag_scale: f64,
 }
 
 impl<'a> Frame<'a> {
@@ -47,6 +52,8 @@ impl<'a> Frame<'a> {
             linear,
             start: Heading::new(theta0),
             swing: linearised::Swing::new(swimmer, stroke),
+            w_rate_round_off: 0.0,
+            lag_scale: 0.0,
         }
     }
 
@@ -66,6 +73,56 @@ impl<'a> Frame<'a> {
     fn swing(&self, t: f64, w: f64) -> f64 {
         self.at(t, w).2
     }
+
+    /// The frame with w held to its rate's round-off (`rate_round_off`), which `rotation_bound`,
+    /// a bound on the buoyant rotation rate, sets: what shooting runs an integration again with
+    /// after it failed without (`needs_floor`).
+    pub fn with_rotation_bound(mut self, bound: f64) -> Self {
+        let (_, hi) = self.stroke.range();
+        self.lag_scale = 0.5 * hi + self.start.theta.abs() + linearised::swing(self.swimmer, self.stroke);
+        self.w_rate_round_off = W_RATE_ROUND_OFF_ULPS * f64::EPSILON * self.lag_scale * bound / self.sigma;
+        self
+    }
+
+    /// What holding w to its rate's round-off (rather than to an atol below it) may leave in
+    /// θ: `THETA_FLOOR_FACTOR` × `W_RATE_ROUND_OFF_ULPS`·ε·(α_max/2 + |θ0| + the swing), where
+    /// that floor is above `atol` over a step of up to 2π; 0 where it is not.
+    pub fn theta_floor(&self, atol: f64) -> f64 {
+        if atol >= TAU * self.w_rate_round_off {
+            return 0.0;
+        }
+        THETA_FLOOR_FACTOR * W_RATE_ROUND_OFF_ULPS * f64::EPSILON * self.lag_scale
+    }
+
+    /// The state's rate round-off (`System::rate_round_off`), w's in component `ix::U` (0):
+    /// w's rate is (C_θ - Θ')/σ, and C_θ = γ k sin(α/2 - θ) carries the round-off of the lag,
+    /// a few ε(α/2 + |θ|), times γ k. Without it an atol far below rtol can never be met where
+    /// w passes through zero at large γ: the step shrinks until it is too small.
+    fn rate_round_off<const N: usize>(&self) -> SVector<f64, N> {
+        let mut r = SVector::<f64, N>::zeros();
+        r[ix::U] = self.w_rate_round_off;
+        r
+    }
+}
+
+/// The rate round-off w is held to, in ε (α_max/2 + |θ0| + the swing) max γk / σ
+/// (`Frame::with_rotation_bound`; the bound is pessimistic, the rate's actual round-off a few
+/// to ten times below it), so that what the floor lets through stays near what that round-off
+/// does to θ anyway. At 0.1 (and 0.03) every one of 40 sinusoids with γ from 10 to 1000 and α0
+/// from 1e-4 to 3 converges at atol 1e-300, none of which did before; at 0.01, 38, and at
+/// 0.003, 3. The sampled power's error at tiny α0 and large γ, where it needs θ to its
+/// round-off, grows with it: 3.5, 6 and 30 × its tolerance at 0.1, 0.5 and 2 (α0 = 1e-3,
+/// γ = 900, rtol 1e-12).
+pub const W_RATE_ROUND_OFF_ULPS: f64 = 0.1;
+
+/// θ's error from that floor, in `W_RATE_ROUND_OFF_ULPS`·ε·(α_max/2 + |θ0| + the swing)
+/// (`Frame::theta_floor`): measured at up to ~10 (the case above), taken at 16.
+pub const THETA_FLOOR_FACTOR: f64 = 16.0;
+
+/// The largest buoyant rotation rate γ k(α) over the stroke (on 33 of its times), for
+/// `Frame::with_rotation_bound`.
+pub fn rotation_bound(swimmer: &Swimmer, stroke: &Stroke) -> f64 {
+    (0..=32).map(|i| swimmer.rotation_gain(stroke.eval(TAU * i as f64 / 32.0).0)).fold(0.0, f64::max) * swimmer.gamma
 }
 
 /// One period of w with ln μ: what Newton's iterations carry (state (w, ln μ)).
@@ -78,6 +135,10 @@ impl System<2> for PeriodMap<'_> {
         let (alpha, _, u, du) = f.at(t, y[0]);
         let (c, dc) = f.swimmer.buoyant_rotation(alpha, f.start.theta + u);
         SVector::<f64, 2>::new((c - du) / f.sigma, dc)
+    }
+
+    fn rate_round_off(&self) -> SVector<f64, 2> {
+        self.0.rate_round_off()
     }
 }
 
@@ -135,6 +196,10 @@ impl System<8> for FullPeriod<'_> {
     fn rhs(&self, t: f64, y: &SVector<f64, 8>) -> SVector<f64, 8> {
         SVector::<f64, 8>::from(self.head(t, y[ix::U]).0)
     }
+
+    fn rate_round_off(&self) -> SVector<f64, 8> {
+        self.0.rate_round_off()
+    }
 }
 
 impl System<12> for FullPeriod<'_> {
@@ -155,6 +220,10 @@ impl System<12> for FullPeriod<'_> {
             r.hinge[0],
             r.hinge[1],
         ])
+    }
+
+    fn rate_round_off(&self) -> SVector<f64, 12> {
+        self.0.rate_round_off()
     }
 }
 
@@ -368,7 +437,22 @@ pub fn solve_with<P: PeriodIntegrator>(
     cancel: &dyn Fn() -> bool,
 ) -> LimitCycle {
     let sigma = rest_scale(swimmer, stroke);
-    let frame = |theta0: f64| Frame::new(swimmer, stroke, theta0, sigma, true);
+    // w is held to its rate's round-off (`Frame::with_rotation_bound`) from the first
+    // integration that failed for want of it on: runs that never need it are unchanged.
+    let floored = Cell::new(false);
+    let bound = OnceCell::new();
+    let frame = |theta0: f64| {
+        let f = Frame::new(swimmer, stroke, theta0, sigma, true);
+        if floored.get() {
+            f.with_rotation_bound(*bound.get_or_init(|| rotation_bound(swimmer, stroke)))
+        } else {
+            f
+        }
+    };
+    let failed_at = |periods: usize, f: Failure| {
+        let held = if floored.get() { " (w held to its rate's round-off)" } else { "" };
+        format!("integration of period {periods} failed: {f}{held}")
+    };
     let mut o = opts.integration;
     let mut work = Work::default();
     let guess = opts.theta_guess.unwrap_or_else(|| linearised::theta(swimmer, stroke, 0.0));
@@ -387,15 +471,16 @@ pub fn solve_with<P: PeriodIntegrator>(
         work.periods += 1;
         work.iterations += 1;
         if run_full {
-            let (y, samples, st, failure) = final_period(integ, frame(start), &tightened(&o), &times, cancel);
+            let run = || final_period(integ, frame(start), &tightened(&o), &times, cancel);
+            let (mut y, mut samples, st, mut failure) = run();
             work.stats += st;
+            if needs_floor(&failure, &floored) {
+                let st;
+                (y, samples, st, failure) = run();
+                work.stats += st;
+            }
             if let Some(f) = failure {
-                return fail(
-                    work,
-                    Status::IntegrationFailed,
-                    format!("integration of period {} failed: {f}", work.periods),
-                    start,
-                );
+                return fail(work, Status::IntegrationFailed, failed_at(work.periods, f), start);
             }
             let (f, log_mu) = (sigma * y[ix::U], y[ix::LOG_MU]);
             if newton.update(f, log_mu, true, opts, stroke) {
@@ -405,7 +490,8 @@ pub fn solve_with<P: PeriodIntegrator>(
                     let (alpha, alpha_dot) = stroke.eval(t);
                     (alpha, theta, swimmer.rates(alpha, alpha_dot, theta))
                 });
-                match opts.sampled_power_tolerance(swimmer, points, newton.error, ROUND_OFF_ULPS) {
+                let floor = frame(start).theta_floor(tightened(&o).atol);
+                match opts.sampled_power_tolerance(swimmer, points, newton.error, ROUND_OFF_ULPS, floor) {
                     Ok(None) => return finish(swimmer, stroke, start, newton.error, &y, samples, work),
                     Ok(Some(tol)) if work.periods < opts.max_periods => {
                         newton.tighten(tol);
@@ -435,15 +521,15 @@ pub fn solve_with<P: PeriodIntegrator>(
             }
         } else {
             let rough = if work.periods == 1 && opts.theta_guess.is_none() { loosened(&o) } else { None };
-            let sol: Solution<2> = integ.period(&PeriodMap(frame(start)), rough.as_ref().unwrap_or(&o));
+            let run = || -> Solution<2> { integ.period(&PeriodMap(frame(start)), rough.as_ref().unwrap_or(&o)) };
+            let mut sol = run();
             work.stats += sol.stats;
+            if needs_floor(&sol.failure, &floored) {
+                sol = run();
+                work.stats += sol.stats;
+            }
             if let Some(fl) = sol.failure {
-                return fail(
-                    work,
-                    Status::IntegrationFailed,
-                    format!("integration of period {} failed: {fl}", work.periods),
-                    start,
-                );
+                return fail(work, Status::IntegrationFailed, failed_at(work.periods, fl), start);
             }
             if sol.first_step.is_finite() && rough.is_none() {
                 o.first_step = Some(sol.first_step);
@@ -456,6 +542,18 @@ pub fn solve_with<P: PeriodIntegrator>(
         }
     }
     fail(work, Status::NotConverged, not_settled(opts, newton.error, newton.theta0), newton.theta0)
+}
+
+/// Whether an integration failed as one does where an atol far below rtol asks w for less
+/// than its rate's round-off (the step too small, or too many steps) before w was held to it:
+/// if so, holds it from now on (`floored`), to run the integration again.
+pub fn needs_floor(failure: &Option<Failure>, floored: &Cell<bool>) -> bool {
+    let starved = matches!(failure, Some(Failure::StepTooSmall { .. } | Failure::TooManySteps { .. }));
+    let retry = starved && !floored.get();
+    if retry {
+        floored.set(true);
+    }
+    retry
 }
 
 fn not_settled(opts: &CycleOptions, error: f64, theta0: f64) -> String {

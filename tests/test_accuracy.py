@@ -356,6 +356,11 @@ def lag_reference(alpha0, gamma, times):
     # dopri5 cases guard shooting's side of that (they met it before as well).
     ("collocation", 1.4, 954.0, 9.47e-9, 1e-30),
     ("dopri5", 1.4, 954.0, 9.47e-9, 1e-14),
+    # Pure relative control: dopri5 stopped at t = 0 here (its first step), and a first floor
+    # on w's tolerance at θ's round-off, not its rate's, let the power through at 14 × (tiny
+    # α0, where θ, and so its round-off, is small).
+    ("dopri5", 8.036445519176474e-4, 200.2766969326224, 1.2766984327242726e-12, 7.8e-134),
+    ("dopri5", 1.4, 954.0, 9.47e-9, 1e-300),
 ])
 def test_the_sampled_power_at_large_gamma_holds_theta_to_the_lag(integrator, alpha0, gamma, rtol, atol):
     """P = D α̇² + k G² hangs on θ through the buoyant torque G = γ sin(α/2 - θ): where θ follows
@@ -366,6 +371,21 @@ def test_the_sampled_power_at_large_gamma_holds_theta_to_the_lag(integrator, alp
     tol = rtol * np.abs(power).max() + atol
     assert np.abs(c.power - power).max() <= tol
     assert np.abs((0.5 * c.alpha - c.theta) - psi).max() <= rtol * np.abs(psi).max() + atol
+
+
+@pytest.mark.parametrize("alpha0,gamma,rtol", [
+    (1e-3, 30.0, 1e-10), (1.0, 300.0, 1e-6), (3.0, 1000.0, 1e-10), (6.0, 0.3, 1e-13), (0.85, 459.2, 1.1e-12),
+])
+def test_dopri5_at_the_smallest_atol_converges_and_meets_the_contract(alpha0, gamma, rtol):
+    """atol = 1e-300 is pure relative control. Hairer's first-step estimate scales the rate by
+    atol where the state starts at zero, and asked for steps far below the step floor, so
+    dopri5 stopped at t = 0 at any atol below ~1e-80; at large γ, w's rate carries the lag's
+    round-off times γk/σ, so where w passes through zero an atol far below rtol was never met
+    and it ran out of steps (or stopped as too small). Both now converge, within the contract."""
+    p = dict(stroke=alpha0, gamma=gamma, drag_ratio=0.5, rtol=rtol, atol=1e-300)
+    c = twolink.limit_cycle(alpha0, gamma, rtol=rtol, atol=1e-300, samples=9, integrator="dopri5")
+    assert c.converged, c.message
+    assert_contract(c, p)
 
 
 def test_samples_below_collocations_round_off_are_refused_not_vouched_for():
