@@ -116,8 +116,11 @@ impl<'a> Frame<'a> {
 pub const W_RATE_ROUND_OFF_ULPS: f64 = 0.1;
 
 /// θ's error from that floor, in `W_RATE_ROUND_OFF_ULPS`·ε·(α_max/2 + |θ0| + the swing)
-/// (`Frame::theta_floor`): measured at up to ~10 (the case above), taken at 16.
-pub const THETA_FLOOR_FACTOR: f64 = 16.0;
+/// (`Frame::theta_floor`): measured at up to ~10 (the case above); at 16 an independent
+/// search of the refusal's edge found the sampled power vouched for at 10.5 and 11.3 × its
+/// tolerance (α0 = 3.1e-4, γ ≈ 267, drag ratio 0.002, rtol 1.7e-13, atol 1e-22: θ off by
+/// 2.4e-19 where 2.1e-19 was counted), so three times that.
+pub const THETA_FLOOR_FACTOR: f64 = 48.0;
 
 /// The largest buoyant rotation rate γ k(α) over the stroke (on 33 of its times), for
 /// `Frame::with_rotation_bound`.
@@ -416,8 +419,9 @@ fn final_period<P: PeriodIntegrator>(
 /// at about a quarter of (2ε·max|θ|)/wanted × its tolerance (α0 from 1 to 6.28, γ 300 and 1000,
 /// rtol 1e-13 and 1e-12, against SciPy on the lag itself), so about 2.5 at the limit K = 10;
 /// two independent checks found at most 2.6 over 574 and 6.0 over 1,924 converged cycles at
-/// γ ≥ 10 (Fourier strokes, rtol down to 1e-13).
-pub const ROUND_OFF_ULPS: f64 = 2.0;
+/// γ ≥ 10 (Fourier strokes, rtol down to 1e-13), and a third, searching the refusal's edge at
+/// tiny α0 and drag ratio 0.002, 8.9 with 2ε: hence 4ε.
+pub const ROUND_OFF_ULPS: f64 = 4.0;
 
 /// Samples integrated between two looks at Ctrl-C.
 pub const SAMPLE_BATCH: usize = 4096;

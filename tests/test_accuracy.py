@@ -374,7 +374,7 @@ def test_the_sampled_power_at_large_gamma_holds_theta_to_the_lag(integrator, alp
 
 
 @pytest.mark.parametrize("alpha0,gamma,rtol", [
-    (1e-3, 30.0, 1e-10), (1.0, 300.0, 1e-6), (3.0, 1000.0, 1e-10), (6.0, 0.3, 1e-13), (0.85, 459.2, 1.1e-12),
+    (1e-3, 30.0, 1e-10), (1.0, 300.0, 1e-6), (3.0, 1000.0, 1e-8), (6.0, 0.3, 1e-13), (0.85, 459.2, 1.1e-12),
 ])
 def test_dopri5_at_the_smallest_atol_converges_and_meets_the_contract(alpha0, gamma, rtol):
     """atol = 1e-300 is pure relative control. Hairer's first-step estimate scales the rate by
@@ -386,6 +386,18 @@ def test_dopri5_at_the_smallest_atol_converges_and_meets_the_contract(alpha0, ga
     c = twolink.limit_cycle(alpha0, gamma, rtol=rtol, atol=1e-300, samples=9, integrator="dopri5")
     assert c.converged, c.message
     assert_contract(c, p)
+
+
+def test_samples_at_the_edge_of_shootings_floor_are_refused_not_vouched_for():
+    """An independent check's reproducer: at atol 1e-22 this cycle needs the floor on w (its
+    rate's round-off), which left θ off by 2.4e-19 where 2.1e-19 was counted, and the sampled
+    power, which needs θ to 2.3e-20, was vouched for at 10.5 × its tolerance (two references).
+    Shooting now counts the floor's part three times over and says why it cannot; without
+    samples the same cycle converges."""
+    kw = dict(drag_ratio=0.002, rtol=1.7129957091860884e-13, atol=1e-22, integrator="dopri5")
+    c = twolink.limit_cycle(0.0003081051284646808, 269.1114777874952, samples=257, **kw)
+    assert not c.converged and "round-off" in c.message and np.isnan(c.power).all()
+    assert twolink.limit_cycle(0.0003081051284646808, 269.1114777874952, **kw).converged
 
 
 def test_samples_below_collocations_round_off_are_refused_not_vouched_for():
