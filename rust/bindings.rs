@@ -694,7 +694,8 @@ fn trajectory<'py>(
             let y0 = nalgebra::SVector::<f64, 12>::zeros();
             let mut stops: Vec<f64> = ts.iter().copied().filter(|&t| t > 0.0).chain([std::f64::consts::TAU]).collect();
             stops.dedup(); // a repeated time is one stop (a step of length 0 has no dense output)
-                           // As in shooting: θ - θ0 held to its rate's round-off only if the run fails without.
+
+            // As in shooting: θ - θ0 held to its rate's round-off only if the run fails without.
             let floored = std::cell::Cell::new(false);
             loop {
                 let frame = shooting::Frame::new(&sw, &st, theta0, 1.0, false);
