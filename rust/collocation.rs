@@ -328,8 +328,21 @@ fn integrand_checks(
         Check { name: "∂C_θ/∂θ", amp: col(&|r| r.theta_dot_theta), tol: quad(totals.log_mu.abs()) },
     ];
     if opts.samples > 0 {
-        let s_centre = l1(&|r| r.centre.norm());
-        let s_hinge = l1(&|r| r.hinge.norm());
+        // The sampled positions' scale in the contract: their largest distance from the start
+        // (here from the running trapezoidal sums at the nodes). Not the path length ∫|v| dt:
+        // where the links swing to and fro (small α0) that is 30 times the reach, and the
+        // aliasing its tail allowed moved the positions by up to 24 × their tolerance.
+        let reach = |f: &dyn Fn(&Rates) -> [f64; 2]| {
+            let v: Vec<[f64; 2]> = rates.iter().zip(weights).map(|(r, w)| f(r).map(|c| w * c)).collect();
+            let (mut p, mut far) = ([0.0f64; 2], 0.0f64);
+            for (a, b) in v.iter().zip(v.iter().cycle().skip(1)) {
+                p = [p[0] + 0.5 * h * (a[0] + b[0]), p[1] + 0.5 * h * (a[1] + b[1])];
+                far = far.max(p[0].hypot(p[1]));
+            }
+            far
+        };
+        let s_centre = reach(&|r| [r.centre[0], r.centre[1]]);
+        let s_hinge = reach(&|r| [r.hinge[0], r.hinge[1]]);
         checks.push(Check { name: "ẋ' (samples)", amp: col(&|r| r.centre[0]), tol: quad(s_centre) });
         checks.push(Check { name: "ẏ' (samples)", amp: col(&|r| r.centre[1]), tol: quad(s_centre) });
         checks.push(Check { name: "ẋ (hinge samples)", amp: col(&|r| r.hinge[0]), tol: quad(s_hinge) });

@@ -400,6 +400,18 @@ def test_samples_at_the_edge_of_shootings_floor_are_refused_not_vouched_for():
     assert twolink.limit_cycle(0.0003081051284646808, 269.1114777874952, **kw).converged
 
 
+def test_sampled_hinge_positions_of_a_small_stroke_are_held_to_their_reach():
+    """An independent check's reproducer: collocation resolved the sampled positions' rates
+    relative to their path length ∫|v| dt, 30 times the hinge's reach here (the links swing
+    to and fro), and the aliasing that let through moved the hinge by 22 × its tolerance (three
+    references agree). They are resolved to the contract's scale, the reach, now: here that
+    takes more than collocation's largest grid, and it says so (auto then takes shooting,
+    which an independent reference put at 0.57 × on the check's worst case)."""
+    kw = dict(drag_ratio=0.5, rtol=1e-13, atol=1.6339524514302433e-20, samples=257, integrator="collocation")
+    c = twolink.limit_cycle(0.0001225038314261458, 360.1596660152249, **kw)
+    assert not c.converged and "hinge samples" in c.message and np.isnan(c.hinge_x).all()
+
+
 def test_samples_below_collocations_round_off_are_refused_not_vouched_for():
     """An independent check's reproducer: at γ = 680, rtol 4.9e-13 collocation's θ was off by
     8ε·max|θ| at its nodes, and the sampled power, which needs θ to 1.2e-16 there, was vouched
