@@ -1,14 +1,15 @@
 """The accuracy scan: every converged result held against the accuracy contract.
 
-`python benches/accuracy.py [--points N] [--seed S] [--quick] [--tiny-atol]` draws N problems (default 2000)
-over the whole valid domain: α0 in [1e-4, 2π) (uniform, and log-uniform for a quarter),
-γ log-uniform over [1e-6, 1e3], the drag ratio log-uniform over [1e-3, 1] (the paper's 1/2
-for a quarter), Fourier strokes for a fifth, rtol log-uniform over [1e-12, 1e-4] with
-atol = rtol·1e-2 (with `--tiny-atol`, atol log-uniform over [1e-300, rtol·1e-2] instead:
-nearly pure relative control, the atol range's far end). Each is solved by every integrator ("auto", "dopri5", "collocation") and
-compared with a reference at rtol 1e-13 computed by a *different* path: a collocation result
-against Dormand-Prince shooting, a shooting result against collocation (or, where collocation
-cannot reach 1e-13 nor 1e-12, the same path at rtol 1e-13: the table counts these).
+`python benches/accuracy.py [--points N] [--seed S] [--quick] [--tiny-atol]` draws N problems
+(default 2000) over the whole valid domain: α0 in [1e-4, 2π) (uniform, and log-uniform for a
+quarter), γ log-uniform over [1e-6, 1e3], the drag ratio log-uniform over [1e-3, 1] (the
+paper's 1/2 for a quarter), Fourier strokes for a fifth, rtol log-uniform over [1e-12, 1e-4]
+with atol = rtol·1e-2 (with `--tiny-atol`, atol log-uniform over [1e-300, rtol·1e-2] instead:
+nearly pure relative control, the atol range's far end). Each is solved by every integrator
+("auto", "dopri5", "collocation") and compared with a reference at rtol 1e-13 computed by a
+*different* path: a collocation result against Dormand-Prince shooting, a shooting result
+against collocation (or, where collocation cannot reach 1e-13 nor 1e-12, the same path at rtol
+1e-13: the table counts these).
 
 For each figure it prints the worst error/tolerance ratio, where the tolerance is the
 contract's rtol·s + atol (see `twolink.limit_cycle`), per path and per region of γ, and the

@@ -697,7 +697,7 @@ fn trajectory<'py>(
 
             // As in shooting: θ - θ0 held to its rate's round-off only if the run fails without.
             let floored = std::cell::Cell::new(false);
-            loop {
+            let run = || {
                 let frame = shooting::Frame::new(&sw, &st, theta0, 1.0, false);
                 let frame =
                     if floored.get() { frame.with_rotation_bound(shooting::rotation_bound(&sw, &st)) } else { frame };
@@ -723,10 +723,9 @@ fn trajectory<'py>(
                         }
                     },
                 );
-                if !shooting::needs_floor(&sol.failure, &floored) {
-                    break (out, sol.failure);
-                }
-            }
+                (out, sol.failure)
+            };
+            shooting::run_floored(&floored, run, |r| r.1, |_| {})
         });
         let rows = watch.into_result(rows)?;
         if let Some(f) = rows.1 {

@@ -76,7 +76,7 @@ impl<'a> Frame<'a> {
 
     /// The frame with w held to its rate's round-off (`rate_round_off`), which `rotation_bound`,
     /// a bound on the buoyant rotation rate, sets: what shooting runs an integration again with
-    /// after it failed without (`needs_floor`).
+    /// after it failed without (`run_floored`).
     pub fn with_rotation_bound(mut self, bound: f64) -> Self {
         let (_, hi) = self.stroke.range();
         self.lag_scale = 0.5 * hi + self.start.theta.abs() + linearised::swing(self.swimmer, self.stroke);
@@ -475,14 +475,12 @@ pub fn solve_with<P: PeriodIntegrator>(
         work.periods += 1;
         work.iterations += 1;
         if run_full {
-            let run = || final_period(integ, frame(start), &tightened(&o), &times, cancel);
-            let (mut y, mut samples, st, mut failure) = run();
-            work.stats += st;
-            if needs_floor(&failure, &floored) {
-                let st;
-                (y, samples, st, failure) = run();
-                work.stats += st;
-            }
+            let (y, samples, _, failure) = run_floored(
+                &floored,
+                || final_period(integ, frame(start), &tightened(&o), &times, cancel),
+                |r| r.3,
+                |r| work.stats += r.2,
+            );
             if let Some(f) = failure {
                 return fail(work, Status::IntegrationFailed, failed_at(work.periods, f), start);
             }
@@ -525,13 +523,12 @@ pub fn solve_with<P: PeriodIntegrator>(
             }
         } else {
             let rough = if work.periods == 1 && opts.theta_guess.is_none() { loosened(&o) } else { None };
-            let run = || -> Solution<2> { integ.period(&PeriodMap(frame(start)), rough.as_ref().unwrap_or(&o)) };
-            let mut sol = run();
-            work.stats += sol.stats;
-            if needs_floor(&sol.failure, &floored) {
-                sol = run();
-                work.stats += sol.stats;
-            }
+            let sol: Solution<2> = run_floored(
+                &floored,
+                || integ.period(&PeriodMap(frame(start)), rough.as_ref().unwrap_or(&o)),
+                |r| r.failure,
+                |r| work.stats += r.stats,
+            );
             if let Some(fl) = sol.failure {
                 return fail(work, Status::IntegrationFailed, failed_at(work.periods, fl), start);
             }
@@ -548,16 +545,26 @@ pub fn solve_with<P: PeriodIntegrator>(
     fail(work, Status::NotConverged, not_settled(opts, newton.error, newton.theta0), newton.theta0)
 }
 
-/// Whether an integration failed as one does where an atol far below rtol asks w for less
-/// than its rate's round-off (the step too small, or too many steps) before w was held to it:
-/// if so, holds it from now on (`floored`), to run the integration again.
-pub fn needs_floor(failure: &Option<Failure>, floored: &Cell<bool>) -> bool {
-    let starved = matches!(failure, Some(Failure::StepTooSmall { .. } | Failure::TooManySteps { .. }));
-    let retry = starved && !floored.get();
-    if retry {
-        floored.set(true);
+/// Runs an integration (`run`, which reads `floored`), and runs it again with w held to its
+/// rate's round-off, from now on, if it failed as one does where an atol far below rtol asks
+/// w for less than that (the step too small, or too many steps) before w was held to it.
+/// `failure` reads a run's failure; `spent` is told of each run (its work).
+pub fn run_floored<T>(
+    floored: &Cell<bool>,
+    run: impl Fn() -> T,
+    failure: impl Fn(&T) -> Option<Failure>,
+    mut spent: impl FnMut(&T),
+) -> T {
+    let first = run();
+    spent(&first);
+    let starved = matches!(failure(&first), Some(Failure::StepTooSmall { .. } | Failure::TooManySteps { .. }));
+    if !starved || floored.get() {
+        return first;
     }
-    retry
+    floored.set(true);
+    let again = run();
+    spent(&again);
+    again
 }
 
 fn not_settled(opts: &CycleOptions, error: f64, theta0: f64) -> String {
