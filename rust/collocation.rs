@@ -140,6 +140,11 @@ impl Spectral {
     /// X_k = Σ y_j e^{-ik t_j}, k = 0..=N/2, into `self.spec`.
     fn forward(&mut self, y: &[f64]) {
         self.real.copy_from_slice(y);
+        self.forward_real();
+    }
+
+    /// The same of what `self.real` holds.
+    fn forward_real(&mut self) {
         // Sizes are right by construction: the Result carries nothing.
         let _ = self.fwd.process_with_scratch(&mut self.real, &mut self.spec, &mut self.scratch);
     }
@@ -175,6 +180,26 @@ impl Spectral {
         let last = self.n / 2;
         for (k, c) in self.spec.iter_mut().enumerate() {
             *c = if k == last { Complex::default() } else { Complex::new(-c.im, c.re) * k as f64 };
+        }
+        self.inverse(out);
+    }
+
+    /// D (D - c I)^{-1} (f - c y): the rate of y on the grid where y' = f with ∂f/∂y ≈ c, from
+    /// both. Where y solves it exactly this is D y = f; where y is off by δ (round-off, what
+    /// Newton leaves), D y is off by D δ and f by about c δ, and mode k here takes D y's
+    /// where |k| < |c| and f's beyond: off by min(|k|, |c|) δ_k, and with no mean.
+    pub fn collocated_rate(&mut self, y: &[f64], f: &[f64], c: f64, out: &mut [f64]) {
+        self.real.iter_mut().zip(y.iter().zip(f)).for_each(|(g, (y, f))| *g = f - c * y);
+        self.forward_real();
+        let last = self.n / 2;
+        for (k, z) in self.spec.iter_mut().enumerate() {
+            // ik / (ik - c) = (k² - ikc) / (k² + c²).
+            let (k, kk) = (k as f64, (k * k) as f64);
+            *z = if k == 0.0 || k as usize == last {
+                Complex::default()
+            } else {
+                *z * Complex::new(kk, -k * c) / (kk + c * c)
+            };
         }
         self.inverse(out);
     }
@@ -534,16 +559,30 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             let at =
                 if n_quad == n { Rc::clone(&nodes.stroke) } else { StrokeNodes::kept(swimmer, stroke, &map, n_quad) };
             let mut fine = if n_quad == n { theta.clone() } else { ws.fft.refine(&theta, n_quad) };
-            let rates: Vec<Rates> = (0..n_quad)
-                .map(|j| swimmer.rates_with(&at.terms[j], at.strokes[j].0, at.strokes[j].1, start, fine[j] - theta0))
+            let mut quad_ws = (n_quad != n).then(|| Workspace::take(n_quad));
+            let fft = quad_ws.as_mut().map_or(&mut ws.fft, |w| &mut w.fft);
+            let turns: Vec<f64> = fine.iter().map(|v| v - theta0).collect();
+            let mut rates: Vec<Rates> = (0..n_quad)
+                .map(|j| swimmer.rates_with(&at.terms[j], at.strokes[j].0, at.strokes[j].1, start, turns[j]))
                 .collect();
+            // The hinge turns at θ's collocated rate, not at C_θ(θ): C_θ carries θ's error at
+            // the nodes times ∂C_θ/∂θ (γ k, in the thousands), which the period's sum does not
+            // cancel (the sampled hinge at 22 × its tolerance where a small stroke swings the
+            // links to and fro at large γ, two independent checks), and D θ its error times the
+            // mode (θ's round-off, ε|θ|, times N/2 at tiny γ); `Spectral::collocated_rate`
+            // takes each mode from the better of the two.
+            let in_tau: Vec<f64> = rates.iter().zip(&at.weights).map(|(r, w)| w * r.theta_dot).collect();
+            let slope = rates.iter().zip(&at.weights).map(|(r, w)| w * r.theta_dot_theta).sum::<f64>() / n_quad as f64;
+            let mut turning = vec![0.0; n_quad];
+            fft.collocated_rate(&turns, &in_tau, slope, &mut turning);
+            for ((r, d), w) in rates.iter_mut().zip(&turning).zip(&at.weights) {
+                r.turn_hinge_at(d / w);
+            }
             work.stats.nfev += n_quad;
             work.quadrature_points = n_quad;
             let totals = period_totals(&rates, &at.weights, theta0);
             // Every integrand resolved to its figure's tolerance (the trapezoidal rule's error
             // is about 2π times the first modes beyond the grid, below the top eighth's largest).
-            let mut quad_ws = (n_quad != n).then(|| Workspace::take(n_quad));
-            let fft = quad_ws.as_mut().map_or(&mut ws.fft, |w| &mut w.fft);
             let integrands = integrand_checks(fft, &rates, &at.weights, &totals, opts);
             if let Some(w) = quad_ws {
                 w.give_back();
@@ -1209,6 +1248,35 @@ mod tests {
                 assert!((out[j] - dense[j]).abs() < 1e-12 * n as f64, "{n} {j}: {} vs {}", out[j], dense[j]);
             }
         }
+    }
+
+    #[test]
+    fn collocated_rate_cancels_an_error_in_y_that_the_slope_carries_into_f() {
+        // y' = c y + g: y_k = g_k / (ik - c) for g = cos t + 0.3 sin 3t, and y' = c y + g.
+        let (n, c) = (64, -50.0);
+        let t: Vec<f64> = (0..n).map(|j| TAU * j as f64 / n as f64).collect();
+        let mode = |k: f64, a: f64, b: f64, t: f64| {
+            // Re[(a - ib) e^{ikt} / (ik - c)]: the periodic response to a cos kt + b sin kt.
+            let z = Complex::new(a, -b) * Complex::new(0.0, k * t).exp() / Complex::new(-c, k);
+            z.re
+        };
+        let y: Vec<f64> = t.iter().map(|&t| mode(1.0, 1.0, 0.0, t) + mode(3.0, 0.0, 0.3, t)).collect();
+        let exact: Vec<f64> = y.iter().zip(&t).map(|(y, &t)| c * y + t.cos() + 0.3 * (3.0 * t).sin()).collect();
+        // An error δ in y (as round-off or an unfinished Newton leaves), and f evaluated there.
+        let off: Vec<f64> = y.iter().enumerate().map(|(j, y)| y + 1e-6 * ((j * j % 7) as f64 - 3.0)).collect();
+        let f: Vec<f64> = off.iter().zip(&t).map(|(y, &t)| c * y + t.cos() + 0.3 * (3.0 * t).sin()).collect();
+        let mut fft = Spectral::new(n);
+        let (mut rate, mut dy) = (vec![0.0; n], vec![0.0; n]);
+        fft.collocated_rate(&off, &f, c, &mut rate);
+        fft.derivative(&off, &mut dy);
+        let worst = |v: &[f64]| v.iter().zip(&exact).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(worst(&rate) < 1e-13, "{}", worst(&rate));
+        // Either alone carries δ: f times |c|, D y times the modes.
+        assert!(worst(&f) > 1e-5 && worst(&dy) > 1e-6, "{} {}", worst(&f), worst(&dy));
+        // And where y solves it, the rate is D y = f.
+        let f_exact: Vec<f64> = exact.clone();
+        fft.collocated_rate(&y, &f_exact, c, &mut rate);
+        assert!(worst(&rate) < 1e-13);
     }
 
     #[test]

@@ -227,10 +227,25 @@ pub struct Rates {
     /// the back-and-forth of the stroke (see `Swimmer::rates_about`).
     pub centre_net: Vector2<f64>,
     pub hinge_net: Vector2<f64>,
+    /// The hinge's velocity per unit θ̇, r(α) across the medial line: it turns about the
+    /// centre of rotation (Eq. 3-4; `Rates::turn_hinge_at`).
+    pub lever: Vector2<f64>,
     /// Dissipated power P(t).
     pub power: f64,
     /// Mechanical power at the hinge, τ α̇.
     pub hinge_power: f64,
+}
+
+impl Rates {
+    /// The hinge turning at θ̇ = `theta_dot` instead of at C_θ: it moves at
+    /// r(α) θ̇ across the medial line and a(α) α̇ along it (Eq. 3), so only that term
+    /// changes; θ̇ itself and the power stay.
+    #[inline]
+    pub(crate) fn turn_hinge_at(&mut self, theta_dot: f64) {
+        let change = self.lever * (theta_dot - self.theta_dot);
+        self.hinge += change;
+        self.hinge_net += change;
+    }
 }
 
 /// (sin θ, cos θ) of θ = θ0 + u and e(θ) - e(θ0) = -2 sin(u/2) (cos m, sin m), m = θ0 + u/2,
@@ -421,7 +436,8 @@ impl Swimmer {
         let centre = axis * (co.b * alpha_dot);
         let centre_net = swing * (co.b * alpha_dot);
         let (power, hinge_power) = power_at(sa, ca, alpha_dot, v_body, theta_dot, self.drag_ratio);
-        Rates { theta_dot, theta_dot_theta: -g * cp, centre, hinge, centre_net, hinge_net, power, hinge_power }
+        let lever = side * co.r;
+        Rates { theta_dot, theta_dot_theta: -g * cp, centre, hinge, centre_net, hinge_net, lever, power, hinge_power }
     }
 
     /// `rates_about` from a coefficient table, evaluated once: P = D α̇² + k G² with the
@@ -451,6 +467,7 @@ impl Swimmer {
             hinge: turn + axis * (a * alpha_dot),
             centre_net: swing * ((a + dr) * alpha_dot),
             hinge_net: turn + swing * (a * alpha_dot),
+            lever: side * r,
             power: d * alpha_dot * alpha_dot + k * torque * torque,
             hinge_power: (d * alpha_dot + 0.5 * torque) * alpha_dot,
         }

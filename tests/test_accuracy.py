@@ -400,16 +400,54 @@ def test_samples_at_the_edge_of_shootings_floor_are_refused_not_vouched_for():
     assert twolink.limit_cycle(0.0003081051284646808, 269.1114777874952, **kw).converged
 
 
-def test_sampled_hinge_positions_of_a_small_stroke_are_held_to_their_reach():
-    """An independent check's reproducer: collocation resolved the sampled positions' rates
-    relative to their path length ∫|v| dt, 30 times the hinge's reach here (the links swing
-    to and fro), and the aliasing that let through moved the hinge by 22 × its tolerance (three
-    references agree). They are resolved to the contract's scale, the reach, now: here that
-    takes more than collocation's largest grid, and it says so (auto then takes shooting,
-    which an independent reference put at 0.57 × on the check's worst case)."""
-    kw = dict(drag_ratio=0.5, rtol=1e-13, atol=1.6339524514302433e-20, samples=257, integrator="collocation")
-    c = twolink.limit_cycle(0.0001225038314261458, 360.1596660152249, **kw)
-    assert not c.converged and "hinge samples" in c.message and np.isnan(c.hinge_x).all()
+@functools.lru_cache(maxsize=None)
+def hinge_reference(alpha0, gamma, drag_ratio, times):
+    """The hinge's positions from the start at the times (a tuple) over the period, by SciPy's
+    DOP853 at rtol 1e-13 on (ψ, x, y), ψ = α/2 - θ the lag (so that the buoyant torque is right
+    relative to the lag itself), a period after a start it forgets: the hinge moves at r θ̇
+    across the medial line and a α̇ along it (Eq. 3), with docs/model.md's closed forms at the
+    drag ratio ε, written out here: s = sin(α/2), c = cos(α/2), q = c² + ε s², p = s² + ε c²,
+    a = s/(4p), r = c/(2q), k = 6q/(4q - 3c²)."""
+    from scipy.integrate import solve_ivp
+
+    def rhs(t, y):
+        al, ad = peer.stroke(t, alpha0)
+        s, c = math.sin(0.5 * al), math.cos(0.5 * al)
+        q, p = c * c + drag_ratio * s * s, s * s + drag_ratio * c * c
+        theta_dot = gamma * 6.0 * q / (4.0 * q - 3.0 * c * c) * math.sin(y[0])
+        across, along = c / (2.0 * q) * theta_dot, s / (4.0 * p) * ad
+        st, ct = math.sin(0.5 * al - y[0]), math.cos(0.5 * al - y[0])
+        return [0.5 * ad - theta_dot, ct * across - st * along, st * across + ct * along]
+
+    psi_atol = 1e-16 * alpha0 / gamma
+    warm = solve_ivp(lambda t, y: rhs(t, [y[0], 0.0, 0.0])[:1], (0.0, TAU), [0.0], method="DOP853", rtol=1e-13,
+                     atol=psi_atol)
+    sol = solve_ivp(rhs, (0.0, TAU), [warm.y[0, -1], 0.0, 0.0], method="DOP853", rtol=1e-13,
+                    atol=[psi_atol, 1e-22, 1e-22], t_eval=np.array(times))
+    assert warm.success and sol.success, sol.message
+    return sol.y[1], sol.y[2]
+
+
+@pytest.mark.parametrize("alpha0,gamma,drag_ratio,rtol,atol", [
+    (0.0001225038314261458, 360.1596660152249, 0.5, 1e-13, 1.6339524514302433e-20),
+    (0.0002264641139640427, 512.592198258365, 0.002, 1.877861821323413e-13, 4.2656687401039686e-19),
+])
+def test_collocations_hinge_turns_at_the_collocated_rate(alpha0, gamma, drag_ratio, rtol, atol):
+    """Two independent checks' reproducers, where a small stroke swings to and fro at large γ:
+    collocation moved the hinge at r C_θ(θ) across the medial line, and C_θ = γ k sin(α/2 - θ)
+    carries θ's error at the nodes (its round-off and what Newton leaves) times γ k, 1500
+    here, which the period's sum does not cancel: the sampled hinge positions were 22 × and
+    7.9 × their tolerance (the first was then refused, as its spectrum stayed above the reach's
+    tolerance at 512 points), and the net displacement 2 ×. The hinge now turns at θ's
+    collocated rate (`Spectral::collocated_rate`: D θ's modes below γ k, C_θ's above), which
+    has no mean and whose error is θ's error times min(mode, γ k)."""
+    c = twolink.limit_cycle(alpha0, gamma, drag_ratio=drag_ratio, rtol=rtol, atol=atol, samples=257,
+                            integrator="collocation")
+    assert c.converged, c.message
+    x, y = hinge_reference(alpha0, gamma, drag_ratio, tuple(c.t))
+    tol = rtol * np.hypot(x, y).max() + atol
+    assert np.abs(c.hinge_x - x).max() <= tol and np.abs(c.hinge_y - y).max() <= tol
+    assert abs(c.hinge_dx - x[-1]) <= tol
 
 
 def test_samples_below_collocations_round_off_are_refused_not_vouched_for():
