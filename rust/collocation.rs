@@ -1274,8 +1274,7 @@ mod tests {
         // Either alone carries δ: f times |c|, D y times the modes.
         assert!(worst(&f) > 1e-5 && worst(&dy) > 1e-6, "{} {}", worst(&f), worst(&dy));
         // And where y solves it, the rate is D y = f.
-        let f_exact: Vec<f64> = exact.clone();
-        fft.collocated_rate(&y, &f_exact, c, &mut rate);
+        fft.collocated_rate(&y, &exact, c, &mut rate);
         assert!(worst(&rate) < 1e-13);
     }
 
