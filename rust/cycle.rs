@@ -7,9 +7,12 @@
 //! figure within `CONTRACT_K · (rtol · s + atol)` of the exact limit cycle of the model, with
 //! the scale s of each figure:
 //! - θ0 and the sampled θ(t): s = max(1, |θ|) (radians);
-//! - Δx', Δy', the hinge displacement: s = D, the deviation path length
-//!   D = ∫0^2π |e(θ(t)) - e(θ0)| |b(α) α̇| dt ≥ |Δ| (what the net displacement is the
-//!   remainder of: it shrinks with γ and with α0 as Δ does); mean_speed: s = D/2π;
+//! - Δx', Δy': s = D, the deviation path length D = ∫0^2π |e(θ(t)) - e(θ0)| |b(α) α̇| dt
+//!   ≥ |Δ| (what the net displacement is the remainder of: it shrinks with γ and with α0 as
+//!   Δ does); mean_speed: s = D/2π;
+//! - the hinge displacement: s = D_h, the hinge's own deviation path length
+//!   ∫0^2π |v(t) - a(α) α̇ e(θ0)| dt with v the hinge's velocity (`Rates::hinge_net`), its
+//!   turning about the centre of rotation included;
 //! - work, mean_power, floquet_exponent (ln μ): s = |value|;
 //! - the sampled positions (x', y') and hinge (x, y): s = their largest distance from the
 //!   start over the period (as vectors); the sampled power: s = its largest value;

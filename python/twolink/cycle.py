@@ -175,8 +175,9 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _DRAG_RATIO, rtol: float =
     K·(rtol·s + atol) of the exact limit cycle of the model, K = 10 (``_core.DEFAULTS
     ["contract_k"]``), with the scale s of each figure: θ0 and the sampled θ: max(1, |θ|);
     dx, dy: the deviation path length D = ∫|e(θ(t)) − e(θ0)|·|b(α)α̇| dt (≥ |Δ|: the back-
-    and-forth the net displacement is the remainder of), hinge_dx, hinge_dy: the same for the
-    hinge, mean_speed: D/2π; work, mean_power, floquet_exponent: their own magnitude; the
+    and-forth the net displacement is the remainder of), hinge_dx, hinge_dy: the hinge's own
+    deviation path length D_h = ∫|v(t) − a(α)α̇ e(θ0)| dt (v its velocity, turning about the
+    centre of rotation included), mean_speed: D/2π; work, mean_power, floquet_exponent: their own magnitude; the
     sampled (x, y) and (hinge_x, hinge_y): their largest distance from the start over the
     period (as vectors), the sampled power: its largest value. The
     efficiency and the Floquet multiplier carry the relative error that follows (2 δŝ/ŝ +
