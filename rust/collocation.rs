@@ -193,12 +193,12 @@ impl Spectral {
         self.forward_real();
         let last = self.n / 2;
         for (k, z) in self.spec.iter_mut().enumerate() {
-            // ik / (ik - c) = (k² - ikc) / (k² + c²).
-            let (k, kk) = (k as f64, (k * k) as f64);
-            *z = if k == 0.0 || k as usize == last {
+            *z = if k == 0 || k == last {
                 Complex::default()
             } else {
-                *z * Complex::new(kk, -k * c) / (kk + c * c)
+                // ik / (ik - c) = (k² - ikc) / (k² + c²).
+                let k = k as f64;
+                *z * Complex::new(k * k, -k * c) / (k * k + c * c)
             };
         }
         self.inverse(out);
@@ -572,6 +572,7 @@ pub fn solve(swimmer: &Swimmer, stroke: &Stroke, opts: &CycleOptions, cancel: &d
             // mode (θ's round-off, ε|θ|, times N/2 at tiny γ); `Spectral::collocated_rate`
             // takes each mode from the better of the two.
             let in_tau: Vec<f64> = rates.iter().zip(&at.weights).map(|(r, w)| w * r.theta_dot).collect();
+            // The mean slope ∂C_θ/∂θ in τ (ln μ / 2π).
             let slope = rates.iter().zip(&at.weights).map(|(r, w)| w * r.theta_dot_theta).sum::<f64>() / n_quad as f64;
             let mut turning = vec![0.0; n_quad];
             fft.collocated_rate(&turns, &in_tau, slope, &mut turning);
