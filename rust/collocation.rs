@@ -354,9 +354,10 @@ fn integrand_checks(
     ];
     if opts.samples > 0 {
         // The sampled positions' scale in the contract: their largest distance from the start
-        // (here from the running trapezoidal sums at the nodes). Not the path length ∫|v| dt:
-        // where the links swing to and fro (small α0) that is 30 times the reach, and the
-        // aliasing its tail allowed moved the positions by up to 24 × their tolerance.
+        // (here from the running trapezoidal sums at the nodes), not the path length ∫|v| dt,
+        // which is 30 times the reach where the links swing to and fro (small α0). (The hinge
+        // at 22-24 × its tolerance there, first put down to that, was the hinge turning at
+        // C_θ(θ): see `collocated_rate`'s use in `solve`.)
         let reach = |f: &dyn Fn(&Rates) -> [f64; 2]| {
             let v: Vec<[f64; 2]> = rates.iter().zip(weights).map(|(r, w)| f(r).map(|c| w * c)).collect();
             let (mut p, mut far) = ([0.0f64; 2], 0.0f64);
