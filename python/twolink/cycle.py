@@ -159,6 +159,10 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _DRAG_RATIO, rtol: float =
         t_{N-1} = 2π exactly (t, alpha, theta, x, y, hinge_x, hinge_y, power arrays).
     theta_guess: θ(0) to start Newton's method from, |theta_guess| <= 1e4 (default: the
         linearised cycle, Eq. 7).
+    max_periods: the most periods Dormand-Prince integrates (Newton's iterations on the
+        period map and the final period), in [2, 100000]. Collocation integrates no period
+        and does not use it: its work is bounded by its own grids (at most 512 points, 30
+        Newton steps a grid).
     kinematics: "closed_form" (fast) or "rft" (the general 3×3 RFT solve at every step).
     integrator: "dopri5" (Newton on the period map, Dormand-Prince 5(4) time integration),
         "collocation" (Fourier collocation of the periodic problem), or "auto" (collocation,
