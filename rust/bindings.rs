@@ -697,8 +697,9 @@ fn trajectory<'py>(
 
             // As in shooting: θ - θ0 held to its rate's round-off only if the run fails without.
             let floored = std::cell::Cell::new(false);
+            let kinks = shooting::kinks(&sw, &st);
             let run = || {
-                let frame = shooting::Frame::new(&sw, &st, theta0, 1.0, false);
+                let frame = shooting::Frame::new(&sw, &st, theta0, 1.0, false).landing_on(&kinks);
                 let frame =
                     if floored.get() { frame.with_rotation_bound(shooting::rotation_bound(&sw, &st)) } else { frame };
                 let sys = FullPeriod(frame);

@@ -770,8 +770,9 @@ pub struct CoefficientTable {
     pub valid_min: f64,
     /// The continuation below `lo`: f = f_RFT · exp(p0 + p1 d + p2 d²/2 + p3 d³/6),
     /// d = α - lo, for a, r, k, D, matching the series at `lo` to the third derivative (so
-    /// b = a + r' is C² and the integrators' error control is not fooled where a stroke
-    /// crosses `lo`).
+    /// b = a + r' is C²). A step's error estimate across such a kink can still miss its error,
+    /// so collocation clusters its points at the crossings (`time_map`) and Dormand-Prince
+    /// lands a step on each (`shooting::kinks`).
     join: [[f64; 4]; 4],
     /// The four series side by side, zero-padded to one length (`clenshaw4`).
     packed: Vec<[f64; 4]>,

@@ -41,6 +41,8 @@ pub struct Frame<'a> {
     w_rate_round_off: f64,
     /// α_max/2 + |θ0| + the swing: a bound on the lag's terms (`with_rotation_bound`).
     lag_scale: f64,
+    /// The times a step lands on (`kinks`; none until given).
+    kinks: &'a [f64],
 }
 
 impl<'a> Frame<'a> {
@@ -54,7 +56,14 @@ impl<'a> Frame<'a> {
             swing: linearised::Swing::new(swimmer, stroke),
             w_rate_round_off: 0.0,
             lag_scale: 0.0,
+            kinks: &[],
         }
+    }
+
+    /// The frame whose integrations land a step on each of `kinks` (`kinks(swimmer, stroke)`).
+    pub fn landing_on(mut self, kinks: &'a [f64]) -> Self {
+        self.kinks = kinks;
+        self
     }
 
     /// α, α̇, θ - θ0 at t given w, and Θ'(t) (what w's equation subtracts).
@@ -128,6 +137,17 @@ pub fn rotation_bound(swimmer: &Swimmer, stroke: &Stroke) -> f64 {
     (0..=32).map(|i| swimmer.rotation_gain(stroke.eval(TAU * i as f64 / 32.0).0)).fold(0.0, f64::max) * swimmer.gamma
 }
 
+/// The times in (0, 2π) where the stroke crosses a table's series edge (α = lo or 2π - lo),
+/// where the coefficients are joined to their continuation only to the third derivative
+/// (`hydrodynamics`): a Dormand-Prince step across one can miss its own error (an independent
+/// check found the sampled centre of rotation at 12 × its tolerance after the two crossings
+/// around α = 0 at L/R = 10⁴, rtol 1e-12), so every period lands a step on each. None for
+/// the closed forms and the RFT solve.
+pub fn kinks(swimmer: &Swimmer, stroke: &Stroke) -> Vec<f64> {
+    let Some(lo) = swimmer.series_edge() else { return Vec::new() };
+    stroke.crossings(&[lo, TAU - lo]).into_iter().filter(|&t| t > 0.0 && t < TAU).collect()
+}
+
 /// One period of w with ln μ: what Newton's iterations carry (state (w, ln μ)).
 pub struct PeriodMap<'a>(pub Frame<'a>);
 
@@ -142,6 +162,10 @@ impl System<2> for PeriodMap<'_> {
 
     fn rate_round_off(&self) -> SVector<f64, 2> {
         self.0.rate_round_off()
+    }
+
+    fn kinks(&self) -> &[f64] {
+        self.0.kinks
     }
 }
 
@@ -203,6 +227,10 @@ impl System<8> for FullPeriod<'_> {
     fn rate_round_off(&self) -> SVector<f64, 8> {
         self.0.rate_round_off()
     }
+
+    fn kinks(&self) -> &[f64] {
+        self.0.kinks
+    }
 }
 
 impl System<12> for FullPeriod<'_> {
@@ -227,6 +255,10 @@ impl System<12> for FullPeriod<'_> {
 
     fn rate_round_off(&self) -> SVector<f64, 12> {
         self.0.rate_round_off()
+    }
+
+    fn kinks(&self) -> &[f64] {
+        self.0.kinks
     }
 }
 
@@ -445,8 +477,9 @@ pub fn solve_with<P: PeriodIntegrator>(
     // integration that failed for want of it on: runs that never need it are unchanged.
     let floored = Cell::new(false);
     let bound = OnceCell::new();
+    let kinks = kinks(swimmer, stroke);
     let frame = |theta0: f64| {
-        let f = Frame::new(swimmer, stroke, theta0, sigma, true);
+        let f = Frame::new(swimmer, stroke, theta0, sigma, true).landing_on(&kinks);
         if floored.get() {
             f.with_rotation_bound(*bound.get_or_init(|| rotation_bound(swimmer, stroke)))
         } else {

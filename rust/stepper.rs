@@ -20,6 +20,14 @@ pub trait System<const N: usize> {
     fn rate_round_off(&self) -> SVector<f64, N> {
         SVector::<f64, N>::zeros()
     }
+
+    /// The times, increasing, where the right-hand side is less smooth than the method's order
+    /// asks (a coefficient joined to its continuation only to some derivative): the stepper
+    /// ends a step on each, so that no step's error estimate straddles one (across a kink
+    /// the embedded pair's difference can miss the step's error). None by default.
+    fn kinks(&self) -> &[f64] {
+        &[]
+    }
 }
 
 /// Integration settings: tolerances scale the error as atol + rtol·max(|y|, |y_new|), atol at
@@ -237,10 +245,11 @@ pub fn integrate_through<const N: usize, S: System<N>>(
     mut on_step: impl FnMut(&Step<'_, N>),
 ) -> Solution<N> {
     let mut stats = Stats::default();
-    let mut stops = stops.iter().copied().filter(|&s| s > t0).peekable();
-    let Some(&t1) = stops.clone().last().as_ref() else {
+    let Some(&t1) = stops.last().filter(|&&t1| t1 > t0) else {
         return Solution { y: y0, t: t0, stats, first_step: f64::NAN, failure: None };
     };
+    // The stops and the system's kinks between t0 and t1, merged in order.
+    let mut stops = Merged::new(stops, sys.kinks(), t0, t1);
     let mut target = stops.next().unwrap_or(t1);
     let span = t1 - t0;
     let mut t = t0;
@@ -320,6 +329,39 @@ pub fn integrate_through<const N: usize, S: System<N>>(
         }
     }
     Solution { y, t, stats, first_step, failure: None }
+}
+
+/// Two increasing sequences of times merged into one, strictly increasing, keeping only those
+/// in (t0, t1]: the stops and the kinks a step lands on.
+struct Merged<'a> {
+    a: std::iter::Peekable<std::slice::Iter<'a, f64>>,
+    b: std::iter::Peekable<std::slice::Iter<'a, f64>>,
+    after: f64,
+    t1: f64,
+}
+
+impl<'a> Merged<'a> {
+    fn new(a: &'a [f64], b: &'a [f64], t0: f64, t1: f64) -> Self {
+        Merged { a: a.iter().peekable(), b: b.iter().peekable(), after: t0, t1 }
+    }
+}
+
+impl Iterator for Merged<'_> {
+    type Item = f64;
+    fn next(&mut self) -> Option<f64> {
+        loop {
+            let t = match (self.a.peek(), self.b.peek()) {
+                (Some(&&x), Some(&&y)) if y < x => *self.b.next()?,
+                (Some(_), _) => *self.a.next()?,
+                (None, Some(_)) => *self.b.next()?,
+                (None, None) => return None,
+            };
+            if t > self.after && t <= self.t1 {
+                self.after = t;
+                return Some(t);
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -459,6 +501,50 @@ mod tests {
         assert!(s.failure.is_none(), "{:?}", s.failure);
         // Within what the jitter adds over [0, 4] (4e-3 at most) and the tolerance.
         assert!((s.y[0] - 4f64.sin()).abs() < 4e-3, "{}", s.y[0]);
+    }
+
+    #[test]
+    fn merged_stops_and_kinks_are_in_order_once_and_within_the_span() {
+        let m: Vec<f64> = Merged::new(&[0.5, 1.0, 2.0, 3.0], &[0.0, 1.0, 1.5, 2.5, 4.0], 0.2, 3.0).collect();
+        assert_eq!(m, vec![0.5, 1.0, 1.5, 2.0, 2.5, 3.0]);
+        assert_eq!(Merged::new(&[1.0], &[], 0.0, 1.0).collect::<Vec<_>>(), vec![1.0]);
+    }
+
+    /// y' = 1 + s (t - t_k)₊³ (the rate only C² at t_k, as a table's b at its series edge) from
+    /// 0 to 2: exact y(2) = 2 + s (2 - t_k)⁴ / 4. Returns the error relative to rtol·|y(2)| with and
+    /// without landing on t_k, and the steps taken.
+    fn kink_errors(t_k: f64, rtol: f64) -> [(f64, usize); 2] {
+        struct Kinked<'a>(f64, &'a [f64]);
+        impl System<1> for Kinked<'_> {
+            fn rhs(&self, t: f64, _y: &SVector<f64, 1>) -> SVector<f64, 1> {
+                SVector::<f64, 1>::new(1.0 + 1e3 * (t - self.0).max(0.0).powi(3))
+            }
+            fn kinks(&self) -> &[f64] {
+                self.1
+            }
+        }
+        let exact = 2.0 + 1e3 * (2.0 - t_k).powi(4) / 4.0;
+        let o = Options { rtol, atol: 1e-300, ..Options::default() };
+        [&[t_k][..], &[]].map(|kinks| {
+            let s = integrate(&Kinked(t_k, kinks), 0.0, SVector::<f64, 1>::zeros(), 2.0, &o, |_| {});
+            ((s.y[0] - exact).abs() / (rtol * exact), s.stats.accepted)
+        })
+    }
+
+    #[test]
+    fn steps_land_on_the_kinks_a_system_names() {
+        // Straddling the kink, the embedded pair's estimate misses the step's error (up to 7 ×
+        // rtol here); landing on it, each step's rate is smooth, and fewer steps are taken.
+        let mut straddled_worst: f64 = 0.0;
+        for t_k in [0.3, 0.77, 1.1, 1.5, 1.9] {
+            for rtol in [1e-6, 1e-8, 1e-10, 1e-12] {
+                let [(landed, landed_steps), (straddled, straddled_steps)] = kink_errors(t_k, rtol);
+                assert!(landed <= 1e-2, "t_k {t_k}, rtol {rtol}: {landed} × rtol·|y|");
+                assert!(landed_steps <= straddled_steps);
+                straddled_worst = straddled_worst.max(straddled);
+            }
+        }
+        assert!(straddled_worst > 1.0, "{straddled_worst}");
     }
 
     #[test]

@@ -545,6 +545,66 @@ def test_accuracy_contract_holds_under_the_tables(model, aspect, kind, gamma, rt
     assert judged >= 1
 
 
+def _sampled_centre_reference(h, alpha0, gamma, theta0, times):
+    """The centre of rotation's path (x', y') at ``times`` on the sinusoid's cycle, by SciPy's
+    DOP853 at rtol 1e-13 on (θ, x', y') from the table's c(α) and b(α) (Eq. 5), integrated
+    piece by piece between the stroke's crossings of the series' edge lo (the valid range's
+    end for "sbt"), where the coefficients are only C³: a step across one can miss its own
+    error (with steps of at most 2e-3 there, DOP853 was 12 × off at L/R = 10⁴). θ0 by its own
+    Newton iteration on the period map, from ``theta0``."""
+    from scipy.integrate import solve_ivp
+
+    lo = h.valid_alpha[0]
+    s = math.asin(2 * lo / alpha0 - 1)
+    knots = [0.0, *sorted([(math.pi - s) % (2 * math.pi), s % (2 * math.pi)]), 2 * math.pi]
+
+    def rhs(t, y):
+        alpha, alpha_dot = 0.5 * alpha0 * (1 + math.sin(t)), 0.5 * alpha0 * math.cos(t)
+        co = hd.coefficients(np.array([min(max(alpha, 0.0), 2 * math.pi)]), h.aspect_ratio, h.model)
+        c, b = co["c"][0], co["b"][0]
+        return [gamma * c * math.sin(0.5 * alpha - y[0]), -math.sin(y[0]) * b * alpha_dot,
+                math.cos(y[0]) * b * alpha_dot]
+
+    def period(th0, at=()):
+        y, out = np.array([th0, 0.0, 0.0]), np.zeros((3, len(at)))
+        for ta, tb in zip(knots, knots[1:]):
+            sol = solve_ivp(rhs, (ta, tb), y, method="DOP853", rtol=1e-13, atol=1e-16, dense_output=True)
+            for j, t in enumerate(at):
+                if ta <= t <= tb:
+                    out[:, j] = sol.y[:, -1] if t == tb else sol.sol(t)
+            y = sol.y[:, -1]
+        return y, out
+
+    th = theta0
+    for _ in range(3):
+        f0 = period(th)[0][0] - th
+        f1 = period(th + 1e-7)[0][0] - th - 1e-7
+        th -= f0 / ((f1 - f0) / 1e-7)
+    end, path = period(th, times)
+    assert abs(end[0] - th) < 1e-14  # its own cycle closes
+    return path[1], path[2]
+
+
+@pytest.mark.parametrize("aspect,alpha0,gamma", [(1e4, 2.655498591983662, 0.02059928602052656),
+                                                 (100.0, 2.4343691301197667, 0.006845209290847463)])
+def test_dormand_prince_lands_on_the_series_edge(aspect, alpha0, gamma):
+    """Dormand-Prince's sampled centre of rotation within the contract where the sinusoid
+    crosses the series' edge twice around α = 0: stepping across the crossings, it was 12.2 and
+    10.5 × (rtol·s + atol) off (K = 10) with 33 samples (an independent check); every period
+    now lands a step on each crossing (`shooting::kinks`)."""
+    h = Hydrodynamics(aspect, "sbt")
+    rtol, atol = 1e-12, 1e-14
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HydrodynamicsWarning)
+        c = twolink.limit_cycle(alpha0, gamma, hydrodynamics=h, rtol=rtol, atol=atol, samples=33,
+                                integrator="dopri5")
+    assert c.converged, c.message
+    x, y = _sampled_centre_reference(h, alpha0, gamma, c.theta0, c.t)
+    reach = np.max(np.hypot(x, y))
+    err = max(np.max(np.abs(c.x - x)), np.max(np.abs(c.y - y))) / (rtol * reach + atol)
+    assert err <= 10 / 4, err  # within a quarter of K = 10 (0.19 and 0.83 measured; 12.3, 11.5 before)
+
+
 @pytest.mark.parametrize("bad", [None, math.nan, math.inf, -1.0, 0.0, 10 ** 400, True, "x", 2j, [1.0]])
 def test_hydro_core_functions_refuse_bad_aspect_ratios_cleanly(bad):
     """Issue 11's promise for the hydrodynamics bindings too: only ValueError or TypeError
