@@ -288,6 +288,12 @@ pub struct Extremes {
 #[inline]
 fn series(c0: f64, a: &[f64], b: &[f64], t: f64) -> (f64, f64) {
     let (s1, c1) = sin_cos(t);
+    series_at(c0, a, b, s1, c1)
+}
+
+/// `series` at the time whose sine and cosine are s1, c1.
+#[inline]
+fn series_at(c0: f64, a: &[f64], b: &[f64], s1: f64, c1: f64) -> (f64, f64) {
     let (mut s, mut c) = (s1, c1);
     let (mut q, mut dq) = (c0, 0.0);
     for (k, (ak, bk)) in a.iter().zip(b).enumerate() {
@@ -330,19 +336,82 @@ pub fn critical_times(a: &[f64], b: &[f64]) -> Result<Vec<f64>, Error> {
         )
     })?;
     let mut times: Vec<f64> = roots.iter().map(|z| z.im.atan2(z.re).rem_euclid(TAU)).collect();
+    // Each angle polished, and whether its last Newton step was at round-off (a settled root).
     let polish = |mut t: f64| {
+        let mut step = f64::INFINITY;
         for _ in 0..3 {
             // The roots are close already: Newton converges at once.
             let (d1, d2) = series(0.0, &da, &db, t);
-            if d2 != 0.0 {
-                t -= (d1 / d2).clamp(-0.5 / n as f64, 0.5 / n as f64);
+            step = if d2 != 0.0 { (d1 / d2).clamp(-0.5 / n as f64, 0.5 / n as f64) } else { f64::INFINITY };
+            if step.is_finite() {
+                t -= step;
             }
         }
-        t.rem_euclid(TAU)
+        (t.rem_euclid(TAU), step.abs() <= 1e-12)
     };
-    let polished: Vec<f64> = times.iter().map(|&t| polish(t)).collect();
+    let polished: Vec<(f64, bool)> = times.iter().map(|&t| polish(t)).collect();
+    let mut settled: Vec<f64> = polished.iter().filter(|p| p.1).map(|p| p.0).collect();
+    settled.sort_by(f64::total_cmp);
+    let missed = bracketed_roots(&da, &db, BRACKETS_PER_HARMONIC * n, &settled);
+    let polished: Vec<f64> = polished.into_iter().map(|p| p.0).collect();
     times.extend(polished);
+    times.extend(missed);
     Ok(times)
+}
+
+/// Whether any of `sorted` lies in [a, b].
+fn holds_one(sorted: &[f64], a: f64, b: f64) -> bool {
+    sorted.get(sorted.partition_point(|&t| t < a)).is_some_and(|&t| t <= b)
+}
+
+/// Grid points per highest harmonic at which `critical_times` looks for sign changes of q'.
+const BRACKETS_PER_HARMONIC: usize = 32;
+
+/// The roots of q'(t) = Σ_k (da_k cos kt + db_k sin kt) at each sign change on a grid of m
+/// points that holds none of `known` (sorted, settled roots), by Newton's method kept inside its
+/// bracket. The polynomial's roots alone can miss
+/// some: where a dominant harmonic sits beside a tiny higher one, two roots lie far off the
+/// unit circle and the iteration may stop before the rest settle (an independent check found
+/// a stroke of 32 harmonics whose range missed its extremes by 0.033 rad). Critical points
+/// closer together than the grid (a near-double root) are only missed where q hardly bulges
+/// between them.
+fn bracketed_roots(da: &[f64], db: &[f64], m: usize, known: &[f64]) -> Vec<f64> {
+    let rate = |t: f64| series(0.0, da, db, t);
+    let h = TAU / m as f64;
+    // The grid's sines and cosines by rotation (off by about i ε at point i: signs only).
+    let (sh, ch) = sin_cos(h);
+    let (mut s1, mut c1) = (0.0, 1.0);
+    let mut out = Vec::new();
+    let (mut t0, mut v0) = (0.0, rate(0.0).0);
+    for i in 1..=m {
+        let t1 = if i == m { TAU } else { i as f64 * h };
+        (s1, c1) = (s1 * ch + c1 * sh, c1 * ch - s1 * sh);
+        let v1 = series_at(0.0, da, db, s1, c1).0;
+        if v0 == 0.0 {
+            out.push(t0);
+        } else if (v0 < 0.0) != (v1 < 0.0) && v1 != 0.0 && !holds_one(known, t0, t1) {
+            let (mut lo, mut hi, rising) = (t0, t1, v1 > v0);
+            let mut t = 0.5 * (lo + hi);
+            for _ in 0..100 {
+                let (v, dv) = rate(t);
+                if (v > 0.0) == rising {
+                    hi = t;
+                } else {
+                    lo = t;
+                }
+                let newton = t - v / dv;
+                let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+                let done = (next - t).abs() <= 1e-15 * TAU || hi - lo <= 1e-15 * TAU;
+                t = next;
+                if done {
+                    break;
+                }
+            }
+            out.push(t.rem_euclid(TAU));
+        }
+        (t0, v0) = (t1, v1);
+    }
+    out
 }
 
 /// Every root of the polynomial Σ_j e_j z^j (e_m ≠ 0), by the Aberth-Ehrlich iteration
@@ -447,6 +516,28 @@ mod tests {
         }
         assert!((dip.fraction_outside(0.01, 5.0) - 2.0 * half.acos() / TAU).abs() < 1e-12);
         assert_eq!(Stroke::sinusoid(2.0).unwrap().fraction_outside(0.0, 3.0), 0.0);
+    }
+
+    #[test]
+    fn extremes_beside_a_tiny_higher_harmonic_are_found() {
+        // An independent check's stroke (a8, a15, a33, b32): its range was (0.93541, 5.26465)
+        // where α reaches 0.90207 and 5.29796, so a stroke said to stay below 2π left it.
+        let (mut a, mut b) = (vec![0.0; 36], vec![0.0; 36]);
+        (a[7], a[14], a[32], b[31]) = (0.0027, -0.0001, 0.001, -2.1944);
+        let s = Stroke::fourier(3.1, a.clone(), b.clone()).unwrap();
+        let (lo, hi) = s.range();
+        let m = 2_000_000;
+        let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
+        for i in 0..m {
+            let v = s.eval(TAU * i as f64 / m as f64).0;
+            (smin, smax) = (smin.min(v), smax.max(v));
+        }
+        // The sampled extremes within what a sampling at 2e6 points can be off by: |α''| h²/8
+        // = 32² · 2.2 · (2π/2e6)²/8 = 2.8e-9.
+        assert!(lo <= smin && smin - lo < 3e-9, "{lo} vs sampled {smin}");
+        assert!(hi >= smax && hi - smax < 3e-9, "{hi} vs sampled {smax}");
+        let ex = trig_extremes(3.1, &a, &b).unwrap();
+        assert!((s.eval(ex.t_min).0 - lo).abs() < 1e-13 && (s.eval(ex.t_max).0 - hi).abs() < 1e-13);
     }
 
     #[test]
