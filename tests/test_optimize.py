@@ -524,3 +524,27 @@ def test_cli_optimize_bad_options(tmp_path):
         p = _cli(args, tmp_path, timeout=60)
         assert p.returncode == 2, (args, p.stdout, p.stderr)
         assert len(p.stderr.strip().splitlines()) == 1, (args, p.stderr)
+
+
+@pytest.mark.parametrize("grid", [[1e-6, 1e3], [1e-6, 1e-5]])
+def test_design_polish_keeps_every_gamma_in_the_grid(grid, monkeypatch):
+    """The polish's finite differences and its final point in log γ stop at the grid's ends (and so
+    inside the model's [1e-6, 1e3]): they once stepped to γ = 1000.2 and 1.00022e-05."""
+    seen = []
+    real_cycle = opt._Problem.cycle
+
+    def recording(self, stroke, gamma):
+        seen.append(gamma)
+        return real_cycle(self, stroke, gamma)
+
+    monkeypatch.setattr(opt._Problem, "cycle", recording)
+    d = optimize_design(grid, harmonics=1, starts=1, maxiter=3)
+    assert d.polished and grid[0] <= d.gamma <= grid[-1]
+    assert seen and grid[0] <= min(seen) and max(seen) <= grid[-1]
+
+
+def test_design_grid_out_of_the_model_is_refused_up_front():
+    with pytest.raises(ValueError, match=r"gammas must be .* in \[1e-06, 1000\], got 2000 at index 1"):
+        optimize_design([0.3, 2000.0])
+    with pytest.raises(ValueError, match="gammas must be a non-empty"):
+        optimize_design([])

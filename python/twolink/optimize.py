@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ._checkpoint import write_atomic
-from ._validate import ALPHA0_MIN, ALPHA0_RANGE, DEFAULTS, GAMMA_RANGE, TWO_PI, choice, drag_ratio as _check_ratio, gamma as _check_gamma, integer, real, tolerances
+from ._validate import ALPHA0_MIN, ALPHA0_RANGE, DEFAULTS, GAMMA_RANGE, TWO_PI, choice, drag_ratio as _check_ratio, gamma as _check_gamma, integer, real, reals, tolerances
 from .cycle import LimitCycle, limit_cycle
 from .strokes import critical_times, trig_extremes
 from .strokes import Fourier, Sinusoid, Stroke
@@ -257,6 +257,8 @@ class _Problem:
         self._lock = threading.Lock()
         self._limits: dict = {}
         self.pool = ThreadPoolExecutor(workers) if workers > 1 else None
+        # (γ_lo, γ_hi) while `local` searches over log γ too: every γ evaluated is kept inside.
+        self.gamma_bounds = None
 
     def close(self):
         if self.pool is not None:
@@ -369,33 +371,46 @@ class _Problem:
 
     # -- SLSQP's view: cost, gradient, constraints
 
+    def split(self, y, with_gamma: bool):
+        """(x, γ) of SLSQP's y; γ = exp(y[-1]) clamped into ``gamma_bounds``, which the
+        round trip through log and SLSQP's own round-off may leave by an ulp or so."""
+        if not with_gamma:
+            return y, None
+        lo, hi = self.gamma_bounds
+        return y[:-1], min(max(math.exp(y[-1]), lo), hi)
+
     def cost(self, y, with_gamma: bool) -> float:
-        x, g = (y[:-1], math.exp(y[-1])) if with_gamma else (y, None)
-        v = self.value(x, g)
+        v = self.value(*self.split(y, with_gamma))
         return -v / self.scale if math.isfinite(v) else 1e3
 
     def gradient(self, y, with_gamma: bool) -> np.ndarray:
         """Central differences, all 2n points at once (one-sided where a cycle is not found).
         A feasible x is at least `_EDGE` inside [0, 2π) and the step at most half that, so
-        the points stay inside the model."""
+        the points stay inside the model; the steps in log γ stop at ``gamma_bounds``
+        (one-sided there), so every γ evaluated is inside them."""
         y = np.asarray(y, dtype=float)
         n = len(y)
         h = np.full(n, self.fd_step)  # the coefficients are all angles: one absolute step
         pts = [y + h[i] * np.eye(n)[i] for i in range(n)] + [y - h[i] * np.eye(n)[i] for i in range(n)]
-        split = [(p[:-1], math.exp(p[-1])) if with_gamma else (p, None) for p in pts]
+        if with_gamma:
+            lo, hi = self.gamma_bounds
+            pts[n - 1][-1] = min(pts[n - 1][-1], math.log(hi))
+            pts[2 * n - 1][-1] = max(pts[2 * n - 1][-1], math.log(lo))
+        split = [self.split(p, with_gamma) for p in pts]
         vals = self.values([p for p, _ in split], [g for _, g in split])
         f0 = self.cost(y, with_gamma)
         grad = np.empty(n)
         for i in range(n):
             up, down = vals[i], vals[n + i]
-            fu = -up / self.scale if math.isfinite(up) else None
-            fd = -down / self.scale if math.isfinite(down) else None
+            hu, hd = pts[i][i] - y[i], y[i] - pts[n + i][i]  # h, but for log γ at a bound
+            fu = -up / self.scale if math.isfinite(up) and hu > 0 else None
+            fd = -down / self.scale if math.isfinite(down) and hd > 0 else None
             if fu is not None and fd is not None:
-                grad[i] = (fu - fd) / (2 * h[i])
+                grad[i] = (fu - fd) / (hu + hd)
             elif fu is not None:
-                grad[i] = (fu - f0) / h[i]
+                grad[i] = (fu - f0) / hu
             elif fd is not None:
-                grad[i] = (f0 - fd) / h[i]
+                grad[i] = (f0 - fd) / hd
             else:
                 grad[i] = 0.0
         return grad
@@ -433,6 +448,7 @@ class _Problem:
         y = np.asarray(x0, dtype=float)
         bounds = None
         if with_gamma:
+            self.gamma_bounds = tuple(float(g) for g in gamma_bounds)
             y = np.concatenate([y, [math.log(self.gamma)]])
             bounds = [(None, None)] * self.k * 2 + [tuple(math.log(g) for g in gamma_bounds)]
         grid = np.arange(32 * self.k) * (TWO_PI / (32 * self.k))
@@ -452,7 +468,7 @@ class _Problem:
             more_a, more_r = self.extreme_times(xf)
             ta, tr = np.concatenate([ta, more_a]), np.concatenate([tr, more_r])
         res.nit = nit
-        self.value(self.repair(xf), math.exp(y[-1]) if with_gamma else None)
+        self.value(self.repair(xf), self.split(y, with_gamma)[1])
         return res
 
 
@@ -963,7 +979,7 @@ def optimize_design(gammas=None, *, objective: str = "efficiency", direction=Non
     """The best stroke and γ together (γ: the flapping frequency for a given body, since the
     best γ depends on the stroke), with the curve of the best objective against γ.
 
-    gammas: the γ grid, increasing, > 0 (default np.geomspace(0.1, 10, 9)). At each γ,
+    gammas: the γ grid, increasing, in [1e-6, 1e3] (default np.geomspace(0.1, 10, 9)). At each γ,
         `optimize_stroke` with ``starts`` local searches plus the best stroke of the previous
         γ as a further start (continuation along the curve).
     polish: then one SLSQP search over (stroke, log γ) from the best grid point, log γ kept
@@ -971,9 +987,9 @@ def optimize_design(gammas=None, *, objective: str = "efficiency", direction=Non
         found (from the polished stroke), so ``best`` is a full `OptimizeResult` there.
     Other arguments as `optimize_stroke`.
     """
-    grid = np.geomspace(0.1, 10.0, 9) if gammas is None else np.asarray(gammas, dtype=float).ravel()
-    if grid.size < 1 or not np.all(np.isfinite(grid)) or not np.all(grid > 0):
-        raise ValueError("gammas must be a non-empty array of finite γ > 0")
+    grid = np.geomspace(0.1, 10.0, 9) if gammas is None else reals("gammas", gammas, **GAMMA_RANGE).ravel()
+    if grid.size < 1:
+        raise ValueError("gammas must be a non-empty sequence of γ, got an empty one")
     if grid.size > 1 and not np.all(np.diff(grid) > 0):
         raise ValueError("gammas must be strictly increasing")
     if not isinstance(polish, (bool, np.bool_)):
