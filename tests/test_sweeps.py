@@ -139,6 +139,18 @@ def test_limit_cycles_at_scattered_points():
         twolink.limit_cycles(1.0, 0.3, samples=3)
 
 
+def test_scattered_points_have_a_repr_and_check_the_executor():
+    """The dims dim_0, ... of `limit_cycles` have no coordinates: repr once raised KeyError
+    'dim_0', and a wrong executor an AttributeError from deep in the engine."""
+    assert repr(twolink.limit_cycles([1.0, 2.0], [0.3, 0.4])) == "Sweep(dim_0: 2; 2 of 2 converged)"
+    assert repr(twolink.limit_cycles([[1.0], [2.0]], [0.3, 0.4, 0.5])).startswith("Sweep(dim_0: 2, dim_1: 3;")
+    for call in (lambda: twolink.limit_cycles([1.0, 2.0], [0.3, 0.4], executor=1),
+                 lambda: twolink.sweep(alpha0=A0, gamma=G, executor=1, progress=False),
+                 lambda: twolink.efficiency_map(A0, G, executor=1, progress=False)):
+        with pytest.raises(TypeError, match=r"executor must be a concurrent.futures.Executor or None, got 1"):
+            call()
+
+
 @pytest.mark.parametrize("kw, exc, match", [
     (dict(alpha0=A0), TypeError, "needs gamma"),
     (dict(gamma=G), TypeError, "needs alpha0"),

@@ -148,6 +148,15 @@ def choice(name: str, value, options: tuple[str, ...]) -> str:
     return value
 
 
+def executor(value):
+    """None, or a `concurrent.futures.Executor` to submit the points to."""
+    import concurrent.futures as cf
+
+    if value is not None and not isinstance(value, cf.Executor):
+        raise TypeError(f"executor must be a concurrent.futures.Executor or None, got {_shown(value)}")
+    return value
+
+
 # --- arrays -----------------------------------------------------------------------------------
 
 def reals(name: str, value, *, lo: float | None = None, hi: float | None = None, lo_open: bool = True,

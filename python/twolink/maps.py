@@ -24,7 +24,7 @@ from ._columns import COLUMNS, FLOATS
 from ._engine import (BLOCK, CHUNK, TILE, Group, State, bar, check_memory, coordinate, family, run, split,
                       threads_arg)
 from ._engine import tile as _tile  # noqa: F401  (the executors' task function; its old home)
-from ._validate import KINEMATICS, TWO_PI, drag_ratio as _check_ratio, integer, integrator as _check_integrator, tolerances
+from ._validate import KINEMATICS, TWO_PI, drag_ratio as _check_ratio, executor as _check_executor, integer, integrator as _check_integrator, tolerances
 
 __all__ = ["EfficiencyMap", "Peak", "efficiency_map", "checkpoint_status"]
 
@@ -311,8 +311,7 @@ def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = _cor
     ratio = _check_ratio(drag_ratio)
     r, at = tolerances(rtol, atol)
     nthreads = threads_arg(threads)
-    if executor is not None and not isinstance(executor, cf.Executor):
-        raise TypeError(f"executor must be a concurrent.futures.Executor or None, got {type(executor).__name__}")
+    executor = _check_executor(executor)
     size = integer("tile", tile, lo=1, hi=1 << 20) if tile is not None else None  # the core's largest chunk
     kind, coeffs, described = family(stroke)
     integrator = _check_integrator(integrator)

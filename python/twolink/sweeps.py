@@ -28,7 +28,7 @@ from . import _core
 from ._columns import FLOATS
 from ._engine import BLOCK, CHUNK, TILE, Group, State, Unit, bar, check_memory, family, run, threads_arg
 from . import _validate as v_
-from ._validate import integer, real, tolerances
+from ._validate import executor as _check_executor, integer, real, tolerances
 from .strokes import Fourier, Sinusoid
 
 __all__ = ["sweep", "open_sweep", "limit_cycles", "Sweep"]
@@ -398,7 +398,8 @@ class Sweep:
         return ds
 
     def __repr__(self) -> str:
-        axes = ", ".join(f"{d}: {self.coords[d].size}" for d in self.dims)
+        # `limit_cycles`' dims (dim_0, ...) have no coordinates: their sizes are the shape's.
+        axes = ", ".join(f"{d}: {n}" for d, n in zip(self.dims, self.shape))
         return f"Sweep({axes}; {int(self.converged.sum())} of {self.converged.size} converged)"
 
 
@@ -459,8 +460,7 @@ def sweep(*, threads: int | None = None, progress: bool = True, executor: cf.Exe
     grid = _grid(dict(arguments))
     floats = _floats_asked(quantities)
     nthreads = threads_arg(threads)
-    if executor is not None and not isinstance(executor, cf.Executor):
-        raise TypeError(f"executor must be a concurrent.futures.Executor or None, got {type(executor).__name__}")
+    executor = _check_executor(executor)
     size = integer("chunk", chunk, lo=1, hi=1 << 24) if chunk is not None else None
     settings = {"arguments": grid.describe(), "quantities": list(floats), "version": _core.__version__}
     if grid.hydrodynamics is not None:  # the tables first, with the progress asked for
@@ -560,6 +560,7 @@ def limit_cycles(alpha0, gamma, *, threads: int | None = None, progress: bool = 
         raise ValueError(f"alpha0 and gamma must broadcast together ({e})") from None
     af = v_.reals("alpha0", a, **v_.ALPHA0_RANGE).ravel()
     gf = v_.reals("gamma", g, **v_.GAMMA_RANGE).ravel()
+    executor = _check_executor(executor)
     for name in arguments:
         if name not in DEFAULTS:
             raise TypeError(f"limit_cycles() got an unexpected argument {name!r}; the others are {', '.join(DEFAULTS)}")
