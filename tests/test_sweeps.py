@@ -561,6 +561,34 @@ def test_a_slice_saves_and_loads_as_a_map(tmp_path):
         assert np.array_equal(back.hydrodynamics_valid, m.hydrodynamics_valid)
 
 
+def test_a_slice_of_a_sweep_keeping_some_quantities_saves_and_loads(tmp_path):
+    """The columns a sweep did not keep are NaN at its converged points: the slice records the
+    quantities kept (settings["quantities"]) and `load` checks the finiteness of those only (it
+    refused the file), while a figure in a column not kept is still refused."""
+    from twolink.sweeps import slice_map
+    from twolink._checkpoint import atomic_savez, read_npz
+    for source in (twolink.sweep(alpha0=[1.0, 2.0], gamma=[0.3, 0.5], quantities=["efficiency"], progress=False),
+                   twolink.sweep(alpha0=[1.0, 2.0], gamma=[0.3, 0.5], quantities=["efficiency"], progress=False,
+                                 store=tmp_path / "q.zarr")):
+        m = slice_map(source)
+        assert m.settings["quantities"] == ["efficiency"] and np.isnan(m.dx).all() and m.converged.all()
+        back = twolink.EfficiencyMap.load(m.save(tmp_path / "slice.npz"))
+        assert back.settings == m.settings and same(back.efficiency, m.efficiency) and np.isnan(back.dx).all()
+    assert "quantities" not in slice_map(twolink.sweep(alpha0=[1.0, 2.0], gamma=[0.3, 0.5], progress=False)).settings
+    d = read_npz(tmp_path / "slice.npz", "map file")
+    d.pop("sha256", None)
+    d["dx"] = np.zeros_like(d["dx"])
+    atomic_savez(tmp_path / "edited.npz", d)
+    with pytest.raises(ValueError, match="not kept"):
+        twolink.EfficiencyMap.load(tmp_path / "edited.npz")
+    d = read_npz(tmp_path / "slice.npz", "map file")
+    d.pop("sha256", None)
+    d["settings"] = np.array(json.dumps({**json.loads(str(d["settings"])), "quantities": ["speed"]}))
+    atomic_savez(tmp_path / "edited.npz", d)
+    with pytest.raises(ValueError, match="quantities"):
+        twolink.EfficiencyMap.load(tmp_path / "edited.npz")
+
+
 def test_a_stores_settings_edited_by_hand_are_refused(tmp_path):
     # The settings a store records are its arguments: dropped or altered, the store is refused
     # (a store whose model was dropped read back as RFT's, with no points flagged).

@@ -57,10 +57,11 @@ def encode(cols: dict) -> dict:
     return out
 
 
-def decode(d: dict, shape, done=None) -> dict:
+def decode(d: dict, shape, done=None, kept=FLOATS) -> dict:
     """Columns read back, each checked for presence, shape, dtype (exactly as `encode`
     writes it) and range (at the ``done`` points only, if given): anything else raises
-    ValueError, nothing is converted."""
+    ValueError, nothing is converted. The float columns not in ``kept`` (a slice of a sweep
+    that kept only some, `sweeps.slice_map`) must be NaN at every point."""
     out = {}
     for k in COLUMNS:
         if k not in d:
@@ -82,7 +83,10 @@ def decode(d: dict, shape, done=None) -> dict:
             raise ValueError(f"column {k} holds negative counts")
         out[k] = v.astype(object) if k == "message" else v
     # A converged point has every figure finite; one that is not has them all NaN (`LimitCycle`).
-    figures = np.stack([out[k] for k in FLOATS])
+    dropped = [k for k in FLOATS if k not in kept]
+    if dropped and not np.isnan(np.stack([out[k] for k in dropped])).all():
+        raise ValueError(f"a column not kept ({', '.join(dropped)}) holds a figure (it is all NaN)")
+    figures = np.stack([out[k] for k in FLOATS if k in kept])
     kept = np.ones(tuple(shape), dtype=bool) if done is None else done
     converged = kept & (out["status"] == 0)
     if not np.isfinite(figures[:, converged]).all():

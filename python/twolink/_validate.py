@@ -148,6 +148,25 @@ def choice(name: str, value, options: tuple[str, ...]) -> str:
     return value
 
 
+def quantities(value) -> tuple[str, ...]:
+    """None (every float column) or a non-empty selection of the float columns (a name or a
+    sequence of them), in the columns' own order."""
+    from ._columns import FLOATS
+
+    if value is None:
+        return FLOATS
+    q = (value,) if isinstance(value, str) else None
+    if q is None:
+        try:
+            q = tuple(value)
+        except TypeError:
+            q = None
+    if not q or any(not isinstance(x, str) or x not in FLOATS for x in q):
+        raise (TypeError if q is None else ValueError)(
+            f"quantities must be None or a non-empty selection of {', '.join(FLOATS)}, got {_shown(value)}")
+    return tuple(x for x in FLOATS if x in q)
+
+
 def executor(value):
     """None, or a `concurrent.futures.Executor` to submit the points to."""
     import concurrent.futures as cf

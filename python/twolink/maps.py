@@ -24,7 +24,8 @@ from ._columns import COLUMNS, FLOATS
 from ._engine import (BLOCK, CHUNK, TILE, Group, State, bar, check_memory, coordinate, family, run, split,
                       threads_arg)
 from ._engine import tile as _tile  # noqa: F401  (the executors' task function; its old home)
-from ._validate import KINEMATICS, TWO_PI, drag_ratio as _check_ratio, executor as _check_executor, integer, integrator as _check_integrator, tolerances
+from ._validate import (KINEMATICS, TWO_PI, drag_ratio as _check_ratio, executor as _check_executor, integer,
+                        integrator as _check_integrator, quantities as _check_quantities, tolerances)
 
 __all__ = ["EfficiencyMap", "Peak", "efficiency_map", "checkpoint_status"]
 
@@ -161,7 +162,7 @@ class EfficiencyMap:
                 raise ValueError("settings is not a JSON string")
             settings = _settings(json.loads(str(d["settings"])))
             a, g = (_stored_coordinate(name, d[name]) for name in ("alpha0", "gamma"))
-            cols = decode(d, (a.size, g.size))
+            cols = decode(d, (a.size, g.size), kept=_check_quantities(settings.get("quantities")))
         except (KeyError, ValueError, TypeError, RecursionError) as e:
             raise ValueError(f"{path} is not a valid twolink efficiency map ({e})") from None
         return cls(alpha0=a, gamma=g, settings=settings, **cols)
@@ -205,7 +206,8 @@ _SETTINGS = {"drag_ratio": float, "rtol": float, "atol": float, "kinematics": st
 
 
 # present for maps of a `twolink.Hydrodynamics`, and for slices of a sweep (`sweeps.slice_map`)
-_OPTIONAL_SETTINGS = {"hydrodynamics": dict, "selection": dict}
+# "quantities": the float columns kept, for a slice of a sweep that kept only some (the others are NaN)
+_OPTIONAL_SETTINGS = {"hydrodynamics": dict, "selection": dict, "quantities": list}
 
 
 def _settings(s) -> dict:
@@ -225,6 +227,8 @@ def _settings(s) -> dict:
     tolerances(s["rtol"], s["atol"])
     _check_integrator(s["integrator"])
     integer("max_periods", s["max_periods"], lo=2, hi=100_000)  # as limit_cycle's
+    if "quantities" in s and list(_check_quantities(s["quantities"])) != s["quantities"]:
+        raise ValueError(f"settings['quantities'] is {s['quantities']!r}, not float columns in their order")
     if family(_stored_stroke(s["stroke"]))[2] != s["stroke"]:
         raise ValueError(f"settings['stroke'] is {s['stroke']!r}, not a stroke family efficiency_map records")
     record = s.get("hydrodynamics")

@@ -417,16 +417,6 @@ class _MemorySink:
         self.state.put(unit.index, cols)
 
 
-def _floats_asked(quantities) -> tuple:
-    if quantities is None:
-        return FLOATS
-    q = (quantities,) if isinstance(quantities, str) else tuple(quantities)
-    bad = [x for x in q if x not in FLOATS]
-    if bad or not q:
-        raise ValueError(f"quantities must be a non-empty selection of {', '.join(FLOATS)}, got {quantities!r}")
-    return tuple(x for x in FLOATS if x in q)
-
-
 def sweep(*, threads: int | None = None, progress: bool = True, executor: cf.Executor | None = None,
           store=None, chunk: int | None = None, quantities=None, **arguments):
     """The limit cycles over the grid of the given arguments of `limit_cycle`, in parallel.
@@ -458,7 +448,7 @@ def sweep(*, threads: int | None = None, progress: bool = True, executor: cf.Exe
     promptly (with a store, every finished chunk is kept).
     """
     grid = _grid(dict(arguments))
-    floats = _floats_asked(quantities)
+    floats = v_.quantities(quantities)
     nthreads = threads_arg(threads)
     executor = _check_executor(executor)
     size = integer("chunk", chunk, lo=1, hi=1 << 24) if chunk is not None else None
@@ -568,7 +558,7 @@ def limit_cycles(alpha0, gamma, *, threads: int | None = None, progress: bool = 
     rtol, atol = tolerances(v["rtol"], v["atol"])
     group = Group("sinusoid", [], dict(drag_ratio=v["drag_ratio"], kinematics_name=v["kinematics"], rtol=rtol,
                                        atol=atol, max_periods=v["max_periods"], integrator_name=v["integrator"]))
-    floats = _floats_asked(quantities)
+    floats = v_.quantities(quantities)
     n = af.size
     check_memory("limit_cycles", n, 8 * len(floats) + _BYTES_FIXED + 16, _BLOCK_BYTES)
     state = State(n, floats)
@@ -592,8 +582,8 @@ def limit_cycles(alpha0, gamma, *, threads: int | None = None, progress: bool = 
 def slice_map(source, **selection):
     """The (alpha0, gamma) slice of a sweep as an `EfficiencyMap` (for `twolink.plot` and the
     map methods): ``source`` a `Sweep` or a dataset from `open_sweep`; ``selection`` one value
-    per other axis (the nearest coordinate is taken). Points lacking a float column the sweep
-    did not keep are NaN."""
+    per other axis (the nearest coordinate is taken). The float columns the sweep did not keep
+    are NaN at every point, and the map's settings["quantities"] lists those it did."""
     from .maps import EfficiencyMap
 
     if isinstance(source, Sweep):
@@ -646,6 +636,9 @@ def slice_map(source, **selection):
     messages = np.array(json.loads(ds.attrs["messages"]), dtype=object)
     shape = sub["status"].shape
     cols = {k: (sub[k].values if k in sub else np.full(shape, np.nan)) for k in FLOATS}
+    kept = [k for k in FLOATS if k in sub]
+    if len(kept) < len(FLOATS):  # the others are NaN at every point: the map says so (and `load` checks it)
+        flat["quantities"] = kept
     return EfficiencyMap(alpha0=sub["alpha0"].values.astype(np.float64), gamma=sub["gamma"].values.astype(np.float64),
                          periods=sub["periods"].values, nfev=sub["nfev"].values, status=sub["status"].values,
                          integrator=sub["integrator_used"].values,
