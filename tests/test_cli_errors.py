@@ -37,12 +37,14 @@ def no_work(monkeypatch):
     """Fail the test if a map or an optimisation starts."""
     import twolink.maps
     import twolink.optimize
+    import twolink.sweeps
 
     def refuse(*a, **k):
         raise AssertionError("work started before the arguments were checked")
 
     monkeypatch.setattr(twolink.maps, "efficiency_map", refuse)
     monkeypatch.setattr(twolink.optimize, "optimize_stroke", refuse)
+    monkeypatch.setattr(twolink.sweeps, "sweep", refuse)
 
 
 @pytest.mark.parametrize("option", ["--data", "--out"])
@@ -133,9 +135,23 @@ def test_negative_grid_parses_and_gets_the_range_error(capsys, argv):
     ("optimize", ["--alpha-range", "0:1e-7"], "at least 1e-6 of it within [0.001,"),
     # The API's bound (it said 1000 where optimize_stroke takes 10000).
     ("optimize", ["--starts", "10001"], "starts must be an integer in [1, 10000], got 10001"),
+    # sweep's --chunk has its own name and the API's range (it said "threads must be ... [1, 65536]").
+    ("sweep", ["--chunk", "0"], "argument --chunk: chunk must be an integer in [1, 16777216], got 0"),
+    ("sweep", ["--chunk", "16777217"], "chunk must be an integer in [1, 16777216], got 16777217"),
+    # --max-periods is refused unless an integer (1.5 was truncated to 1, 2.5 ran as 2, inf an OverflowError).
+    ("sweep", ["--max-periods", "2.5"], "argument --max-periods: max_periods must be an integer in [2, 100000], got 2.5"),
+    ("sweep", ["--max-periods", "1.5"], "max_periods must be an integer in [2, 100000], got 1.5"),
+    ("sweep", ["--max-periods", "inf"], "argument --max-periods: max_periods must be an integer in [2, 100000], got inf"),
+    ("sweep", ["--max-periods", "nan"], "argument --max-periods: max_periods must be an integer in [2, 100000], got nan"),
+    ("sweep", ["--max-periods", "10,20.5"], "max_periods must be an integer in [2, 100000], got 20.5"),
+    ("sweep", ["--max-periods", "1"], "max_periods must be an integer in [2, 100000], got 1"),
+    # Empty items are refused, as fig3's (they were dropped: "1,,2" swept α0 = 1 and 2).
+    ("sweep", ["--alpha0", "1,,2"], "argument --alpha0: expected numbers separated by commas (A,B,...), got '1,,2'"),
+    ("sweep", ["--integrator", "auto,"], "argument --integrator: expected names separated by commas (A,B,...), got 'auto,'"),
+    ("sweep", ["--kinematics", ",rft"], "argument --kinematics: expected names separated by commas"),
 ])
-def test_bad_values_get_the_librarys_wording(capsys, sub, argv, says):
-    rc, _, err = run([sub, *argv], capsys)
+def test_bad_values_get_the_librarys_wording(capsys, no_work, sub, argv, says):
+    rc, _, err = run([sub, *argv, *(["--store", "never-made.zarr"] if sub == "sweep" else [])], capsys)
     assert_one_line(rc, err, says)
 
 

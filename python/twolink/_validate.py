@@ -279,6 +279,19 @@ def drag_ratio(value) -> float:
     return real("drag_ratio", value, **DRAG_RATIO_RANGE)
 
 
+#: The periods of the period map a limit cycle may take, at most (`limit_cycle`'s max_periods).
+MAX_PERIODS_MIN, MAX_PERIODS_MAX = 2, 100_000
+
+
+#: The most points a chunk of a sweep's store (or an executor's task) may hold (`sweep`'s chunk).
+MAX_CHUNK = 1 << 24
+
+
+def max_periods(value) -> int:
+    """The periods of the period map allowed, at most: an integer in [2, 100000]."""
+    return integer("max_periods", value, lo=MAX_PERIODS_MIN, hi=MAX_PERIODS_MAX)
+
+
 def rtol(value) -> float:
     return real("rtol", value, lo=RTOL_MIN, hi=RTOL_MAX, lo_open=False, hi_open=False)
 

@@ -6,7 +6,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .cli import _FIGURE_SUFFIXES, _float, _save, _threads, grid
+from . import _validate as check
+from .cli import _FIGURE_SUFFIXES, _float, _integer, _numbers, _save, _threads, grid
 
 _NUMERIC = {"alpha0": "stroke amplitude α0 in (0, 2π)", "gamma": "buoyancy ratio γ > 0",
             "drag_ratio": "drag ratio η∥/η⊥ in (0, 1]", "rtol": "relative tolerance", "atol": "absolute tolerance",
@@ -16,17 +17,37 @@ _NAMES = {"kinematics": "closed_form or rft", "integrator": "auto, dopri5 or col
 
 
 def _values(text: str):
-    """VALUE, A,B,C or START:STOP:N[:log]: a scalar or an axis."""
+    """VALUE, A,B,C (no item empty) or START:STOP:N[:log]: a scalar or an axis."""
     if ":" in text:
         return grid(text)
     if "," in text:
-        return [_float(t) for t in text.split(",") if t.strip()]
+        return _numbers(text)
     return _float(text)
 
 
+def _periods(text: str):
+    """--max-periods: VALUE, A,B,C or START:STOP:N, each an integer in limit_cycle's range (a
+    value such as 2.5, inf or nan is refused, not truncated)."""
+    values = _values(text)
+    out = []
+    for v in [values] if isinstance(values, float) else list(values):
+        v = float(v)
+        if not v.is_integer():
+            raise argparse.ArgumentTypeError(
+                f"max_periods must be an integer in [{check.MAX_PERIODS_MIN}, {check.MAX_PERIODS_MAX}], got {check._shown(v)}")
+        try:
+            out.append(check.max_periods(int(v)))
+        except ValueError as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+    return out[0] if isinstance(values, float) else out
+
+
 def _names(text: str):
-    items = [t.strip() for t in text.split(",") if t.strip()]
-    return items if len(items) > 1 else (items[0] if items else text)
+    """NAME or A,B,C (no item empty)."""
+    items = [t.strip() for t in text.split(",")]
+    if not all(items):
+        raise argparse.ArgumentTypeError(f"expected names separated by commas (A,B,...), got {text!r}")
+    return items if len(items) > 1 else items[0]
 
 
 class _Ordered(argparse.Action):
@@ -44,14 +65,15 @@ def add_parsers(sub) -> None:
                        "VALUE, a list A,B,C or a grid START:STOP:N[:log]), dimensions in the order given, into a "
                        "Zarr store chunk by chunk; the same command again resumes an interrupted sweep.")
     for name, what in _NUMERIC.items():
-        s.add_argument(f"--{name.replace('_', '-')}", dest=f"axis_{name}", type=_values, action=_Ordered, default=None,
-                       metavar="VALUES", help=what)
+        s.add_argument(f"--{name.replace('_', '-')}", dest=f"axis_{name}", type=_periods if name == "max_periods" else _values,
+                       action=_Ordered, default=None, metavar="VALUES", help=what)
     for name, what in _NAMES.items():
         s.add_argument(f"--{name}", dest=f"axis_{name}", type=_names, action=_Ordered, default=None, metavar="NAMES", help=what)
     s.add_argument("--hydrodynamics", choices=("sbt", "rft", "paper"), default=None,
                    help="resistance model (twolink.Hydrodynamics), with --aspect-ratio")
     s.add_argument("--store", type=Path, required=True, metavar="PATH.zarr", help="the Zarr store (created or resumed)")
-    s.add_argument("--chunk", type=_threads, default=None, help="points per chunk of the store (default 16384)")
+    s.add_argument("--chunk", type=_integer("chunk", 1, check.MAX_CHUNK), default=None,
+                   help="points per chunk of the store (default 16384)")
     s.add_argument("--threads", type=_threads, default=None, help="worker threads (default: every core)")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
     s.set_defaults(func=cmd_sweep, order=[])
@@ -78,9 +100,6 @@ def cmd_sweep(args) -> int:
         if d not in given:
             arguments[d] = grid(cli.DEFAULT_ALPHA0 if d == "alpha0" else cli.DEFAULT_GAMMA)
     arguments.update(given)
-    if "max_periods" in arguments:
-        mp = arguments["max_periods"]
-        arguments["max_periods"] = [int(v) for v in mp] if not isinstance(mp, float) else int(mp)
     if args.hydrodynamics is not None:
         arguments["hydrodynamics"] = args.hydrodynamics
     with cli._kept_on_interrupt(f"finished chunks are kept in {args.store}"):

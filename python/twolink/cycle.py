@@ -12,7 +12,7 @@ from . import _core
 from ._validate import TWO_PI, drag_ratio as _check_ratio, gamma as _check_gamma, integer, integrator as _check_integrator
 from ._validate import kinematics as _check_kinematics, real, reals, tolerances
 from ._validate import ALPHA0_MIN, ATOL_MAX, ATOL_MIN, DRAG_RATIO_RANGE, GAMMA_RANGE, INTEGRATORS, KINEMATICS
-from ._validate import RTOL_MAX, RTOL_MIN
+from ._validate import MAX_PERIODS_MAX, MAX_PERIODS_MIN, RTOL_MAX, RTOL_MIN, max_periods as _check_max_periods
 from .strokes import Sinusoid, Stroke, as_stroke
 
 
@@ -208,7 +208,7 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _DRAG_RATIO, rtol: float =
             and type(atol) is float and ATOL_MIN <= atol <= ATOL_MAX
             and (drag_ratio is _DRAG_RATIO or type(drag_ratio) is float and _R_LO <= drag_ratio <= 1.0)
             and (samples is _SAMPLES or type(samples) is int and 0 <= samples <= _MAX_SAMPLES)
-            and (max_periods is _MAX_PERIODS or type(max_periods) is int and 2 <= max_periods <= 100_000)
+            and (max_periods is _MAX_PERIODS or type(max_periods) is int and MAX_PERIODS_MIN <= max_periods <= MAX_PERIODS_MAX)
             and (kinematics is _KINEMATICS or type(kinematics) is str and kinematics in KINEMATICS)
             and (integrator is _INTEGRATOR or type(integrator) is str and integrator in INTEGRATORS)
             and (theta_guess is None or type(theta_guess) is float)):
@@ -219,7 +219,7 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _DRAG_RATIO, rtol: float =
         drag_ratio = _check_ratio(drag_ratio)
         rtol, atol = tolerances(rtol, atol)
         samples = integer("samples", samples, lo=0, hi=_MAX_SAMPLES)
-        max_periods = integer("max_periods", max_periods, lo=2, hi=100_000)
+        max_periods = _check_max_periods(max_periods)
         kinematics = _check_kinematics(kinematics)
         integrator = _check_integrator(integrator)
     if theta_guess is not None:

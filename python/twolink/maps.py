@@ -25,7 +25,8 @@ from ._engine import (BLOCK, CHUNK, TILE, Group, State, bar, check_memory, coord
                       threads_arg)
 from ._engine import tile as _tile  # noqa: F401  (the executors' task function; its old home)
 from ._validate import (KINEMATICS, TWO_PI, drag_ratio as _check_ratio, executor as _check_executor, integer,
-                        integrator as _check_integrator, quantities as _check_quantities, tolerances)
+                        integrator as _check_integrator, max_periods as _check_max_periods,
+                        quantities as _check_quantities, tolerances)
 
 __all__ = ["EfficiencyMap", "Peak", "efficiency_map", "checkpoint_status"]
 
@@ -226,7 +227,7 @@ def _settings(s) -> dict:
     _check_ratio(s["drag_ratio"])
     tolerances(s["rtol"], s["atol"])
     _check_integrator(s["integrator"])
-    integer("max_periods", s["max_periods"], lo=2, hi=100_000)  # as limit_cycle's
+    _check_max_periods(s["max_periods"])  # as limit_cycle's
     if "quantities" in s and list(_check_quantities(s["quantities"])) != s["quantities"]:
         raise ValueError(f"settings['quantities'] is {s['quantities']!r}, not float columns in their order")
     if family(_stored_stroke(s["stroke"]))[2] != s["stroke"]:

@@ -299,7 +299,7 @@ def _stroke_family(stroke, arguments):
 def _scalar(name, value):
     check = {"alpha0": v_.alpha0, "gamma": v_.gamma, "drag_ratio": v_.drag_ratio, "rtol": v_.rtol, "atol": v_.atol,
              "kinematics": v_.kinematics, "integrator": v_.integrator,
-             "max_periods": lambda x: integer("max_periods", x, lo=2, hi=100_000)}.get(name)
+             "max_periods": v_.max_periods}.get(name)
     return check(value) if check is not None else real(name, value)  # else a Fourier coefficient
 
 
@@ -451,7 +451,7 @@ def sweep(*, threads: int | None = None, progress: bool = True, executor: cf.Exe
     floats = v_.quantities(quantities)
     nthreads = threads_arg(threads)
     executor = _check_executor(executor)
-    size = integer("chunk", chunk, lo=1, hi=1 << 24) if chunk is not None else None
+    size = integer("chunk", chunk, lo=1, hi=v_.MAX_CHUNK) if chunk is not None else None
     settings = {"arguments": grid.describe(), "quantities": list(floats), "version": _core.__version__}
     if grid.hydrodynamics is not None:  # the tables first, with the progress asked for
         from .hydrodynamics import Hydrodynamics, HydrodynamicsWarning
