@@ -198,13 +198,17 @@ def test_coordinates_lists_and_single_points():
     (1.0, [0.5], ValueError, r"alpha0 must be 1-D.*\[value\]"),
     ([2.0, 1.0], [0.5], ValueError, "alpha0 must be strictly increasing"),
     ([1.0], [0.5, 0.2, 0.3], ValueError, "gamma must be strictly increasing"),
-    ([1.0, 1.0], [0.5], ValueError, "alpha0 has a duplicate value 1.0 at indices 0 and 1"),
+    ([1.0, 1.0], [0.5], ValueError, "alpha0 has a duplicate value 1 at indices 0 and 1"),
     ([1.0], [0.5, 0.5], ValueError, "gamma has a duplicate value"),
-    ([0.0, 1.0], [0.5], ValueError, r"alpha0 must be finite in \(0, 2π\), got 0.0 at index 0"),
-    ([1.0, 2 * np.pi], [0.5], ValueError, r"alpha0 must be finite in \(0, 2π\)"),
+    ([0.0, 1.0], [0.5], ValueError, r"alpha0 must be finite real numbers in \[0.0001, 2π\), got 0 at index 0"),
+    ([1.0, 2 * np.pi], [0.5], ValueError, r"alpha0 must be finite real numbers in \[0.0001, 2π\), got 2π at index 1"),
     ([1.0, np.nan], [0.5], ValueError, "alpha0 must be finite"),
-    ([1.0], [0.0], ValueError, "gamma must be finite and > 0"),
-    ([1.0], [0.1, np.inf], ValueError, "gamma must be finite and > 0, got inf at index 1"),
+    ([1.0], [0.0], ValueError, r"gamma must be finite real numbers in \[1e-06, 1000\], got 0 at index 0"),
+    ([1.0], [0.1, np.inf], ValueError, r"gamma must be finite real numbers in \[1e-06, 1000\], got inf at index 1"),
+    # The model's ranges, checked here (they were the core's, after a checkpoint was made).
+    ([5e-5, 1.0], [0.5], ValueError, r"alpha0 must be finite real numbers in \[0.0001, 2π\), got 5e-05 at index 0"),
+    ([1.0], [1e-8], ValueError, r"gamma must be finite real numbers in \[1e-06, 1000\], got 1e-08 at index 0"),
+    ([1.0], [0.5, 1001.0], ValueError, r"gamma must be .*, got 1001 at index 1"),
     (["a"], [0.5], TypeError, "alpha0 must be a 1-D array of real numbers"),
     ([1.0], [True], TypeError, "gamma must be a 1-D array of real numbers"),
     ([1.0], [1j], TypeError, "gamma must be a 1-D array of real numbers"),
@@ -212,6 +216,15 @@ def test_coordinates_lists_and_single_points():
 def test_bad_coordinates_are_refused(alpha0, gamma, exc, match):
     with pytest.raises(exc, match=match):
         twolink.efficiency_map(alpha0, gamma, progress=False)
+
+
+@pytest.mark.parametrize("alpha0, gamma", [([2.0], [1e-8]), ([5e-5], [0.3]), ([2.0], [5e-324])])
+def test_coordinates_out_of_the_model_are_refused_before_a_checkpoint_is_made(tmp_path, alpha0, gamma):
+    for path in (tmp_path / "ck.npz", tmp_path / "ckdir"):
+        with pytest.raises(ValueError, match=r"(alpha0|gamma) must be finite real numbers in") as info:
+            twolink.efficiency_map(alpha0, gamma, progress=False, checkpoint=path)
+        assert len(str(info.value)) < 100, str(info.value)  # 5e-324 was printed with ~330 digits
+        assert not path.exists()
 
 
 @pytest.mark.parametrize("kw, exc, match", [

@@ -195,3 +195,15 @@ def test_stokes_tolerances_are_checked():
                     ({"atol": "1"}, TypeError), ({"nodes": 1}, ValueError), ({"nodes": 2.5}, TypeError)):
         with pytest.raises(exc, match=f"^{next(iter(kw))} must be"):
             c.stokes_displacement(**kw)
+
+
+def test_theta_guess_is_checked_here_and_shown_short():
+    """|theta_guess| <= 1e4 (the core's DEFAULTS) is checked before the core, whose message
+    printed 1e300 with 301 digits."""
+    for bad, shown in ((1e300, "1e+300"), (-1e4 - 1, "-10001"), (math.inf, "inf")):
+        with pytest.raises(ValueError) as info:
+            twolink.limit_cycle(2.0, 0.3, theta_guess=bad)
+        assert str(info.value) == f"theta_guess must be a finite real number in [-10000, 10000], got {shown}"
+    with pytest.raises(TypeError, match="theta_guess must be"):
+        twolink.limit_cycle(2.0, 0.3, theta_guess="1")
+    twolink.limit_cycle(2.0, 0.3, theta_guess=-1e4)  # the bound itself is accepted

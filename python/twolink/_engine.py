@@ -17,7 +17,7 @@ import numpy as np
 
 from . import _core
 from ._columns import CODES, FLOATS, INTS
-from ._validate import integer
+from ._validate import _number, integer, interval
 from .strokes import Fourier, Sinusoid
 
 CHUNK = 16  # points per unit of work of the Rust sweep (the granularity of checkpoints)
@@ -268,8 +268,9 @@ def check_memory(what: str, points: int, per_point: float, fixed: float = 0.0, h
                          f"{have / 1e9:.3g} GB available{hint}")
 
 
-def coordinate(name, value, *, lo, hi, allowed) -> np.ndarray:
-    """A 1-D, non-empty, strictly increasing float64 coordinate array within (lo, hi)."""
+def coordinate(name, value, *, lo, hi, lo_open=True, hi_open=True) -> np.ndarray:
+    """A 1-D, non-empty, strictly increasing float64 coordinate array within (lo, hi) (ends
+    closed on request), each value in the message as `_validate` shows it."""
     try:
         x = np.asarray(value)
     except Exception as e:  # ragged lists and the like
@@ -281,18 +282,20 @@ def coordinate(name, value, *, lo, hi, allowed) -> np.ndarray:
     if x.size == 0:
         raise ValueError(f"{name} must not be empty")
     x = np.ascontiguousarray(x, dtype=np.float64)
-    bad = ~(np.isfinite(x) & (x > lo) & (x < hi))
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise ValueError(f"{name} must be {allowed}, got {x[k]} at index {k}")
+    inside = np.isfinite(x) & ((x > lo) if lo_open else (x >= lo)) & ((x < hi) if hi_open else (x <= hi))
+    if not inside.all():
+        k = int(np.argmin(inside))
+        raise ValueError(f"{name} must be finite real numbers {interval(lo, hi, lo_open, hi_open)}, "
+                         f"got {_number(x[k])} at index {k}")
     step = np.diff(x)
     if (step == 0).any():
         k = int(np.argmax(step == 0))
-        raise ValueError(f"{name} has a duplicate value {x[k]} at indices {k} and {k + 1}; pass distinct values "
+        raise ValueError(f"{name} has a duplicate value {_number(x[k])} at indices {k} and {k + 1}; pass distinct values "
                          f"(e.g. np.unique({name}))")
     if (step < 0).any():
         k = int(np.argmax(step < 0))
-        raise ValueError(f"{name} must be strictly increasing, but {name}[{k + 1}] = {x[k + 1]} < {name}[{k}] = {x[k]}; "
+        raise ValueError(f"{name} must be strictly increasing, but {name}[{k + 1}] = {_number(x[k + 1])} < "
+                         f"{name}[{k}] = {_number(x[k])}; "
                          f"sort it (e.g. np.unique({name}))")
     return x
 

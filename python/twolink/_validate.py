@@ -292,6 +292,14 @@ def max_periods(value) -> int:
     return integer("max_periods", value, lo=MAX_PERIODS_MIN, hi=MAX_PERIODS_MAX)
 
 
+THETA_GUESS_MAX = _D["theta_guess_max"]
+
+
+def theta_guess(value) -> float | None:
+    """None, or a starting body angle θ0 with |θ0| <= 1e4 (the core's bound)."""
+    return optional_real("theta_guess", value, lo=-THETA_GUESS_MAX, hi=THETA_GUESS_MAX, lo_open=False, hi_open=False)
+
+
 def rtol(value) -> float:
     return real("rtol", value, lo=RTOL_MIN, hi=RTOL_MAX, lo_open=False, hi_open=False)
 

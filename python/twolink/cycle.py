@@ -10,9 +10,10 @@ import numpy as np
 
 from . import _core
 from ._validate import TWO_PI, drag_ratio as _check_ratio, gamma as _check_gamma, integer, integrator as _check_integrator
-from ._validate import kinematics as _check_kinematics, real, reals, tolerances
+from ._validate import kinematics as _check_kinematics, reals, tolerances
 from ._validate import ALPHA0_MIN, ATOL_MAX, ATOL_MIN, DRAG_RATIO_RANGE, GAMMA_RANGE, INTEGRATORS, KINEMATICS
 from ._validate import MAX_PERIODS_MAX, MAX_PERIODS_MIN, RTOL_MAX, RTOL_MIN, max_periods as _check_max_periods
+from ._validate import theta_guess as _check_theta_guess
 from .strokes import Sinusoid, Stroke, as_stroke
 
 
@@ -223,7 +224,7 @@ def limit_cycle(alpha0, gamma, *, drag_ratio: float = _DRAG_RATIO, rtol: float =
         kinematics = _check_kinematics(kinematics)
         integrator = _check_integrator(integrator)
     if theta_guess is not None:
-        theta_guess = real("theta_guess", theta_guess)
+        theta_guess = _check_theta_guess(theta_guess)
     stroke = _sinusoid(alpha0) if type(alpha0) is float and ALPHA0_MIN <= alpha0 < TWO_PI else as_stroke(alpha0)
     flags = None
     if hydrodynamics is not None:

@@ -24,7 +24,8 @@ from ._columns import COLUMNS, FLOATS
 from ._engine import (BLOCK, CHUNK, TILE, Group, State, bar, check_memory, coordinate, family, run, split,
                       threads_arg)
 from ._engine import tile as _tile  # noqa: F401  (the executors' task function; its old home)
-from ._validate import (KINEMATICS, TWO_PI, drag_ratio as _check_ratio, executor as _check_executor, integer,
+from ._validate import (ALPHA0_RANGE, GAMMA_RANGE, KINEMATICS, TWO_PI, drag_ratio as _check_ratio,
+                        executor as _check_executor, integer,
                         integrator as _check_integrator, max_periods as _check_max_periods,
                         quantities as _check_quantities, tolerances)
 
@@ -257,15 +258,15 @@ def _stored_stroke(described: dict):
     raise ValueError(f"settings['stroke'] is {described!r}, not a stroke family efficiency_map records")
 
 
-#: A map's coordinates: each one's open range and how its check names it.
-_GRID = {"alpha0": (0.0, TWO_PI, "finite in (0, 2π)"), "gamma": (0.0, math.inf, "finite and > 0")}
+#: A map's coordinates and their ranges: the model's (`_validate`, from the core's DEFAULTS).
+_GRID = {"alpha0": ALPHA0_RANGE, "gamma": GAMMA_RANGE}
 
 
 def grid_coordinate(name: str, value) -> np.ndarray:
     """``value`` checked as a map's coordinate ``name`` ("alpha0" or "gamma"): a 1-D, strictly
-    increasing float64 array within its range; TypeError or ValueError naming it otherwise."""
-    lo, hi, allowed = _GRID[name]
-    return coordinate(name, value, lo=lo, hi=hi, allowed=allowed)
+    increasing float64 array within the model's range (alpha0 in [1e-4, 2π), gamma in
+    [1e-6, 1e3]); TypeError or ValueError naming it otherwise."""
+    return coordinate(name, value, **_GRID[name])
 
 
 def _stored_coordinate(name: str, x: np.ndarray) -> np.ndarray:
@@ -284,8 +285,9 @@ def efficiency_map(alpha0, gamma, *, drag_ratio: float = 0.5, rtol: float = _cor
                    integrator: str = "auto", hydrodynamics=None) -> EfficiencyMap:
     """The limit cycles over the grid alpha0 × gamma (the paper's Fig. 4), in parallel.
 
-    alpha0: 1-D, strictly increasing stroke amplitudes, finite in (0, 2π).
-    gamma: 1-D, strictly increasing buoyancy ratios γ, finite and > 0.
+    alpha0: 1-D, strictly increasing stroke amplitudes in [1e-4, 2π) (as `limit_cycle`'s).
+    gamma: 1-D, strictly increasing buoyancy ratios γ in [1e-6, 1e3] (as `limit_cycle`'s).
+        Both are checked before any work (or checkpoint file) starts.
         Unsorted or repeated coordinates are refused (ValueError): rows and columns of the
         result follow the coordinates, and plots need them monotonic; pass ``np.unique(x)``.
     drag_ratio, rtol, atol: as `limit_cycle` (each point equals its `limit_cycle`).

@@ -750,7 +750,7 @@ def optimize_stroke(gamma, *, objective: str = "efficiency", direction=None, har
     """The Fourier stroke with K = ``harmonics`` harmonics of best efficiency (or speed) along
     ``direction`` at buoyancy ratio ``gamma``, within the hinge's range and rate.
 
-    gamma: γ = m g l / (η⊥ L³ σ), finite and > 0.
+    gamma: γ = m g l / (η⊥ L³ σ), in [1e-6, 1e3].
     objective: "efficiency" (E = 2 η∥ ŝ²/⟨P⟩) or "speed" (ŝ, in L σ).
     direction: None (the size of the displacement, |Δ|, as in the paper); "up" (+y, against
         gravity), "down", "left", "right"; an angle in radians from +x counter-clockwise; or a
