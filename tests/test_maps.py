@@ -443,6 +443,31 @@ def test_checkpoint_then_resume_computes_nothing(small, tmp_path, monkeypatch, n
     assert count.points == 0
 
 
+def test_checkpoint_status_checks_each_part_as_resuming_does(tmp_path):
+    """A part whose index is outside the grid (or of another checkpoint) is refused by name, as
+    resuming refuses it: checkpoint_status raised IndexError."""
+    from twolink._checkpoint import atomic_savez, read_npz
+    ck = tmp_path / "run"
+    twolink.efficiency_map(A0, G, progress=False, checkpoint=ck)
+    part = sorted(ck.glob("part-*.npz"))[0]
+    d = read_npz(part, "checkpoint part")
+    d.pop("sha256", None)
+    d["index"] = d["index"] + 1000
+    atomic_savez(part, d)
+    for call in (lambda: maps.checkpoint_status(ck),
+                 lambda: twolink.efficiency_map(A0, G, progress=False, checkpoint=ck)):
+        with pytest.raises(ValueError, match=r"checkpoint part .*part-.* is not valid \(its indices are outside the "
+                                             r"grid\); delete it"):
+            call()
+    d["index"] = d["index"] - 1000
+    d["fingerprint"] = np.array("another")
+    atomic_savez(part, d)
+    with pytest.raises(ValueError, match="belongs to another checkpoint"):
+        maps.checkpoint_status(ck)
+    with pytest.raises(TypeError, match="checkpoint must be a path"):
+        maps.checkpoint_status(None)
+
+
 @pytest.mark.parametrize("name", ["run.npz", "run"])
 def test_interrupted_checkpoint_resumes_the_missing_points(small, tmp_path, monkeypatch, name):
     ck = tmp_path / name

@@ -346,30 +346,33 @@ class _DirCheckpoint(_Checkpoint):
             raise ValueError(f"checkpoint {head} is not a twolink checkpoint; delete it or pass another path")
         _check_same(path, d, settings, a, g)
         for part in sorted(path.glob("part-*.npz")):
-            self._read_part(part)
+            self.state.put(*_read_part(part, self.fp, self.state.done.size))
         remove_stale(path)
-
-    def _read_part(self, part: Path) -> None:
-        d = read_npz(part, "checkpoint part")
-        try:
-            if d.get("format") != PART_FORMAT or str(d["fingerprint"]) != self.fp:
-                raise ValueError("it belongs to another checkpoint")
-            idx = d["index"]
-            if idx.ndim != 1 or idx.dtype.kind not in "iu":
-                raise ValueError("its index is not a 1-D integer array")
-            idx = idx.astype(np.int64)
-            if idx.size and (idx.min() < 0 or idx.max() >= self.state.done.size):
-                raise ValueError("its indices are outside the grid")
-            cols = decode(d, idx.shape)
-        except (KeyError, ValueError) as e:
-            raise ValueError(f"checkpoint part {part} is not valid ({e}); delete it to recompute its points") from None
-        self.state.put(idx, cols)
 
     def _write(self, idx):
         arrays = {"format": np.array(PART_FORMAT), "fingerprint": np.array(self.fp), "index": idx}
         arrays.update(encode(self.state.columns(idx)))
         atomic_savez(self.path / f"part-{self.writer}-{self.next:06d}.npz", arrays)
         self.next += 1
+
+
+def _read_part(part: Path, fingerprint: str, size: int) -> tuple[np.ndarray, dict]:
+    """(flat indices, columns) of a part file of the directory checkpoint ``fingerprint`` over
+    ``size`` points, every field checked; ValueError naming the part otherwise."""
+    d = read_npz(part, "checkpoint part")
+    try:
+        if d.get("format") != PART_FORMAT or str(d["fingerprint"]) != fingerprint:
+            raise ValueError("it belongs to another checkpoint")
+        idx = d["index"]
+        if idx.ndim != 1 or idx.dtype.kind not in "iu":
+            raise ValueError("its index is not a 1-D integer array")
+        idx = idx.astype(np.int64)
+        if idx.size and (idx.min() < 0 or idx.max() >= size):
+            raise ValueError("its indices are outside the grid")
+        cols = decode(d, idx.shape)
+    except (KeyError, ValueError) as e:
+        raise ValueError(f"checkpoint part {part} is not valid ({e}); delete it to recompute its points") from None
+    return idx, cols
 
 
 def open_checkpoint(checkpoint, settings, a, g, state) -> _Checkpoint:
@@ -385,15 +388,26 @@ def open_checkpoint(checkpoint, settings, a, g, state) -> _Checkpoint:
 def checkpoint_status(checkpoint) -> tuple[int, int]:
     """(finished points, total points) of a checkpoint file or directory, without checking
     it against any arguments (to watch a running map)."""
-    path = Path(checkpoint)
+    try:
+        path = Path(os.fspath(checkpoint))
+    except TypeError:
+        raise TypeError(f"checkpoint must be a path, got {type(checkpoint).__name__}") from None
     if path.is_dir():
-        d = read_npz(path / _DirCheckpoint.HEAD, "checkpoint")
-        total = d["alpha0"].size * d["gamma"].size
+        head = path / _DirCheckpoint.HEAD
+        d = read_npz(head, "checkpoint")
+        try:
+            if d.get("format") != DIR_FORMAT:
+                raise ValueError("no twolink format")
+            total = d["alpha0"].size * d["gamma"].size
+            fingerprint = str(d["fingerprint"])
+        except (KeyError, ValueError) as e:
+            raise ValueError(f"checkpoint {head} is not a twolink checkpoint ({e})") from None
         done = np.zeros(total, dtype=bool)
-        for part in sorted(path.glob("part-*.npz")):
-            done[read_npz(part, "checkpoint part")["index"]] = True
+        for part in sorted(path.glob("part-*.npz")):  # each checked as resuming checks it
+            done[_read_part(part, fingerprint, total)[0]] = True
         return int(done.sum()), total
     d = read_npz(path, "checkpoint")
-    if d.get("format") != FILE_FORMAT:
+    done = d.get("done")
+    if d.get("format") != FILE_FORMAT or done is None or done.dtype != bool:
         raise ValueError(f"{path} is not a twolink checkpoint")
-    return int(d["done"].sum()), int(d["done"].size)
+    return int(done.sum()), int(done.size)
