@@ -254,6 +254,9 @@ def test_isotropic_drag_is_refused_since_nothing_swims():
     (dict(max_rate=0.0), ValueError, "max_rate"),
     (dict(max_rate=1e-9), ValueError, r"max_rate must be .* >= 0.0001"),  # no stroke swings that little
     (dict(fd_step=0.1), ValueError, "fd_step"),
+    # A step of round-off size made the gradient noise (5e-324 was accepted).
+    (dict(fd_step=5e-324), ValueError, r"fd_step must be a finite real number in \[1e-08, 0.0005\], got 5e-324"),
+    (dict(fd_step=1e-9), ValueError, r"fd_step must be .*, got 1e-09"),
     (dict(start=twolink.Fourier(2.0, [0, 0, 0], [1.0, 0, 0]), harmonics=2), ValueError, "start"),
     (dict(start=7.0), ValueError, r"start must be a Sinusoid, a Fourier stroke or a number α0 in \[1e-4, 2π\), got 7"),
     (dict(start=[]), TypeError, "start must be"),

@@ -70,7 +70,8 @@ def test_no_doubled_finite_in_messages():
 
 
 @pytest.mark.parametrize("x, shown", [(-3e-9, "-3e-09"), (TAU, "2π"), (1e-300, "1e-300"), (0.5, "0.5"),
-                                      (10 ** 30, "10000000… (31 digits)"), (123456789, "123456789")])
+                                      (10 ** 30, "10000000… (31 digits)"), (123456789, "123456789"),
+                                      (5e-324, "5e-324"), (1e300, "1e+300"), (1.0000001e20, "1.0000001e+20")])
 def test_values_and_ranges_are_printed_sensibly(x, shown):
     assert _validate._number(x) == shown
     assert _validate.interval(0.0, TAU) == "in (0, 2π)"
@@ -207,3 +208,28 @@ def test_theta_guess_is_checked_here_and_shown_short():
     with pytest.raises(TypeError, match="theta_guess must be"):
         twolink.limit_cycle(2.0, 0.3, theta_guess="1")
     twolink.limit_cycle(2.0, 0.3, theta_guess=-1e4)  # the bound itself is accepted
+
+
+@pytest.mark.parametrize("value, exc, says", [
+    ([], ValueError, "got 0 numbers"),  # was IndexError
+    ([1.0, 2.0], ValueError, "got 2 numbers"),  # was "a and b must have the same length"
+    (5.0, ValueError, "got an array of shape ()"),  # was "object of type 'float' has no len()"
+    (None, TypeError, "got None (NoneType)"),
+    ([[3.0, 0.0, 1.0]], ValueError, "got an array of shape (1, 3)"),
+    ([3.0, math.nan, 1.0], ValueError, "got nan at index 1"),
+])
+def test_fourier_from_coefficients_names_its_argument(value, exc, says):
+    with pytest.raises(exc) as info:
+        Fourier.from_coefficients(value)
+    assert str(info.value).startswith("coefficients must be a 1-D sequence of 2K + 1 finite real numbers "
+                                      "(c0, a_1..a_K, b_1..b_K)") and str(info.value).endswith(says), str(info.value)
+    assert Fourier.from_coefficients((3, 0, 1)) == Fourier(3.0, [0.0], [1.0])
+
+
+@pytest.mark.parametrize("value, exc", [("x", TypeError), (None, TypeError), ([0.1], TypeError), (math.nan, ValueError),
+                                        (-0.1, ValueError), (1.5, ValueError), (True, TypeError)])
+def test_peaks_min_fraction_is_a_fraction(value, exc):
+    m = twolink.efficiency_map([1.0, 2.0, 3.0], [0.2, 0.3], progress=False)
+    with pytest.raises(exc, match=r"min_fraction must be a finite real number in \[0, 1\], got "):
+        m.peaks(min_fraction=value)  # nan returned [] silently, the others raised numpy's TypeErrors
+    assert m.peaks(0) == m.peaks(0.0) and m.peaks(np.float32(1.0)) == m.peaks(1)

@@ -23,8 +23,9 @@ TWO_PI = 2.0 * math.pi
 
 def _number(x) -> str:
     """A number as a reader wants it: 2π and π by name, otherwise up to 6 significant digits
-    (so -3e-09 stays -3e-09 instead of rounding to -0.000000), or all the digits it takes
-    where 6 would show another number (1.0000001e+20 beside a bound of 1e20)."""
+    (so -3e-09 stays -3e-09 instead of rounding to -0.000000), or the shortest digits that
+    give it back where 6 would show another number (1.0000001e+20 beside a bound of 1e20) or
+    where those are shorter (5e-324)."""
     if isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_)):
         s = str(int(x))
         return s if len(s) <= 20 else f"{s[:8]}… ({len(s)} digits)"
@@ -33,7 +34,10 @@ def _number(x) -> str:
         if x == value:
             return label
     short = f"{x:.6g}"
-    return short if not math.isfinite(x) or float(short) == x else repr(x)
+    if not math.isfinite(x):
+        return short
+    # Python's shortest round-trip form where it is shorter (5e-324, not 4.94066e-324).
+    return short if float(short) == x and len(short) <= len(repr(x)) else repr(x)
 
 
 def _shown(value) -> str:

@@ -25,8 +25,8 @@ from ._engine import (BLOCK, CHUNK, TILE, Group, State, bar, check_memory, coord
                       threads_arg)
 from ._engine import tile as _tile  # noqa: F401  (the executors' task function; its old home)
 from ._validate import (ALPHA0_RANGE, GAMMA_RANGE, KINEMATICS, TWO_PI, drag_ratio as _check_ratio,
-                        executor as _check_executor, integer,
-                        integrator as _check_integrator, max_periods as _check_max_periods,
+                        executor as _check_executor, integer, integrator as _check_integrator,
+                        max_periods as _check_max_periods, real,
                         quantities as _check_quantities, tolerances)
 
 __all__ = ["EfficiencyMap", "Peak", "efficiency_map", "checkpoint_status"]
@@ -118,7 +118,9 @@ class EfficiencyMap:
     def peaks(self, min_fraction: float = 0.05) -> list[Peak]:
         """Local maxima of the efficiency over the converged points: strictly above each of
         their (up to 8) grid neighbours and at least ``min_fraction`` of the best efficiency
-        (which leaves out the flat noise at tiny strokes). Sorted by alpha0."""
+        (which leaves out the flat noise at tiny strokes), a finite real number in [0, 1].
+        Sorted by alpha0."""
+        min_fraction = real("min_fraction", min_fraction, lo=0.0, hi=1.0, lo_open=False, hi_open=False)
         e = np.where(self.converged, self.efficiency, -np.inf)
         if not np.isfinite(e).any():
             return []

@@ -48,6 +48,9 @@ _TOP = TWO_PI - 1e-9
 # Hinge angles are kept this far (rad) from 0 and 2π, where the links overlap, so that the
 # finite differences of a stroke on its bounds (steps <= _EDGE / 2) stay inside the model.
 _EDGE = 1e-3
+# The smallest central-difference step (rad) taken: below it the differences of cycles computed
+# to rtol >= 1e-13 are round-off (1e-13 / 1e-8 = 1e-5 of the gradient, and growing as 1/step).
+_FD_STEP_MIN = 1e-8
 #: The largest number of Fourier harmonics K, of local searches and of SLSQP iterations per
 #: search that `optimize_stroke` takes (the CLI's bounds too).
 MAX_HARMONICS = 16
@@ -677,8 +680,8 @@ def _setup(gamma, objective, direction, harmonics, alpha_range, max_rate, drag_r
     rate = _check_max_rate(max_rate)
     r, a = tolerances(rtol, atol)
     w = _default_workers() if workers is None else integer("workers", workers, lo=1, hi=256)
-    h = min(0.1 * r ** (1 / 3), _EDGE / 2) if fd_step is None else real("fd_step", fd_step, lo=0.0, hi=_EDGE / 2,
-                                                                       hi_open=False)
+    h = min(0.1 * r ** (1 / 3), _EDGE / 2) if fd_step is None else real("fd_step", fd_step, lo=_FD_STEP_MIN,
+                                                                       hi=_EDGE / 2, lo_open=False, hi_open=False)
     _scipy("minimize")
     return _Problem(g, objective, d, k, lo, hi, rate, ratio, r, a, options, w, h, domain)
 
@@ -777,7 +780,7 @@ def optimize_stroke(gamma, *, objective: str = "efficiency", direction=None, har
     maxiter, ftol: SLSQP's iterations per search and its tolerance on the objective scaled by
         the best sinusoid's.
     workers: threads evaluating finite differences and scans (default: up to 4 cores).
-    fd_step: the central-difference step in rad (default min(0.1·rtol^(1/3), 5e-4); at most 5e-4).
+    fd_step: the central-difference step in rad, in [1e-8, 5e-4] (default min(0.1·rtol^(1/3), 5e-4)).
     progress: a progress bar over the local searches (tqdm, on stderr).
 
     start: a stroke to search from first: a number α0 (the paper's sinusoid), a `Sinusoid` or

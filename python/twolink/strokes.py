@@ -94,9 +94,14 @@ class Fourier(Stroke):
 
     @classmethod
     def from_coefficients(cls, coefficients) -> "Fourier":
-        """The stroke of `coefficients` (c0, a_1..a_K, b_1..b_K)."""
-        k = (len(coefficients) - 1) // 2
-        return cls(coefficients[0], tuple(coefficients[1:1 + k]), tuple(coefficients[1 + k:]))
+        """The stroke of `coefficients` (c0, a_1..a_K, b_1..b_K): a 1-D sequence of 2K + 1
+        finite real numbers."""
+        allowed = "2K + 1 finite real numbers (c0, a_1..a_K, b_1..b_K)"
+        x = reals("coefficients", coefficients, ndim=1, allowed=allowed)
+        if x.size % 2 == 0:
+            raise ValueError(f"coefficients must be a 1-D sequence of {allowed}, got {x.size} numbers")
+        k = (x.size - 1) // 2
+        return cls(float(x[0]), tuple(x[1:1 + k].tolist()), tuple(x[1 + k:].tolist()))
 
 
 def _coefficients(name: str, value) -> np.ndarray:
