@@ -183,3 +183,13 @@ def test_no_traceback_from_a_real_process(tmp_path):
     r = subprocess.run([sys.executable, "-m", "twolink", "map", "--alpha0", "-1:2:3"], capture_output=True,
                        text=True, timeout=60, env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
     assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.count("\n") == 1, r.stderr
+
+
+@pytest.mark.parametrize("below", [True, False])
+def test_sweep_store_at_or_below_a_file_is_one_line(tmp_path, capsys, no_work, below):
+    # Was "FileExistsError: ..." for a store below a file.
+    (tmp_path / "afile").write_text("")
+    store = tmp_path / "afile" / "x.zarr" if below else tmp_path / "afile"
+    rc, _, err = run(["sweep", "--alpha0", "1,2", "--gamma", "0.3", "--no-progress", "--store", str(store)], capsys)
+    assert_one_line(rc, err, "--store must", "is a file")
+    assert "FileExistsError" not in err

@@ -40,7 +40,8 @@ def test_sweep_then_plot_a_slice(tmp_path, capsys):
     (["plot", "{store}", "--slice", "drag_ratio", "--out", "x.png"], "--slice must be AXIS=VALUE"),
     (["plot", "{store}", "--slice", "drag_ratio=0.5", "--out", "x.txt"], "--out must end in"),
     (["plot", "{tmp}/none.zarr", "--out", "x.png"], "is not a sweep store"),
-    (["sweep", "--alpha0", "0.5:6:3", "--gamma", "1", "--store", "{tmp}/file.txt"], "not a twolink sweep store"),
+    (["sweep", "--alpha0", "0.5:6:3", "--gamma", "1", "--store", "{tmp}/file.txt"],
+     "--store must be a directory path, got .*file.txt', which is a file"),
     (["sweep", "--alpha0", "0.5:6:3", "--gamma", "1", "--drag-ratio", "0.5,2", "--store", "{tmp}/b.zarr"],
      r"drag_ratio must be .*got 2"),
 ])

@@ -443,6 +443,20 @@ def test_checkpoint_then_resume_computes_nothing(small, tmp_path, monkeypatch, n
     assert count.points == 0
 
 
+def test_saving_to_an_odd_path_names_the_path(small, tmp_path):
+    """A directory, '' or a path below a file: ValueError naming path (they were IsADirectoryError,
+    OSError and FileExistsError); a path that is no path, a TypeError."""
+    (tmp_path / "adir").mkdir()
+    (tmp_path / "afile").write_text("")
+    for bad, says in ((tmp_path / "adir", "which is a directory"), ("", "got ''"),
+                      (tmp_path / "afile" / "x.npz", "is a file")):
+        with pytest.raises(ValueError, match=f"^path must .*{says}"):
+            small.save(bad)
+    with pytest.raises(TypeError, match="path must be a path"):
+        small.save(None)
+    assert small.save(tmp_path / "new" / "m.npz").is_file()  # a missing directory is made, as before
+
+
 def test_checkpoint_status_checks_each_part_as_resuming_does(tmp_path):
     """A part whose index is outside the grid (or of another checkpoint) is refused by name, as
     resuming refuses it: checkpoint_status raised IndexError."""

@@ -400,6 +400,15 @@ def test_save_load_round_trip(up, tmp_path):
     assert back.cycle.dy == up.cycle.dy and back.sinusoid_cycle.theta0 == up.sinusoid_cycle.theta0
 
 
+def test_saving_to_an_odd_path_names_the_path(up, tmp_path):
+    # Was IsADirectoryError for a directory, and raw OS errors for '' or a path below a file.
+    (tmp_path / "afile").write_text("")
+    for bad, says in ((tmp_path, "which is a directory"), ("", "got ''"), (tmp_path / "afile" / "x.json", "is a file"),
+                      (tmp_path / "none" / "x.json", "does not exist")):
+        with pytest.raises(ValueError, match=f"^path.*{says}"):
+            up.save(bad)
+
+
 def test_damaged_or_foreign_files_are_refused(up, tmp_path):
     good = up.save(tmp_path / "good.json").read_text()
     body = json.loads(good)

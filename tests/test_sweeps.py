@@ -398,6 +398,14 @@ def test_writers_of_one_store_share_its_message_table(tmp_path):
     assert list(got) == [want[i] for i in range(len(got))]
 
 
+def test_a_store_below_a_file_is_refused_by_name(tmp_path):
+    (tmp_path / "afile").write_text("")
+    with pytest.raises(ValueError, match="store must be in a directory, got .*, but .*afile' is a file"):
+        twolink.sweep(alpha0=[1.0, 2.0], gamma=0.3, store=tmp_path / "afile" / "x.zarr", progress=False)
+    with pytest.raises(ValueError, match="store must be a directory path, got .*, which is a file"):
+        twolink.sweep(alpha0=[1.0, 2.0], gamma=0.3, store=tmp_path / "afile", progress=False)
+
+
 def test_store_with_named_and_integer_axes(tmp_path):
     kw = dict(alpha0=[1.0, 2.0], gamma=[0.3, 1.0], integrator=["dopri5", "collocation"], max_periods=[30, 60],
               progress=False)

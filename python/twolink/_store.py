@@ -36,6 +36,7 @@ import numpy as np
 
 from ._columns import INTEGRATORS, INTS, STATUS_CODES
 from ._engine import CHUNK, MessageTable, bar, run
+from ._validate import writable
 
 FORMAT = "twolink.sweep/1"
 _WINDOW_PER_WORKER = 4  # executor tasks in flight per worker thread
@@ -198,15 +199,11 @@ def run_store(path, grid, floats, settings, *, executor, threads, progress, chun
     completes; return `open_store(path)`."""
     if not grid.dims:
         raise ValueError("store= needs at least one axis (a 1-D array argument)")
-    try:
-        path = Path(os.fspath(path))
-    except TypeError:
-        raise TypeError(f"store must be a path, got {type(path).__name__}") from None
+    path = writable("store", path, directory=True)  # not a file, nor below one (FileExistsError)
     if path.exists() and not (path / "zarr.json").exists():
         raise ValueError(f"store {path} exists and is not a twolink sweep store; pass another path")
     cs = chunk_shape(grid.shape, chunk)
     if not path.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
         _create(path, grid, floats, settings, cs)
     root = _open(path, mode="r+")
     old = json.loads(root.attrs["settings"])

@@ -180,6 +180,46 @@ def executor(value):
     return value
 
 
+def writable(name: str, value, suffixes: tuple[str, ...] = (), *, directory: bool = False, make: bool = True):
+    """The path ``value`` (a str or os.PathLike), checked before anything is written there: the
+    right suffix, not empty, not a directory (or, with ``directory``, not a file: a store), in
+    a writable directory (made here, as `mkdir -p`, if it does not exist yet; refused unless
+    ``make``), as a `Path`; TypeError or ValueError naming ``name`` otherwise (never a raw OSError)."""
+    import os
+    from pathlib import Path
+
+    try:
+        text = os.fspath(value)
+    except TypeError:
+        raise TypeError(f"{name} must be a path (a str or os.PathLike), got {_shown(value)}") from None
+    if isinstance(text, bytes):
+        text = os.fsdecode(text)
+    kind = "a directory path" if directory else "a file path"
+    if not text:
+        raise ValueError(f"{name} must be {kind}, got ''")
+    path = Path(text)
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise ValueError(f"{name} must end in {', '.join(suffixes[:-1]) + ' or ' if len(suffixes) > 1 else ''}"
+                         f"{suffixes[-1]}, got {text!r}")
+    if directory and path.exists() and not path.is_dir():
+        raise ValueError(f"{name} must be {kind}, got {text!r}, which is a file")
+    if not directory and path.is_dir():
+        raise ValueError(f"{name} must be {kind}, got {text!r}, which is a directory")
+    parent = path.parent
+    existing = next((p for p in (parent, *parent.parents) if p.exists()), Path("."))
+    if not existing.is_dir():
+        raise ValueError(f"{name} must be in a directory, got {text!r}, but {str(existing)!r} is a file")
+    if not os.access(existing, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise ValueError(f"{name} must be writable, got {text!r} (permission denied)")
+    if not make and not parent.is_dir():
+        raise ValueError(f"{name}: the directory {str(parent)!r} does not exist")
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"{name}: cannot make the directory {str(parent)!r} ({e.strerror or e})") from None
+    return path
+
+
 # --- arrays -----------------------------------------------------------------------------------
 
 def reals(name: str, value, *, lo: float | None = None, hi: float | None = None, lo_open: bool = True,

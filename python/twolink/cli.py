@@ -276,25 +276,8 @@ def _save(fig, path: Path, *, in_two: bool = False) -> None:
 
 
 def writable(path: Path, option: str, suffixes: tuple[str, ...] = ()) -> Path:
-    """Check, before any work, that ``path`` can be written: the right suffix, not a
-    directory, in a writable directory (made here, as `mkdir -p`, if it does not exist yet);
-    ValueError naming ``option`` otherwise."""
-    if suffixes and path.suffix.lower() not in suffixes:
-        raise ValueError(f"{option} must end in {', '.join(suffixes[:-1]) + ' or ' if len(suffixes) > 1 else ''}"
-                         f"{suffixes[-1]}, got {str(path)!r}")
-    if path.is_dir():
-        raise ValueError(f"{option} must be a file path, got {str(path)!r}, which is a directory")
-    parent = path.parent
-    existing = next((p for p in (parent, *parent.parents) if p.exists()), Path("."))
-    if not existing.is_dir():
-        raise ValueError(f"{option} must be in a directory, got {str(path)!r}, but {str(existing)!r} is a file")
-    if not os.access(existing, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
-        raise ValueError(f"{option} must be writable, got {str(path)!r} (permission denied)")
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ValueError(f"{option}: cannot make the directory {str(parent)!r} ({e.strerror or e})") from None
-    return path
+    """`_validate.writable` under the option's name (checked before any work)."""
+    return check.writable(option, path, suffixes)
 
 
 def _directory(path: Path, option: str) -> Path:

@@ -94,6 +94,7 @@ def cmd_sweep(args) -> int:
     from . import cli
     from .sweeps import sweep
 
+    check.writable("--store", args.store, directory=True)  # before the tables or any chunk
     given = {d.removeprefix("axis_"): getattr(args, d) for d in args.order}
     arguments = {}
     for d in ("alpha0", "gamma"):

@@ -27,7 +27,7 @@ from ._engine import tile as _tile  # noqa: F401  (the executors' task function;
 from ._validate import (ALPHA0_RANGE, GAMMA_RANGE, KINEMATICS, TWO_PI, drag_ratio as _check_ratio,
                         executor as _check_executor, integer, integrator as _check_integrator,
                         max_periods as _check_max_periods, real,
-                        quantities as _check_quantities, tolerances)
+                        quantities as _check_quantities, tolerances, writable as _writable)
 
 __all__ = ["EfficiencyMap", "Peak", "efficiency_map", "checkpoint_status"]
 
@@ -138,8 +138,9 @@ class EfficiencyMap:
         return sorted(out, key=lambda p: (p.alpha0, p.gamma))
 
     def save(self, path) -> Path:
-        """Write everything to ``path`` (.npz; the settings as JSON), atomically."""
-        path = Path(path)
+        """Write everything to ``path`` (.npz; the settings as JSON), atomically; a missing
+        directory is made. ValueError naming ``path`` for a directory, a path below a file, etc."""
+        path = _writable("path", path)
         arrays = {"format": np.array(MAP_FORMAT), "settings": np.array(json.dumps(self.settings)),
                   "alpha0": self.alpha0, "gamma": self.gamma}
         arrays.update(encode({k: getattr(self, k) for k in COLUMNS}))

@@ -31,6 +31,7 @@ import numpy as np
 
 from ._checkpoint import write_atomic
 from ._validate import ALPHA0_MIN, ALPHA0_RANGE, DEFAULTS, GAMMA_RANGE, TWO_PI, choice, drag_ratio as _check_ratio, gamma as _check_gamma, integer, real, reals, tolerances
+from ._validate import writable as _writable
 from .cycle import LimitCycle, limit_cycle
 from .strokes import critical_times, trig_extremes
 from .strokes import Fourier, Sinusoid, Stroke
@@ -558,7 +559,7 @@ class OptimizeResult:
 def _save(path, kind: str, payload: dict) -> Path:
     body = {"format": _FORMAT, "version": _VERSION, "kind": kind, "result": payload}
     body["sha256"] = _digest(payload)
-    return _write_atomic(Path(path), json.dumps(body, indent=1, allow_nan=True))
+    return _write_atomic(path, json.dumps(body, indent=1, allow_nan=True))
 
 
 def _payload(r: OptimizeResult) -> dict:
@@ -580,9 +581,10 @@ def _digest(payload: dict) -> str:
     return hashlib.sha256(json.dumps(payload, sort_keys=True, allow_nan=True).encode()).hexdigest()
 
 
-def _write_atomic(path: Path, text: str) -> Path:
-    if not path.parent.is_dir():
-        raise ValueError(f"path: the directory {str(path.parent)!r} does not exist")
+def _write_atomic(path, text: str) -> Path:
+    """``text`` into the file ``path``, whose directory must exist (ValueError naming ``path``
+    otherwise, as for a directory or a path below a file)."""
+    path = _writable("path", path, make=False)
     return write_atomic(path, lambda f: f.write(text.encode("utf-8")))
 
 
