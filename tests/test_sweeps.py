@@ -392,7 +392,16 @@ def test_writers_of_one_store_share_its_message_table(tmp_path):
         u = Unit(c)
         sink.put(u, cols(u, text))
         want.update({int(i): f"{text} {i}" for i in u.index})
-    ds = _store.open_store(path)  # complete
+    # The lock is beside the store, not in it, where zarr warned of it on every open
+    # ("Object at .messages.lock is not recognized as a component of a Zarr hierarchy").
+    assert not (path / ".messages.lock").exists() and _store.lock_path(path).parent == tmp_path.resolve()
+    assert _store.lock_path(path) == _store.lock_path(tmp_path / "." / "s.zarr")
+    import warnings
+    import xarray as xr
+    with warnings.catch_warnings():
+        warnings.filterwarnings("error", "Object at .* is not recognized")
+        ds = _store.open_store(path)  # complete
+        xr.open_zarr(path, consolidated=False).close()
     msgs = np.array(json.loads(ds.attrs["messages"]), dtype=object)
     got = msgs[_store._open(path)["message_code"][...].ravel()]  # in the layout's order, as the flat index
     assert list(got) == [want[i] for i in range(len(got))]

@@ -17,7 +17,7 @@ directory and renamed into place, so a half-created store is never seen.
 Only the process that called `sweep` writes (the client, with an executor: workers send
 their columns back), so workers need no shared file system. Two `sweep` calls of the same
 arguments may write one store at once (each chunk is whole either way, and the message table
-is appended to under a lock, `_messages_lock`). Every chunk is written as a file, even one
+is appended to under a lock, `_messages_lock`, on a file beside the store). Every chunk is written as a file, even one
 whose points all failed (all NaN, zarr's fill value), so that a file missing means a file
 lost, and such a chunk is recomputed.
 """
@@ -321,16 +321,26 @@ class _StoreSink:
         self.flags[c] = 1
 
 
+def lock_path(path: Path) -> Path:
+    """The lock file of the store ``path``'s message table: ``.NAME.messages.lock`` beside it,
+    the store's path resolved first, so that every writer of one store (however it names the
+    store: relative, absolute, through a symbolic link) takes the same lock."""
+    real = Path(path).resolve()
+    return real.parent / f".{real.name}.messages.lock"
+
+
 @contextlib.contextmanager
 def _messages_lock(path: Path):
-    """An exclusive lock on the store's message table across processes (POSIX advisory lock
-    on a file in the store; where there is none, e.g. Windows, no lock)."""
+    """An exclusive lock on the store's message table across processes (POSIX advisory lock;
+    where there is none, e.g. Windows, no lock). The lock file is `lock_path`, beside the
+    store, not in it: zarr warns of every file in a hierarchy that is not one of its own, on
+    each open (twolink's and xarray's)."""
     try:
         import fcntl
     except ImportError:
         yield
         return
-    with open(path / ".messages.lock", "a") as f:
+    with open(lock_path(path), "a") as f:
         fcntl.flock(f, fcntl.LOCK_EX)
         try:
             yield
