@@ -6,6 +6,7 @@ out here, SciPy, and the general 3×3 RFT solve, not the code under test."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -208,10 +209,17 @@ def test_enclosed_area_is_the_loops_signed_area():
 def test_geometry_refuses_what_it_cannot_do():
     wiggle = Fourier(2.0, [0.0, 0.0], [0.5, 0.8])  # two maxima of α per period
     c = cycle(wiggle, 0.5)
-    with pytest.raises(NotImplementedError, match="one maximum and one minimum"):
+    # The message says what is supported and what to use instead (it spoke of "the strip
+    # decomposition"), for both methods, and the README lists the limit beside them.
+    says = (r"stokes_displacement and enclosed_area support only strokes with one maximum and one minimum of α "
+            r"per period .*; this stroke has 2 of each.* Its displacement per period is the cycle's dx, dy")
+    with pytest.raises(NotImplementedError, match=says):
         c.stokes_displacement()
-    with pytest.raises(NotImplementedError):
+    with pytest.raises(NotImplementedError, match=says):
         c.enclosed_area
+    readme = (Path(__file__).parent.parent / "README.md").read_text(encoding="utf-8")
+    listed = readme[readme.index("c.stokes_displacement()"):]
+    assert "only for strokes with one maximum and one minimum of α per period" in listed[:600]
     stuck = twolink.limit_cycle(3.0, 0.3, max_periods=2, theta_guess=3.0, rtol=1e-12)
     assert not stuck.converged
     with pytest.raises(ValueError, match="did not converge"):

@@ -107,14 +107,18 @@ class LimitCycle:
 
     @property
     def enclosed_area(self) -> float:
-        """Signed area of the (α, θ) loop, rad² (counter-clockwise positive; `twolink.geometry`)."""
+        """Signed area of the (α, θ) loop, rad² (counter-clockwise positive; `twolink.geometry`).
+        Only for strokes with one maximum and one minimum of α per period (NotImplementedError
+        otherwise)."""
         from .geometry import enclosed_area
         return enclosed_area(self)
 
     def stokes_displacement(self, nodes: int | None = None, **tolerances) -> tuple[float, float]:
         """(Δx', Δy') as the area integrals of the curls over the enclosed region (Stokes's
         theorem; adaptive to ``rtol``, ``atol`` keywords, or a fixed rule with `nodes`;
-        `twolink.geometry.stokes_displacement`)."""
+        `twolink.geometry.stokes_displacement`). Only for strokes with one maximum and one
+        minimum of α per period (NotImplementedError otherwise; ``dx``, ``dy`` hold any
+        stroke's displacement)."""
         from .geometry import stokes_displacement
         return stokes_displacement(self, nodes=nodes, **tolerances)
 

@@ -90,8 +90,10 @@ def _extrema(stroke: Stroke) -> tuple[float, float]:
         raise ValueError("stroke: α(t) is constant, so the loop encloses no area")
     if len(turns) != 2:
         raise NotImplementedError(
-            f"the strip decomposition needs one maximum and one minimum of α per period; this stroke "
-            f"has {len(turns) // 2} of each (its loop in (α, θ) may cross itself)")
+            f"stokes_displacement and enclosed_area support only strokes with one maximum and one minimum "
+            f"of α per period (the sinusoid, and Fourier strokes that rise once and fall once: the region "
+            f"between the rising and the falling branch); this stroke has {len(turns) // 2} of each, and its "
+            f"(α, θ) loop may cross itself. Its displacement per period is the cycle's dx, dy")
     _, t_min, _, t_max = trig_extremes(stroke.c0, stroke.a, stroke.b)
     if t_max < t_min:
         t_max += 2 * math.pi
