@@ -374,11 +374,18 @@ def test_a_value_changed_since_it_was_written_is_refused(small, tmp_path):
     np.savez(ck, **d)
     with pytest.raises(ValueError, match="run.npz does not match its checksum"):
         twolink.efficiency_map(A0, G, progress=False, checkpoint=ck)
-    # A file from before the checksum (none stored) still loads.
+    # Nor does taking the checksum out pass (it used to, as a file from before checksums).
     d = dict(np.load(small.save(tmp_path / "m.npz")))
     del d["sha256"]
-    np.savez(tmp_path / "old.npz", **d)
-    assert_same(twolink.EfficiencyMap.load(tmp_path / "old.npz"), small)
+    d["efficiency"] = d["efficiency"] * 100
+    np.savez(tmp_path / "bare.npz", **d)
+    with pytest.raises(ValueError, match="bare.npz has no checksum"):
+        twolink.EfficiencyMap.load(tmp_path / "bare.npz")
+    d = dict(np.load(ck))
+    del d["sha256"]
+    np.savez(ck, **d)
+    with pytest.raises(ValueError, match="run.npz has no checksum"):
+        twolink.efficiency_map(A0, G, progress=False, checkpoint=ck)
 
 
 def test_figures_must_agree_with_the_status(small, tmp_path):

@@ -186,8 +186,8 @@ def remove_stale(directory: Path, name: str = "*") -> None:
 
 def read_npz(path: Path, what: str) -> dict:
     """Every array of an .npz, read eagerly (so a truncated file fails here, by name), and
-    checked against the `digest` stored with them (files written before twolink stored one
-    have none)."""
+    checked against the `digest` stored with them; a file without one is refused (twolink
+    writes one into every file, so one without it was made or changed elsewhere)."""
     try:
         with np.load(path, allow_pickle=False) as z:
             d = {k: z[k] for k in z.files}
@@ -197,11 +197,15 @@ def read_npz(path: Path, what: str) -> dict:
             zlib.error) as e:  # NotImplementedError: a damaged compression method field
         raise ValueError(f"{what} {path} is truncated or corrupt ({type(e).__name__}: {e}); "
                          "delete it to start again") from None
-    if _DIGEST in d:
-        stored = d.pop(_DIGEST)
-        if stored.dtype.kind != "U" or stored.shape != () or str(stored) != digest(d):
-            raise ValueError(f"{what} {path} does not match its checksum (changed since twolink wrote it); "
-                             "delete it to start again")
+    if _DIGEST not in d:
+        if "format" in d:  # a twolink file less its checksum (one without a format is refused by name later)
+            raise ValueError(f"{what} {path} has no checksum (twolink writes one into every file: it was made "
+                             "or changed elsewhere); delete it to start again")
+        return d
+    stored = d.pop(_DIGEST)
+    if stored.dtype.kind != "U" or stored.shape != () or str(stored) != digest(d):
+        raise ValueError(f"{what} {path} does not match its checksum (changed since twolink wrote it); "
+                         "delete it to start again")
     if "format" in d:
         d["format"] = str(d["format"])
         if d["format"] in OLD_FORMATS:
