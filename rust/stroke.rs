@@ -171,25 +171,11 @@ impl Stroke {
         if (fa < 0.0) == (fb < 0.0) {
             return None;
         }
-        let rising = fb > fa;
-        let (mut lo, mut hi) = (a, b);
-        let mut t = 0.5 * (a + b);
-        for _ in 0..100 {
+        let from_level = |t: f64| {
             let (v, dv) = self.eval(t);
-            let g = v - level;
-            if (g > 0.0) == rising {
-                hi = t;
-            } else {
-                lo = t;
-            }
-            let newton = t - g / dv;
-            let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-            if (next - t).abs() <= 1e-15 * TAU || hi - lo <= 1e-15 * TAU {
-                return Some(next);
-            }
-            t = next;
-        }
-        Some(t)
+            (v - level, dv)
+        };
+        Some(root_in_bracket(from_level, a, b, fb > fa))
     }
 
     /// The fraction of the period that α(t) spends below `lo` or above `hi`, exactly (from
@@ -359,6 +345,28 @@ pub fn critical_times(a: &[f64], b: &[f64]) -> Result<Vec<f64>, Error> {
     Ok(times)
 }
 
+/// The root of g in [a, b], where g (with its derivative, `g(t) = (g, g')`) changes sign,
+/// rising or falling: Newton's method kept inside the bracket, bisecting where it would leave.
+fn root_in_bracket(g: impl Fn(f64) -> (f64, f64), a: f64, b: f64, rising: bool) -> f64 {
+    let (mut lo, mut hi) = (a, b);
+    let mut t = 0.5 * (a + b);
+    for _ in 0..100 {
+        let (v, dv) = g(t);
+        if (v > 0.0) == rising {
+            hi = t;
+        } else {
+            lo = t;
+        }
+        let newton = t - v / dv;
+        let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+        if (next - t).abs() <= 1e-15 * TAU || hi - lo <= 1e-15 * TAU {
+            return next;
+        }
+        t = next;
+    }
+    t
+}
+
 /// Whether any of `sorted` lies in [a, b].
 fn holds_one(sorted: &[f64], a: f64, b: f64) -> bool {
     sorted.get(sorted.partition_point(|&t| t < a)).is_some_and(|&t| t <= b)
@@ -390,23 +398,7 @@ fn bracketed_roots(da: &[f64], db: &[f64], m: usize, known: &[f64]) -> Vec<f64> 
         if v0 == 0.0 {
             out.push(t0);
         } else if (v0 < 0.0) != (v1 < 0.0) && v1 != 0.0 && !holds_one(known, t0, t1) {
-            let (mut lo, mut hi, rising) = (t0, t1, v1 > v0);
-            let mut t = 0.5 * (lo + hi);
-            for _ in 0..100 {
-                let (v, dv) = rate(t);
-                if (v > 0.0) == rising {
-                    hi = t;
-                } else {
-                    lo = t;
-                }
-                let newton = t - v / dv;
-                let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-                let done = (next - t).abs() <= 1e-15 * TAU || hi - lo <= 1e-15 * TAU;
-                t = next;
-                if done {
-                    break;
-                }
-            }
+            let t = root_in_bracket(rate, t0, t1, v1 > v0);
             out.push(t.rem_euclid(TAU));
         }
         (t0, v0) = (t1, v1);
