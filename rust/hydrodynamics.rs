@@ -1000,6 +1000,9 @@ impl CoefficientTable {
     /// (a, r, r', k, D) at any α in [0, 2π]: the series on [lo, 2π - lo] (reflected about π),
     /// outside, the RFT closed forms times the smooth factor `join`.
     pub fn evaluate(&self, alpha: f64) -> [f64; 5] {
+        if self.model != Model::Sbt {
+            return self.rft_evaluate(alpha);
+        }
         let (al, flip) = if alpha > PI { (2.0 * PI - alpha, -1.0) } else { (alpha, 1.0) };
         let [a, r, dr, k, d] = if al >= self.lo {
             self.series_at(al)
@@ -1017,6 +1020,17 @@ impl CoefficientTable {
         [a, flip * r, dr, k, d]
     }
 
+    /// (a, r, r', k, D) of RFT's own models ("rft", "paper"), which are the closed forms at the
+    /// table's drag ratio, exactly. Their series reproduce them to ~1e-14 of each function's
+    /// scale, but b = a + r' vanishes at α = 0 and the series do not: r'(0) came out 1.5e-12
+    /// for 0, b 1.2e-5 off relative at α = 1e-6, and a cycle at α0 = 0.003 1.4 × its
+    /// tolerance off in Δx' (an independent check). The series still serve the checks of the
+    /// reduction (tests) and the cache.
+    fn rft_evaluate(&self, alpha: f64) -> [f64; 5] {
+        let c = crate::model::closed_form(alpha, self.rft_ratio);
+        [c.a, c.r, c.dr, c.k, rft_dissipation(alpha, self.rft_ratio)]
+    }
+
     /// The continuation's factor exp(p0 + p1 d + p2 d²/2 + p3 d³/6) at d = α - lo (`join`).
     #[inline]
     fn join_factor(p: [f64; 4], dd: f64) -> f64 {
@@ -1027,6 +1041,9 @@ impl CoefficientTable {
     /// the other four functions, the same value as `evaluate`'s to the bit).
     #[inline]
     pub fn k(&self, alpha: f64) -> f64 {
+        if self.model != Model::Sbt {
+            return crate::model::closed_form(alpha, self.rft_ratio).k;
+        }
         let al = if alpha > PI { 2.0 * PI - alpha } else { alpha };
         if al >= self.lo {
             let (m, y) = part(self.to_unit(al).0);
@@ -1158,18 +1175,28 @@ mod tests {
                 a / p
             };
             assert!((t.tow - 2.0 * ratio).abs() < 1e-13);
+            // The series, reduced from ℛ (a different path), reproduce the closed forms.
             for i in 0..200 {
                 let al = 0.005 + 6.27 * i as f64 / 199.0;
-                let (c, tc) = (closed_form(al, ratio), t.coefficients(al));
-                for (x, y) in [
-                    (c.a, tc.a),
-                    (c.r, tc.r),
-                    (c.dr, tc.dr),
-                    (c.k, tc.k),
-                    (rft_dissipation(al, ratio), t.dissipation(al)),
-                ] {
+                let (half, flip) = if al > PI { (2.0 * PI - al, -1.0) } else { (al, 1.0) };
+                let c = closed_form(al, ratio);
+                let [a, r, dr, k, d] = t.series_at(half);
+                for (x, y) in [(c.a, a), (c.r, flip * r), (c.dr, dr), (c.k, k), (rft_dissipation(al, ratio), d)] {
                     assert!((x - y).abs() < 1e-12 * (1.0 + x.abs()), "{model:?} α {al}: {x} vs {y}");
                 }
+            }
+            // What a cycle uses is the closed forms themselves, so b = a + r' is exact where it
+            // vanishes (α → 0; the series' r'(0) is ~1e-12, not 0).
+            for al in [0.0, 1e-6, 1e-3, 1.0, PI, 5.0, 2.0 * PI - 1e-6] {
+                let (c, tc) = (closed_form(al, ratio), t.coefficients(al));
+                assert_eq!((c.a, c.r, c.dr, c.k), (tc.a, tc.r, tc.dr, tc.k), "{model:?} α {al}");
+                assert!(
+                    (c.b - tc.b).abs() <= 4.0 * f64::EPSILON * c.b.abs(),
+                    "{model:?} α {al}: b {} vs {}",
+                    c.b,
+                    tc.b
+                );
+                assert_eq!(rft_dissipation(al, ratio), t.dissipation(al));
             }
         }
     }

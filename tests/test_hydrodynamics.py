@@ -97,18 +97,43 @@ def test_reflection_two_pi_minus_alpha():
 
 @pytest.mark.parametrize("model,aspect", [("paper", 30.0), ("rft", 30.0), ("rft", 500.0)])
 def test_rft_models_reduce_to_the_closed_forms(model, aspect):
-    # ℛ of RFT reduced by the tables (Chebyshev) against the core's closed forms (paper Eq. 3-4
-    # generalised), a different path.
+    # ℛ of RFT reduced by the tables (their Chebyshev series in α over [0, π], evaluated here by
+    # numpy) against the core's closed forms (paper Eq. 3-4 generalised), a different path.
+    from numpy.polynomial import chebyshev as cheb
+
     ratio = 0.5 if model == "paper" else _slender_ratio(aspect)
     alpha = np.linspace(0.01, 2 * math.pi - 0.01, 97)
-    c = hd.coefficients(alpha, aspect, model)
+    _, (sa, sr, sk, sd), _ = _core.hydro_table_parts(aspect, model)
+    half = np.where(alpha > math.pi, 2 * math.pi - alpha, alpha)
+    flip = np.where(alpha > math.pi, -1.0, 1.0)
+    x = (2 * half - math.pi) / math.pi
+    series = {"a": cheb.chebval(x, sa), "r": flip * cheb.chebval(x, sr),
+              "dr": cheb.chebval(x, cheb.chebder(sr)) * 2 / math.pi, "k": cheb.chebval(x, sk)}
+    series["b"] = series["a"] + series["dr"]
     ref = _core.coefficients(alpha, ratio, "closed_form")
-    for k, ours in (("a", "a"), ("r", "r"), ("dr", "dr"), ("b", "b"), ("k", "c")):
-        assert np.allclose(c[ours], ref[k], rtol=1e-11, atol=1e-11), k
-    assert c["valid"].all()
+    for k in ("a", "r", "dr", "b", "k"):
+        assert np.allclose(series[k], ref[k], rtol=1e-11, atol=1e-11), k
     # D against the power of the hinge motion at zero force and torque, from `velocities`.
     v = _core.velocities(alpha, alpha / 2, np.ones_like(alpha), 1.0, ratio, "closed_form")
-    assert np.allclose(c["D"], v["power"], rtol=1e-11)
+    assert np.allclose(cheb.chebval(x, sd), v["power"], rtol=1e-11)
+    # What cycles use is the closed forms themselves: the series' r'(0) is ~1e-12 where b = a +
+    # r' vanishes, which put a cycle at α0 = 0.003 1.4 × its tolerance off in Δx' (an
+    # independent check).
+    tiny = np.array([0.0, 1e-6, 1e-3, 0.03])
+    c, ref = hd.coefficients(tiny, aspect, model), _core.coefficients(tiny, ratio, "closed_form")
+    for k, ours in (("a", "a"), ("r", "r"), ("dr", "dr"), ("b", "b"), ("k", "c")):
+        assert np.allclose(c[ours], ref[k], rtol=4e-16, atol=0), k
+    assert c["valid"].all()
+
+
+def test_a_small_stroke_under_rft_tables_is_the_drag_ratio_path():
+    h = Hydrodynamics(20.0, "rft")
+    for alpha0, gamma in ((0.003, 1.0), (0.01, 0.3)):
+        c = twolink.limit_cycle(alpha0, gamma, hydrodynamics=h, rtol=1e-12, atol=1e-300)
+        ref = twolink.limit_cycle(alpha0, gamma, drag_ratio=h.drag_ratio, rtol=1e-12, atol=1e-300)
+        assert c.converged and ref.converged
+        for name in ("dx", "dy", "efficiency"):  # 6.4e-9 and 1.3e-8 apart at α0 = 0.003 before
+            assert getattr(c, name) == pytest.approx(getattr(ref, name), rel=1e-11), name
 
 
 def test_interactions_lower_the_rotation_mobility_and_tend_to_rft():
