@@ -193,3 +193,21 @@ def test_sweep_store_at_or_below_a_file_is_one_line(tmp_path, capsys, no_work, b
     rc, _, err = run(["sweep", "--alpha0", "1,2", "--gamma", "0.3", "--no-progress", "--store", str(store)], capsys)
     assert_one_line(rc, err, "--store must", "is a file")
     assert "FileExistsError" not in err
+
+
+@pytest.mark.parametrize("argv", [["map", "--alpha0", "1:2:1000000000", "--gamma", "0.1:1:3"],
+                                  ["sweep", "--alpha0", "1:2:3", "--gamma", "0.3:1:100000000:log"]])
+def test_an_axis_too_large_is_refused_before_its_array_is_made(capsys, no_work, argv, monkeypatch):
+    # 1e9 points made an 8 GB array while the arguments were parsed: a MemoryError traceback,
+    # or the out-of-memory killer. The arrays themselves must not be asked for.
+    import numpy as np
+
+    def refusing(make):
+        def made(start, stop, n, *a, **k):
+            assert n <= 1000, "the large axis was made"
+            return make(start, stop, n, *a, **k)
+        return made
+
+    monkeypatch.setattr(np, "linspace", refusing(np.linspace))
+    monkeypatch.setattr(np, "geomspace", refusing(np.geomspace))
+    assert_one_line(*run(argv, capsys)[::2], "N must be at most 10,000,000 points an axis")

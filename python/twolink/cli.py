@@ -76,6 +76,10 @@ _atol = _checked("atol", _float, check.atol)
 _threads = _integer("threads", 1, 65536)
 
 
+#: The most points an axis given as START:STOP:N may have (80 MB of coordinates).
+GRID_MAX = 10_000_000
+
+
 def grid(text: str, *, allow_log: bool = True):
     """START:STOP:N[:log] as a numpy array (N points, linear or log-spaced)."""
     import numpy as np
@@ -92,6 +96,8 @@ def grid(text: str, *, allow_log: bool = True):
         raise argparse.ArgumentTypeError(f"N must be an integer >= 1, got {parts[2]!r}") from None
     if n < 1 or not (math.isfinite(start) and math.isfinite(stop)):
         raise argparse.ArgumentTypeError(f"expected finite START, STOP and N >= 1, got {text!r}")
+    if n > GRID_MAX:  # before the array is made (1e9 points: 8 GB, a MemoryError traceback or the OOM killer)
+        raise argparse.ArgumentTypeError(f"N must be at most {GRID_MAX:,} points an axis, got {n:,}")
     if log:
         if start <= 0 or stop <= 0:
             raise argparse.ArgumentTypeError(f"a log grid needs START, STOP > 0, got {text!r}")
