@@ -130,6 +130,17 @@ def test_animate_writes_a_gif(cycle, tmp_path):
         assert im.info["duration"] == 250
 
 
+def test_an_animation_too_large_to_hold_is_refused_before_drawing(cycle, tmp_path, monkeypatch):
+    # --periods 1000 --fps 100: 200,001 frames the Pillow writer keeps, 119 GiB (it grew by
+    # 20 MB/s until the machine ran out).
+    import twolink.plot.drawing as drawing
+
+    monkeypatch.setattr(drawing, "_states", lambda *a, **k: pytest.fail("drawing started"))
+    with pytest.raises(ValueError, match=r"200,001 frames .* at most 2 GiB: fewer periods"):
+        animate(cycle, tmp_path / "big.gif", periods=1000, fps=100)
+    assert not (tmp_path / "big.gif").exists()
+
+
 def test_plot_functions_reject_bad_input(cycle, tmp_path):
     with pytest.raises(ValueError, match="gamma"):
         connection(gamma=-1.0)

@@ -133,6 +133,11 @@ def _frame(ax, states, title: str, fontsize: int) -> None:
     ax.set_label("swimmer")
 
 
+#: The most memory an animation's frames may take while its GIF is written (matplotlib's
+#: Pillow writer keeps them all): `twolink animate --periods 1000 --fps 100` asked for 128 GB.
+GIF_MEMORY_MAX = 2 * 2**30
+
+
 def animate(cycle: LimitCycle, path, periods: int = 2, fps: int = 20, *, seconds_per_period: float = 2.0,
             frames_per_period: int | None = None, dpi: int = 80, figsize=(5.0, 5.0)) -> Figure:
     """Write a GIF (matplotlib's Pillow writer) of the swimmer over ``periods`` periods at
@@ -158,9 +163,16 @@ def animate(cycle: LimitCycle, path, periods: int = 2, fps: int = 20, *, seconds
     else:
         f = integer("frames_per_period", frames_per_period, lo=2, hi=10_000)
     d = integer("dpi", dpi, lo=10, hi=1000)
+    size = figure_size(figsize)
+    # The writer holds every frame until the file is written (RGBA, 4 bytes a pixel).
+    frames, pixels = f * p + 1, round(size[0] * d) * round(size[1] * d)
+    if frames * pixels * 4 > GIF_MEMORY_MAX:
+        raise ValueError(f"periods, fps and dpi ask for {frames:,} frames of {pixels:,} pixels, "
+                         f"{frames * pixels * 4 / 2**30:.3g} GiB held while the GIF is written; at most "
+                         f"{GIF_MEMORY_MAX / 2**30:.3g} GiB: fewer periods, a lower fps or a lower dpi")
 
-    s = _states(c, np.linspace(0.0, 2 * math.pi * p, f * p + 1))
-    fig = Figure(figsize=figure_size(figsize), dpi=d, layout="constrained")
+    s = _states(c, np.linspace(0.0, 2 * math.pi * p, frames))
+    fig = Figure(figsize=size, dpi=d, layout="constrained")
     ax = fig.subplots()
     _frame(ax, s, _title(c), fontsize=8)
     static = [ax.patch, ax.title, ax.get_legend(), *ax.texts]
