@@ -281,16 +281,11 @@ def _save(fig, path: Path, *, in_two: bool = False) -> None:
     print(f"wrote {path}")
 
 
-def writable(path: Path, option: str, suffixes: tuple[str, ...] = ()) -> Path:
-    """`_validate.writable` under the option's name (checked before any work)."""
-    return check.writable(option, path, suffixes)
-
-
 def _directory(path: Path, option: str) -> Path:
     """An output directory: an existing writable one, or one that can be made."""
     if path.exists() and not path.is_dir():
         raise ValueError(f"{option} must be a directory, got {str(path)!r}, which is a file")
-    writable(path / "fig2.png", option)
+    check.writable(option, path / "fig2.png")
     return path
 
 
@@ -326,8 +321,8 @@ def _kept_on_interrupt(kept: str | None):
 
 def cmd_map(args) -> int:
     """`twolink map`: the efficiency map (Fig. 4), its figure, its data and a summary."""
-    writable(args.out, "--out", _FIGURE_SUFFIXES)
-    writable(args.data, "--data", (".npz",))
+    check.writable("--out", args.out, _FIGURE_SUFFIXES)
+    check.writable("--data", args.data, (".npz",))
     hyd = _hydrodynamics(args)
     # matplotlib's import and first use take longer than the default sweep: start them now, on
     # another thread with a core of its own, while the sweep runs with the interpreter detached.
@@ -372,7 +367,7 @@ def cmd_map(args) -> int:
 
 def cmd_fig2(args) -> int:
     """`twolink fig2`: the connection fields over their curls, and C_θ (the paper's Fig. 2)."""
-    writable(args.out, "--out", _FIGURE_SUFFIXES)
+    check.writable("--out", args.out, _FIGURE_SUFFIXES)
     hyd = _hydrodynamics(args)
     from .plot.geometry import connection
 
@@ -382,7 +377,7 @@ def cmd_fig2(args) -> int:
 
 def cmd_fig3(args) -> int:
     """`twolink fig3`: exact limit cycles against the linearised ellipses (the paper's Fig. 3)."""
-    writable(args.out, "--out", _FIGURE_SUFFIXES)
+    check.writable("--out", args.out, _FIGURE_SUFFIXES)
     hyd = _hydrodynamics(args)
     from .plot.geometry import FIG3_ALPHA0, limit_cycles
 
@@ -406,7 +401,7 @@ def _swimming_cycle(args):
 
 def cmd_swimmer(args) -> int:
     """`twolink swimmer`: the two links at n instants of one period along the path."""
-    writable(args.out, "--out", _FIGURE_SUFFIXES)
+    check.writable("--out", args.out, _FIGURE_SUFFIXES)
     from .plot.drawing import swimmer
 
     c = _swimming_cycle(args)
@@ -420,7 +415,7 @@ def cmd_animate(args) -> int:
     """`twolink animate`: a GIF of the swimmer over one or more periods."""
     from .plot.drawing import animate
 
-    writable(args.out, "--out", (".gif",))
+    check.writable("--out", args.out, (".gif",))
     c = _swimming_cycle(args)
     if c is None:
         return 1
@@ -501,9 +496,9 @@ def cmd_optimize(args) -> int:
     import time
 
     if args.out is not None:
-        writable(args.out, "--out", _FIGURE_SUFFIXES)
+        check.writable("--out", args.out, _FIGURE_SUFFIXES)
     if args.save is not None:
-        writable(args.save, "--save", (".json",))
+        check.writable("--save", args.save, (".json",))
     hyd = _hydrodynamics(args)
     began = time.perf_counter()
     r = optimize_stroke(args.gamma, objective=args.objective, direction=args.direction, harmonics=args.harmonics,
