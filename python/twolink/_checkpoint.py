@@ -379,11 +379,16 @@ def _read_part(part: Path, fingerprint: str, size: int) -> tuple[np.ndarray, dic
     return idx, cols
 
 
-def open_checkpoint(checkpoint, settings, a, g, state) -> _Checkpoint:
+def _checkpoint_path(checkpoint, allowed: str) -> Path:
+    """``checkpoint`` as a Path; TypeError saying it must be ``allowed`` otherwise."""
     try:
-        path = Path(os.fspath(checkpoint))
+        return Path(os.fspath(checkpoint))
     except TypeError:
-        raise TypeError(f"checkpoint must be a path or None, got {type(checkpoint).__name__}") from None
+        raise TypeError(f"checkpoint must be {allowed}, got {type(checkpoint).__name__}") from None
+
+
+def open_checkpoint(checkpoint, settings, a, g, state) -> _Checkpoint:
+    path = _checkpoint_path(checkpoint, "a path or None")
     if path.is_file() or (not path.exists() and path.suffix == ".npz"):
         return FileCheckpoint(path, settings, a, g, state)
     return _DirCheckpoint(path, settings, a, g, state)
@@ -392,10 +397,7 @@ def open_checkpoint(checkpoint, settings, a, g, state) -> _Checkpoint:
 def checkpoint_status(checkpoint) -> tuple[int, int]:
     """(finished points, total points) of a checkpoint file or directory, without checking
     it against any arguments (to watch a running map)."""
-    try:
-        path = Path(os.fspath(checkpoint))
-    except TypeError:
-        raise TypeError(f"checkpoint must be a path, got {type(checkpoint).__name__}") from None
+    path = _checkpoint_path(checkpoint, "a path")
     if path.is_dir():
         head = path / _DirCheckpoint.HEAD
         d = read_npz(head, "checkpoint")
